@@ -1,0 +1,38 @@
+# stairbench — `make reproduce` regenerates the paper's tables and figures; `make test` runs the tests.
+PYTHON ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+BACKENDS ?= mujoco pybullet
+SEEDS ?= 3
+STEPS ?= 10000
+WORKERS ?= $(shell nproc)
+OUT ?= results/runs
+
+.PHONY: venv test bench reproduce smoke clean
+
+$(STAMP): pyproject.toml
+	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (pybullet 3.2.7 has wheels only up to CPython 3.11)"; exit 1; }
+	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e ".[test,ray]"
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q --benchmark-skip
+
+bench: $(STAMP)
+	$(BIN)/python -m pytest -q --benchmark-only --benchmark-columns=min,mean,median,ops,rounds tests/bench
+
+reproduce: $(STAMP)
+	$(BIN)/stairbench run --backend $(BACKENDS) --seeds $(SEEDS) --steps $(STEPS) --workers $(WORKERS) --out $(OUT)
+	$(BIN)/stairbench analyze $(OUT) --out results
+	$(BIN)/stairbench compare $(OUT) --baseline results/baselines
+
+smoke: $(STAMP)
+	$(MAKE) reproduce OUT=results/smoke/runs SEEDS=1 STEPS=300 BACKENDS="$(BACKENDS)"
+
+clean:
+	rm -rf $(VENV) results/smoke .pytest_cache

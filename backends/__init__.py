@@ -1,0 +1,7 @@
+"""Physics backends.  Importing this package registers the built-in engines."""
+
+from backends.base import BACKENDS, Backend, Contacts, Pose, make_backend, register_backend
+from backends import mujoco as _mujoco  # noqa: F401  (registers "mujoco")
+
+__all__ = ["BACKENDS", "Backend", "Contacts", "Pose", "make_backend", "register_backend"]
+from backends import pybullet as _pybullet  # noqa: F401,E402  (registers "pybullet")

@@ -1,0 +1,195 @@
+"""The stair-climbing world in MuJoCo, generated as MJCF from RobotSpec and StairSpec.
+
+Tracks are rows of overlapping capsule wheels (one body per axle carrying the left and the right
+wheel, see :mod:`backends.geometry`), each axle driven by a force-capped velocity servo aiming for
+the same belt speed.  Wheels touch only the terrain (contype/conaffinity), never each other.
+Capsules rather than cylinders because MuJoCo has an exact capsule-box routine; cylinder-box goes
+through the general convex solver, which is slower and noisier.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from backends import geometry
+from backends.base import Backend, Contacts, Pose, register_backend
+from backends.params import MUJOCO, MujocoParams
+from benchmark.spec import RobotSpec, StairSpec
+
+TERRAIN = 'contype="1" conaffinity="2"'
+ROBOT = 'contype="2" conaffinity="1"'
+NO_COLLISION = 'contype="0" conaffinity="0"'
+
+
+def _wheel_body(w: geometry.Wheel, p: MujocoParams) -> str:
+    geoms = "".join(
+        f'<geom name="{w.name}_{side}" type="capsule" size="{w.radius}" {ROBOT} mass="{w.mass / 2}" '
+        f'fromto="0 {y - w.half_width} 0 0 {y + w.half_width} 0" rgba=".15 .15 .15 1"/>'
+        for side, y in (("l", w.track_y), ("r", -w.track_y))
+    )
+    return (
+        f'<body name="{w.name}" pos="{w.x} 0 0">'
+        f'<joint name="{w.name}" type="hinge" axis="0 {w.axis_y} 0" armature="{p.wheel_armature}"/>'
+        f"{geoms}</body>"
+    )
+
+
+def _flipper_body(f: geometry.Flipper, robot: RobotSpec, wheels: list[geometry.Wheel],
+                  p: MujocoParams) -> str:
+    plates = "".join(
+        f'<geom type="box" {NO_COLLISION} size="{f.length / 2} {f.plate_half_width} 0.02" '
+        f'pos="{f.length / 2} {y} 0" mass="{f.mass / 2}" rgba=".8 .4 .1 1"/>'
+        for y in (f.plate_y, -f.plate_y)
+    )
+    own = "".join(_wheel_body(w, p) for w in wheels if w.parent == f.name)
+    return (
+        f'<body name="{f.name}" pos="{f.pivot_x} 0 0" euler="0 0 {f.yaw}">'
+        f'<joint name="{f.name}" type="hinge" axis="0 -1 0" range="{robot.phi_min} {robot.phi_max}" '
+        f'damping="{p.flipper_damping}" armature="{p.flipper_armature}"/>{plates}{own}</body>'
+    )
+
+
+def robot_mjcf(robot: RobotSpec, p: MujocoParams = MUJOCO) -> str:
+    """The robot's <body> tree; the chassis frame is the centroid G on the main axle line."""
+    hull = geometry.chassis(robot)
+    wheels = geometry.wheels(robot)
+    hx, hy, hz = hull.half_extents
+    return (
+        f'<body name="chassis" pos="0 0 {robot.wheel_radius}"><freejoint name="root"/>'
+        f'<geom name="chassis" type="box" {ROBOT} size="{hx} {hy} {hz}" pos="0 0 {hull.offset_z}" '
+        f'mass="{hull.mass}" rgba=".3 .5 .8 1"/>'
+        + "".join(_wheel_body(w, p) for w in wheels if w.parent == "chassis")
+        + "".join(_flipper_body(f, robot, wheels, p) for f in geometry.flippers(robot))
+        + "</body>"
+    )
+
+
+def _actuators(robot: RobotSpec, p: MujocoParams) -> str:
+    tau, flip = robot.wheel_torque_max, robot.flipper_torque_max
+    out = "".join(
+        f'<velocity name="{w.name}" joint="{w.name}" kv="{p.wheel_kv}" forcerange="{-tau} {tau}"/>'
+        for w in geometry.wheels(robot)
+    )
+    return out + "".join(
+        f'<position name="{f.name}" joint="{f.name}" kp="{p.flipper_kp}" forcerange="{-flip} {flip}" '
+        f'ctrlrange="{robot.psi_min} {robot.psi_max}"/>'
+        for f in geometry.flippers(robot)
+    )
+
+
+def world_mjcf(robot: RobotSpec, stair: StairSpec, p: MujocoParams = MUJOCO) -> str:
+    boxes = "".join(
+        f'<geom name="step{k}" type="box" {TERRAIN} pos="{c[0]} {c[1]} {c[2]}" '
+        f'size="{h[0]} {h[1]} {h[2]}" rgba=".7 .7 .65 1"/>'
+        for k, (c, h) in enumerate(stair.boxes(), start=1)
+    )
+    return f"""<mujoco model="stairbench">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{p.timestep}" integrator="implicitfast" iterations="{p.iterations}"/>
+  <visual><global offwidth="640" offheight="480"/></visual>
+  <!-- MuJoCo combines friction by taking the larger coefficient, so every geom gets the pair's mu -->
+  <default><geom friction="{stair.friction} 0.005 0.0001"/></default>
+  <worldbody>
+    <light pos="0 -2 4" dir="0 0.5 -1" castshadow="false"/>
+    <geom name="ground" type="plane" size="30 {stair.width} 0.1" {TERRAIN} rgba=".5 .55 .5 1"/>
+    {boxes}
+    {robot_mjcf(robot, p)}
+  </worldbody>
+  <actuator>{_actuators(robot, p)}</actuator>
+</mujoco>"""
+
+
+@register_backend("mujoco")
+class MujocoBackend(Backend):
+    """MuJoCo implementation of :class:`backends.base.Backend`."""
+
+    def __init__(self, robot: RobotSpec, control_period: float, params: MujocoParams = MUJOCO):
+        super().__init__(robot, control_period)
+        self.params = params
+        self.model: mujoco.MjModel | None = None
+        self.data: mujoco.MjData | None = None
+        self.n_substeps = max(1, round(control_period / params.timestep))
+        self._stair: StairSpec | None = None
+        self._renderer = None
+
+    def build(self, stair: StairSpec) -> None:
+        if self.model is not None and stair == self._stair:
+            return
+        self.close()
+        self.model = m = mujoco.MjModel.from_xml_string(world_mjcf(self.robot, stair, self.params))
+        self.data = mujoco.MjData(m)
+        self._stair = stair
+        wheels = geometry.wheels(self.robot)
+        self._chassis = m.body("chassis").id
+        self._flippers = tuple(m.body(f.name).id for f in geometry.flippers(self.robot))
+        self._flipper_qpos = tuple(m.jnt_qposadr[m.joint(f.name).id] for f in geometry.flippers(self.robot))
+        self._flipper_act = tuple(m.actuator(f.name).id for f in geometry.flippers(self.robot))
+        self._wheel_act = np.array([m.actuator(w.name).id for w in wheels])
+        self._wheel_speed = np.array([self.robot.track_speed / w.radius for w in wheels])
+        self._kv = m.actuator_gainprm[self._wheel_act, 0].copy()
+        self._terrain = {m.geom(n).id for n in ["ground"] + [f"step{k}" for k in range(1, stair.n_steps + 1)]}
+
+    def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[0:3] = (x, 0.0, self.robot.wheel_radius + 0.002)
+        d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+        for adr, phi, act in zip(self._flipper_qpos, flipper_angles, self._flipper_act):
+            d.qpos[adr] = phi
+            d.ctrl[act] = phi
+        self.set_track_drive(True)
+        mujoco.mj_forward(m, d)
+
+    def set_flippers(self, front: float, rear: float) -> None:
+        self.data.ctrl[self._flipper_act[0]] = front
+        self.data.ctrl[self._flipper_act[1]] = rear
+
+    def set_track_drive(self, on: bool) -> None:
+        kv = self._kv if on else np.zeros_like(self._kv)
+        self.model.actuator_gainprm[self._wheel_act, 0] = kv
+        self.model.actuator_biasprm[self._wheel_act, 2] = -kv
+        self.data.ctrl[self._wheel_act] = self._wheel_speed if on else 0.0
+
+    def step(self) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+
+    def _pose(self, body: int) -> Pose:
+        return Pose(self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy())
+
+    def chassis_pose(self) -> Pose:
+        return self._pose(self._chassis)
+
+    def flipper_poses(self) -> tuple[Pose, Pose]:
+        return self._pose(self._flippers[0]), self._pose(self._flippers[1])
+
+    def flipper_angles(self) -> tuple[float, float]:
+        return float(self.data.qpos[self._flipper_qpos[0]]), float(self.data.qpos[self._flipper_qpos[1]])
+
+    def contacts(self) -> Contacts:
+        m, d = self.model, self.data
+        points, forces = [], []
+        wrench = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if (c.geom1 in self._terrain) == (c.geom2 in self._terrain):
+                continue
+            mujoco.mj_contactForce(m, d, i, wrench)
+            points.append(c.pos.copy())
+            forces.append(wrench[0])
+        return Contacts(np.array(points).reshape(-1, 3), np.array(forces))
+
+    def render(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """An RGB frame from a camera beside the staircase, following the robot."""
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, height, width)
+        cam = mujoco.MjvCamera()
+        cam.lookat[:] = self.data.xpos[self._chassis]
+        cam.distance, cam.azimuth, cam.elevation = 3.0, 90.0, -15.0
+        self._renderer.update_scene(self.data, cam)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

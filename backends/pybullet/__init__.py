@@ -1,0 +1,5 @@
+"""PyBullet backend: the robot and staircase built with createMultiBody from the spec."""
+
+from backends.pybullet.backend import PybulletBackend
+
+__all__ = ["PybulletBackend"]

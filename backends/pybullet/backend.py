@@ -1,0 +1,176 @@
+"""The stair-climbing world in PyBullet, built with ``createMultiBody`` from the shared geometry.
+
+The same parts as the MuJoCo model (:mod:`backends.geometry`): a box hull, one link per axle with
+a left and a right capsule wheel, and two flipper links hinged on the main track's end axles.
+Links of one multibody do not collide with each other, so wheels touch only the terrain.  The world
+is rebuilt on every reset (``resetSimulation``) because Bullet's saveState/restoreState is not
+reliably deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from backends import geometry
+from backends.base import Backend, Contacts, Pose, register_backend
+from backends.params import PYBULLET, PybulletParams
+from backends.pybullet.quiet import pybullet as p
+from benchmark.spec import RobotSpec, StairSpec
+
+# Bullet capsules run along z; a quarter turn about x lays them along the axle (y).
+ALONG_Y = p.getQuaternionFromEuler((math.pi / 2, 0.0, 0.0))
+
+
+@register_backend("pybullet")
+class PybulletBackend(Backend):
+    """PyBullet implementation of :class:`backends.base.Backend`."""
+
+    def __init__(self, robot: RobotSpec, control_period: float, params: PybulletParams = PYBULLET):
+        super().__init__(robot, control_period)
+        self.params = params
+        self.n_substeps = max(1, round(control_period / params.timestep))
+        self.client = p.connect(p.DIRECT)
+        self._stair: StairSpec | None = None
+        self._wheels = geometry.wheels(robot)
+        self._flippers = geometry.flippers(robot)
+        self._drive_on = True
+
+    # ---- world construction ---------------------------------------------------------------
+    def build(self, stair: StairSpec) -> None:
+        self._stair = stair
+
+    def _build_world(self, x: float, flipper_angles: tuple[float, float]) -> None:
+        c, prm, stair = self.client, self.params, self._stair
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=prm.timestep, numSolverIterations=prm.iterations,
+                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        ground = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        self._terrain = [p.createMultiBody(0, ground, physicsClientId=c)]
+        for centre, half in stair.boxes():
+            shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half.tolist(), physicsClientId=c)
+            self._terrain.append(p.createMultiBody(0, shape, basePosition=centre.tolist(), physicsClientId=c))
+        for body in self._terrain:
+            p.changeDynamics(body, -1, lateralFriction=stair.friction, physicsClientId=c)
+        self._robot = self._create_robot(x)
+        for j, phi in zip(self._flipper_joint, flipper_angles):
+            p.resetJointState(self._robot, j, phi, physicsClientId=c)
+        self.set_flippers(*flipper_angles)
+        self.set_track_drive(True)
+
+    def _wheel_shape(self, w: geometry.Wheel) -> int:
+        return p.createCollisionShapeArray(
+            [p.GEOM_CAPSULE, p.GEOM_CAPSULE], radii=[w.radius] * 2, lengths=[2 * w.half_width] * 2,
+            collisionFramePositions=[[0, w.track_y, 0], [0, -w.track_y, 0]],
+            collisionFrameOrientations=[ALONG_Y, ALONG_Y], physicsClientId=self.client)
+
+    def _create_robot(self, x: float) -> int:
+        c, robot = self.client, self.robot
+        hull = geometry.chassis(robot)
+        base = p.createCollisionShape(p.GEOM_BOX, halfExtents=hull.half_extents,
+                                      collisionFramePosition=[0, 0, hull.offset_z], physicsClientId=c)
+        # Bullet stores links depth-first whatever order they are given in, so list them that way:
+        # the chassis' own axles, then each flipper followed by its axles.
+        link_index = {"chassis": 0}
+        links = []  # (mass, shape, pos, orn, parent, axis)
+
+        def add_wheels(parent: str) -> None:
+            for w in self._wheels:
+                if w.parent == parent:
+                    links.append((w.mass, self._wheel_shape(w), [w.x, 0, 0], [0, 0, 0, 1],
+                                  link_index[parent], [0, w.axis_y, 0]))
+                    link_index[w.name] = len(links)
+
+        add_wheels("chassis")
+        for f in self._flippers:
+            plate = p.createCollisionShape(p.GEOM_BOX, halfExtents=[f.length / 2, f.plate_y, 0.02],
+                                           collisionFramePosition=[f.length / 2, 0, 0], physicsClientId=c)
+            links.append((f.mass, plate, [f.pivot_x, 0, 0], p.getQuaternionFromEuler((0, 0, f.yaw)),
+                          0, [0, -1, 0]))
+            link_index[f.name] = len(links)
+            add_wheels(f.name)
+        mass, shapes, pos, orn, parents, axes = (list(col) for col in zip(*links))
+        n = len(links)
+        body = p.createMultiBody(
+            baseMass=hull.mass, baseCollisionShapeIndex=base,
+            basePosition=[x, 0, robot.wheel_radius + 0.002],
+            linkMasses=mass, linkCollisionShapeIndices=shapes, linkVisualShapeIndices=[-1] * n,
+            linkPositions=pos, linkOrientations=orn,
+            linkInertialFramePositions=[[0, 0, 0]] * n, linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
+            linkParentIndices=parents, linkJointTypes=[p.JOINT_REVOLUTE] * n, linkJointAxis=axes,
+            physicsClientId=c)
+        self._flipper_joint = [link_index[f.name] - 1 for f in self._flippers]
+        self._wheel_joint = [link_index[w.name] - 1 for w in self._wheels]
+        for j in self._flipper_joint:
+            p.setCollisionFilterGroupMask(body, j, 0, 0, physicsClientId=c)
+            p.changeDynamics(body, j, jointLowerLimit=robot.phi_min, jointUpperLimit=robot.phi_max,
+                             physicsClientId=c)
+        for link in [-1] + self._wheel_joint:
+            p.changeDynamics(body, link, lateralFriction=self.params.robot_friction, physicsClientId=c)
+        return body
+
+    # ---- Backend API ----------------------------------------------------------------------------
+    def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
+        self._build_world(x, flipper_angles)
+
+    def set_flippers(self, front: float, rear: float) -> None:
+        prm = self.params
+        for j, target in zip(self._flipper_joint, (front, rear)):
+            p.setJointMotorControl2(self._robot, j, p.POSITION_CONTROL, targetPosition=target,
+                                    force=self.robot.flipper_torque_max, positionGain=prm.flipper_position_gain,
+                                    velocityGain=prm.flipper_velocity_gain, maxVelocity=prm.flipper_max_velocity,
+                                    physicsClientId=self.client)
+
+    def set_track_drive(self, on: bool) -> None:
+        speeds = [self.robot.track_speed / w.radius for w in self._wheels]
+        force = self.robot.wheel_torque_max if on else 0.0
+        p.setJointMotorControlArray(self._robot, self._wheel_joint, p.VELOCITY_CONTROL,
+                                    targetVelocities=speeds, forces=[force] * len(speeds),
+                                    physicsClientId=self.client)
+
+    def step(self) -> None:
+        for _ in range(self.n_substeps):
+            p.stepSimulation(physicsClientId=self.client)
+
+    def _link_pose(self, link: int) -> Pose:
+        if link < 0:
+            pos, orn = p.getBasePositionAndOrientation(self._robot, physicsClientId=self.client)
+        else:
+            state = p.getLinkState(self._robot, link, computeForwardKinematics=1, physicsClientId=self.client)
+            pos, orn = state[4], state[5]
+        rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return Pose(np.array(pos), rot)
+
+    def chassis_pose(self) -> Pose:
+        return self._link_pose(-1)
+
+    def flipper_poses(self) -> tuple[Pose, Pose]:
+        return self._link_pose(self._flipper_joint[0]), self._link_pose(self._flipper_joint[1])
+
+    def flipper_angles(self) -> tuple[float, float]:
+        states = p.getJointStates(self._robot, self._flipper_joint, physicsClientId=self.client)
+        return float(states[0][0]), float(states[1][0])
+
+    def contacts(self) -> Contacts:
+        points, forces = [], []
+        for cp in p.getContactPoints(bodyA=self._robot, physicsClientId=self.client):
+            if cp[2] in self._terrain:
+                points.append(cp[6])
+                forces.append(cp[9])
+        return Contacts(np.array(points).reshape(-1, 3), np.array(forces))
+
+    def render(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """An RGB frame from a camera beside the staircase (CPU tiny renderer)."""
+        target = self.chassis_pose().pos.tolist()
+        view = p.computeViewMatrixFromYawPitchRoll(target, 3.0, 180.0, -15.0, 0.0, 2, physicsClientId=self.client)
+        proj = p.computeProjectionMatrixFOV(45.0, width / height, 0.05, 20.0, physicsClientId=self.client)
+        img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER,
+                               physicsClientId=self.client)
+        return np.reshape(img[2], (height, width, 4))[:, :, :3].astype(np.uint8)
+
+    def close(self) -> None:
+        if self.client is not None and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = None

@@ -1,0 +1,90 @@
+"""The experiment grid: conditions (reward x noise), seeds and backends, from the registries.
+
+The paper's six conditions: the three rewards without noise, and the default reward under the
+three noise levels.  Any registered reward or noise level joins the grid by name,
+``<reward>-<noise>`` (for example ``sp-low``), or ``<reward>`` for its noiseless condition.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import backends
+from benchmark.noise import NOISE_LEVELS
+from rewards import REWARDS
+
+
+@dataclass(frozen=True, order=True)
+class Condition:
+    reward: str
+    noise: str = "none"
+
+    @property
+    def name(self) -> str:
+        return f"{self.reward}-{self.noise}"
+
+
+PAPER_CONDITIONS = (
+    Condition("default", "none"), Condition("nesm", "none"), Condition("sp", "none"),
+    Condition("default", "low"), Condition("default", "medium"), Condition("default", "high"),
+)
+
+
+def parse_condition(name: str) -> Condition:
+    """``reward`` or ``reward-noise`` to a Condition, checked against the registries."""
+    reward, _, noise = name.partition("-")
+    noise = noise or "none"
+    if reward not in REWARDS:
+        raise ValueError(f"condition {name!r}: unknown reward {reward!r}; valid rewards: {sorted(REWARDS)}")
+    if noise not in NOISE_LEVELS:
+        raise ValueError(
+            f"condition {name!r}: unknown noise level {noise!r}; valid noise levels: {sorted(NOISE_LEVELS)}")
+    return Condition(reward, noise)
+
+
+def resolve_conditions(names: list[str]) -> list[Condition]:
+    """Expand ``paper`` to the paper's six conditions and parse the rest; keep order, drop repeats."""
+    out: list[Condition] = []
+    for name in names:
+        for cond in PAPER_CONDITIONS if name == "paper" else (parse_condition(name),):
+            if cond not in out:
+                out.append(cond)
+    return out
+
+
+def resolve_backends(names: list[str] | None) -> list[str]:
+    """The named backends, or every registered one."""
+    if not names:
+        return sorted(backends.BACKENDS)
+    unknown = [n for n in names if n not in backends.BACKENDS]
+    if unknown:
+        raise ValueError(f"unknown backend(s) {unknown}; valid backends: {sorted(backends.BACKENDS)}")
+    return list(dict.fromkeys(names))
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One training run: everything that decides its results, so its hash names its config."""
+
+    backend: str
+    condition: Condition
+    seed: int
+    steps: int
+
+    @property
+    def relpath(self) -> str:
+        return f"{self.backend}/{self.condition.name}/seed{self.seed}"
+
+
+def grid(backend_names: list[str] | None = None, conditions: list[str] = ("paper",),
+         seeds: int = 3, steps: int = 10_000) -> list[RunSpec]:
+    if seeds < 1:
+        raise ValueError(f"seeds must be >= 1, got {seeds}")
+    if steps < 1:
+        raise ValueError(f"steps must be >= 1, got {steps}")
+    return [
+        RunSpec(b, c, s, steps)
+        for b in resolve_backends(list(backend_names or []))
+        for c in resolve_conditions(list(conditions))
+        for s in range(seeds)
+    ]

@@ -1,0 +1,44 @@
+"""A hand-written flipper rule of (p_x, p_y): the reference policy and the tests' climber.
+
+It reads only the observation the learner gets, so what it achieves is achievable by a policy of
+the same inputs.  Three phases, told apart by where the next nosing is relative to the centroid:
+
+* the nosing is high above G (``p_y > mount_height``) and near (``p_x < mount_reach``): raise the
+  front flipper so that its driven underside, not its tip, meets the nosing and hauls the front up;
+* otherwise keep the front flipper flat, so that on the incline the robot rides on the nosings;
+* G is above the next nosing (``p_y < push_height``): push the rear flipper down so that the rear
+  is lifted and the centroid is carried over the nosing instead of see-sawing on it.
+
+The thresholds were searched on the Table I staircases in MuJoCo and kept where the same rule also
+climbs all three in PyBullet, with neighbouring values doing so too (REPRODUCE.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ScriptedController:
+    """Flipper targets in rad; call with an observation, get ``(psi_front, psi_rear)``."""
+
+    mount_height: float = 0.15
+    mount_reach: float = 0.6
+    front_mount: float = 0.8
+    front_rest: float = 0.0
+    push_height: float = 0.0
+    rear_push: float = -0.785
+    rear_rest: float = 0.0
+
+    def angles(self, obs: np.ndarray) -> tuple[float, float]:
+        p_x, p_y = float(obs[0]), float(obs[1])
+        mounting = p_y > self.mount_height and p_x < self.mount_reach
+        front = self.front_mount if mounting else self.front_rest
+        rear = self.rear_push if p_y < self.push_height else self.rear_rest
+        return front, rear
+
+    def __call__(self, obs: np.ndarray, env) -> np.ndarray:
+        """The normalised action for ``env`` (a StairClimbEnv, possibly wrapped)."""
+        return env.unwrapped.angles_to_action(np.array(self.angles(obs)))

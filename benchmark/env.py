@@ -1,0 +1,205 @@
+"""The stair-climbing task as a Gymnasium env, written once above every physics backend.
+
+======================  ====================================================================
+argument                meaning
+======================  ====================================================================
+backend                 registered physics backend name ("mujoco", "pybullet", ...)
+reward                  registered reward name ("default", "nesm", "sp", ...)
+noise                   registered noise level ("none", "low", "medium", "high", ...)
+stair                   a fixed StairSpec (evaluation); None samples the paper's generator
+robot                   the RobotSpec; the Absolem-class default
+control_period          seconds of physics per action; 0.2 s
+max_steps               truncation horizon; the paper's 100 control steps
+render_mode             None or "rgb_array" (backends that implement ``render``)
+======================  ====================================================================
+
+Observation ``(p_x, p_y, phi_front, phi_rear)``: the centroid's distances to the next nosing ahead
+(x forward, y up; past the last nosing, the last one) and the measured flipper angles.  Noise, when
+asked for, corrupts p_x and p_y only.  Action: ``(psi_front, psi_rear)`` normalised to [-1, 1] and
+mapped linearly to [psi_min, psi_max].
+
+Episode rules (paper IV): the robot starts D1 + D2 before the first riser and earns reward once
+within D2; success (terminated) when G is D4 beyond the last nosing on the landing; stuck
+(terminated) when the std of the last 25 x positions is below 0.01 m; tip-over or a non-finite
+state terminates with a flag in ``info``; truncation at ``max_steps``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import gymnasium as gym
+import numpy as np
+
+from backends import Pose, make_backend
+from benchmark.metrics import instability, projection_ratio
+from benchmark.noise import noise_xi
+from benchmark.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
+from rewards import StepMeasures, make_reward
+
+STUCK_WINDOW = 25
+STUCK_STD = 0.01
+TIPPED_UP_COMPONENT = 0.0
+
+
+class StairClimbEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+
+    def __init__(self, backend: str = "mujoco", reward: str = "default", noise: str = "none",
+                 stair: StairSpec | None = None, robot: RobotSpec = DEFAULT_ROBOT,
+                 control_period: float = 0.2, max_steps: int = 100, render_mode: str | None = None):
+        if stair is not None and not isinstance(stair, StairSpec):
+            raise ValueError(f"stair must be a StairSpec or None, got {type(stair).__name__}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.reward_name, self.noise_name = reward, noise
+        self.reward_fn = make_reward(reward)
+        self.xi = noise_xi(noise)
+        self.robot, self.fixed_stair = robot, stair
+        self.max_steps, self.render_mode = max_steps, render_mode
+        self.backend = make_backend(backend, robot, control_period)
+
+        py_lo, py_hi = robot.py_bounds
+        self._obs_lo = np.array([0.0, py_lo, robot.phi_min, robot.phi_min], dtype=np.float64)
+        self._obs_hi = np.array([1.0, py_hi, robot.phi_max, robot.phi_max], dtype=np.float64)
+        self._sigma = self.xi * np.array([1.0, py_hi])
+        self.observation_space = gym.spaces.Box(
+            self._obs_lo.astype(np.float32), self._obs_hi.astype(np.float32), dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.layout: Layout | None = None
+
+    # ---- mapping between the normalised action and flipper angles -------------------------
+    def action_to_angles(self, action: np.ndarray) -> np.ndarray:
+        lo, hi = self.robot.psi_min, self.robot.psi_max
+        return lo + (np.clip(action, -1.0, 1.0) + 1.0) * 0.5 * (hi - lo)
+
+    def angles_to_action(self, angles: np.ndarray) -> np.ndarray:
+        lo, hi = self.robot.psi_min, self.robot.psi_max
+        return (2.0 * (np.asarray(angles, dtype=np.float64) - lo) / (hi - lo) - 1.0).astype(np.float32)
+
+    def _validated(self, action) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (2,):
+            raise ValueError(f"action must have shape (2,) = (psi_front, psi_rear), got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        return a
+
+    # ---- gymnasium API ------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        stair = self.fixed_stair or sample_staircase(self.np_random, self.robot)
+        self.layout = Layout(self.robot, stair)
+        self.backend.build(stair)
+        self.backend.reset(self.layout.start_x, (0.0, 0.0))
+        self._t = 0
+        self._covered = self.layout.reward_start_x
+        self._xs: deque[float] = deque(maxlen=STUCK_WINDOW)
+        self._return = 0.0
+        self._sum_i = self._n_i = 0.0
+        self._sum_p = 0.0
+        chassis = self.backend.chassis_pose()
+        return self._observe(chassis), self._info(chassis, {}, instab=0.0, proj=1.0, flags={})
+
+    def step(self, action):
+        psi = self.action_to_angles(self._validated(action))
+        self.backend.set_flippers(float(psi[0]), float(psi[1]))
+        self.backend.step()
+        self._t += 1
+
+        chassis = self.backend.chassis_pose()
+        front, rear = self.backend.flipper_poses()
+        if not np.isfinite(sum(float(p.pos.sum() + p.rot.sum()) for p in (chassis, front, rear))):
+            flags = {"physics_blowup": True}
+            info = self._info(chassis, {}, instab=0.0, proj=0.0, flags=flags)
+            return self._obs_lo.astype(np.float32), 0.0, True, False, self._finish(info)
+
+        x, z = float(chassis.pos[0]), float(chassis.pos[2])
+        progress = self._advance(x)
+        instab = instability(self.layout, chassis.pos)
+        proj = projection_ratio(self.layout, chassis, front, rear)
+        on_incline = self.layout.on_incline(x)
+        terms = self.reward_fn(StepMeasures(progress, instab, proj, on_incline))
+        reward = float(sum(terms.values()))
+
+        self._return += reward
+        self._sum_p += proj
+        if on_incline:
+            self._sum_i += instab
+            self._n_i += 1
+        self._xs.append(x)
+
+        flags = {
+            "success": x >= self.layout.goal_x and z > self.layout.stair.top_height,
+            "tipped_over": float(chassis.rot[2, 2]) < TIPPED_UP_COMPONENT,
+            "stuck": len(self._xs) == STUCK_WINDOW and float(np.std(self._xs)) < STUCK_STD,
+        }
+        terminated = any(flags.values())
+        truncated = not terminated and self._t >= self.max_steps
+        info = self._info(chassis, terms, instab=instab, proj=proj, flags=flags)
+        if terminated or truncated:
+            info = self._finish(info)
+        return self._observe(chassis), reward, terminated, truncated, info
+
+    # ---- helpers --------------------------------------------------------------------------------
+    def _advance(self, x: float) -> float:
+        """Delta x / ||D_max|| over ground not rewarded before."""
+        lay = self.layout
+        reached = min(max(x, self._covered), lay.goal_x)
+        gained = (reached - lay.reward_start_x) / lay.d_max - (self._covered - lay.reward_start_x) / lay.d_max
+        self._covered = reached
+        return gained
+
+    def true_observation(self, chassis: Pose | None = None) -> np.ndarray:
+        """The noiseless observation (p_x, p_y, phi_front, phi_rear) as float64."""
+        g = (chassis or self.backend.chassis_pose()).pos
+        nosings = self.layout.stair.nosings
+        k = min(int(np.searchsorted(nosings[:, 0], g[0], side="right")), len(nosings) - 1)
+        phi = self.backend.flipper_angles()
+        return np.array([nosings[k, 0] - g[0], nosings[k, 1] - g[2], phi[0], phi[1]])
+
+    def _observe(self, chassis: Pose) -> np.ndarray:
+        obs = self.true_observation(chassis)
+        if self.xi > 0:
+            obs[:2] += self.np_random.normal(0.0, self._sigma)
+        return np.clip(obs, self._obs_lo, self._obs_hi).astype(np.float32)
+
+    def _info(self, pose: Pose, terms: dict[str, float], instab: float, proj: float, flags: dict) -> dict:
+        lay = self.layout
+        info = {
+            "progress": (self._covered - lay.reward_start_x) / lay.d_max,
+            "x": float(pose.pos[0]),
+            "z": float(pose.pos[2]),
+            "pitch": float(math.atan2(pose.rot[2, 0], pose.rot[0, 0])),
+            "instability": instab,
+            "projection": proj,
+            "success": False, "tipped_over": False, "stuck": False, "physics_blowup": False,
+            "stair_rise": lay.stair.rise,
+            "stair_angle": lay.stair.angle,
+        }
+        info.update(flags)
+        for name in ("progress", "nesm", "sp"):
+            info[f"reward_{name}"] = 0.0
+        info.update({f"reward_{k}": v for k, v in terms.items()})
+        return info
+
+    def _finish(self, info: dict) -> dict:
+        """Add the episode's summary, the quantities the paper aggregates."""
+        info["episode_stats"] = {
+            "return": self._return,
+            "length": self._t,
+            "success": bool(info["success"]),
+            "progress": info["progress"],
+            "instability": self._sum_i / self._n_i if self._n_i else 0.0,
+            "projection": self._sum_p / self._t if self._t else 1.0,
+        }
+        return info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return self.backend.render()
+
+    def close(self):
+        self.backend.close()

@@ -1,0 +1,90 @@
+"""The paper's safety and traction measures, computed from what a backend reports.
+
+* Instability I (paper III-B.2): the height of the centroid G over the plane A' through the nosings,
+  above the height r at which G rides when the robot lies flat on A' (so a flat robot on the
+  incline has I = 0).  It counts only while G's projection lies between the first and last nosing.
+* Projection P (paper III-B.3): the area of the robot's support polygon projected on the stair
+  surface.  The support polygon is the convex hull of the track footprint: the axle lines of the
+  two main tracks and of the four flippers, each widened to its track's outer edge, taken from the
+  simulated body poses.  It is projected orthogonally on A' while G is over the incline and on the
+  horizontal ground or landing elsewhere.  P_max is the flat robot's footprint, (l + 2d) * width,
+  so a flat robot lying on the incline has P / P_max = 1 and raised flippers lower it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from backends.base import Pose
+from benchmark.spec import Layout, RobotSpec
+
+
+def _segment_corners(pose: Pose, length_from: float, length_to: float, half_width: float) -> np.ndarray:
+    local = np.array([
+        [length_from, half_width, 0.0], [length_from, -half_width, 0.0],
+        [length_to, half_width, 0.0], [length_to, -half_width, 0.0],
+    ])
+    return pose.pos + local @ pose.rot.T
+
+
+def footprint_points(robot: RobotSpec, chassis: Pose, front: Pose, rear: Pose) -> np.ndarray:
+    """World corners (n, 3) of the track footprint: main tracks and both flipper pairs."""
+    half_l = robot.track_length / 2
+    main_w = robot.main_track_y + robot.track_width / 2
+    flip_w = robot.flipper_track_y + robot.flipper_track_width / 2
+    return np.concatenate([
+        _segment_corners(chassis, -half_l, half_l, main_w),
+        _segment_corners(front, 0.0, robot.flipper_length, flip_w),
+        _segment_corners(rear, 0.0, robot.flipper_length, flip_w),
+    ])
+
+
+def surface_tangent(layout: Layout, x: float) -> np.ndarray:
+    """Unit (x, z) direction of the surface the robot is measured against at x."""
+    if layout.on_incline(x):
+        b = layout.stair.angle
+        return np.array([math.cos(b), math.sin(b)])
+    return np.array([1.0, 0.0])
+
+
+def convex_hull_area(points: list[tuple[float, float]]) -> float:
+    """Area of the 2-D convex hull (Andrew's monotone chain); a dozen points, so plain Python is
+    several times faster than a qhull call on the env's hot path."""
+    pts = sorted(set(points))
+    if len(pts) < 3:
+        return 0.0
+
+    def half(seq):
+        chain: list[tuple[float, float]] = []
+        for q in seq:
+            while len(chain) >= 2 and ((chain[-1][0] - chain[-2][0]) * (q[1] - chain[-2][1])
+                                       - (chain[-1][1] - chain[-2][1]) * (q[0] - chain[-2][0])) <= 0:
+                chain.pop()
+            chain.append(q)
+        return chain[:-1]
+
+    hull = half(pts) + half(reversed(pts))
+    return 0.5 * abs(sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(hull, hull[1:] + hull[:1])))
+
+
+def projected_area(points: np.ndarray, tangent: np.ndarray) -> float:
+    """Area of the convex hull of world points projected on the plane spanned by tangent and y."""
+    u = points[:, 0] * tangent[0] + points[:, 2] * tangent[1]
+    return convex_hull_area(list(zip(u.tolist(), points[:, 1].tolist())))
+
+
+def projection_ratio(layout: Layout, chassis: Pose, front: Pose, rear: Pose) -> float:
+    points = footprint_points(layout.robot, chassis, front, rear)
+    return projected_area(points, surface_tangent(layout, chassis.pos[0])) / layout.robot.p_max
+
+
+def instability(layout: Layout, centroid: np.ndarray) -> float:
+    """I in metres; 0 outside the incline window (see the module docstring)."""
+    x, z = float(centroid[0]), float(centroid[2])
+    if not layout.on_incline(x):
+        return 0.0
+    first = layout.stair.nosings[0]
+    height = float(np.dot(np.array([x, z]) - first, layout.incline_normal))
+    return max(0.0, height - layout.robot.wheel_radius)

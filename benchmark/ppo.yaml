@@ -1,0 +1,26 @@
+# PPO hyperparameters for every run (stable-baselines3).  The paper fixes the policy network and
+# the budget; "remaining parameters were chosen in accordance with [26]", which we read as the
+# library defaults of the time.  Each value below is that default unless its reason says otherwise.
+
+total_timesteps: 10000   # paper IV: "All experiments have 10000 time steps" (~250 episodes)
+policy:
+  net_arch: [32, 32]     # paper IV: two layers of 32 neurons ...
+  activation: tanh       # ... with tanh activation; the same shape for the value network
+  ortho_init: true       # SB3 default
+ppo:
+  n_steps: 144           # 10,000 / 144 = 70 policy updates: the paper reports ~60 updates in 200 episodes
+  batch_size: 48         # divides n_steps: 3 minibatches per epoch
+  n_epochs: 10           # SB3 default
+  learning_rate: 0.0003  # SB3 default (Adam)
+  gamma: 0.99            # SB3 default; episodes last <= 100 steps, so the horizon is barely discounted
+  gae_lambda: 0.95       # SB3 default
+  clip_range: 0.2        # SB3 default, the PPO paper's epsilon
+  ent_coef: 0.0          # SB3 default
+  vf_coef: 0.5           # SB3 default
+  max_grad_norm: 0.5     # SB3 default
+env:
+  control_period: 0.2    # s of physics per action; 100 steps = 20 s, enough to climb at ~0.3 m/s
+  max_steps: 100         # paper IV: an episode ends after at most 100 time steps
+test:
+  first_update: 1        # paper IV: test after the first policy update ...
+  every_updates: 8       # ... and then every 8 policy updates, on the three Table I staircases

@@ -1,0 +1,328 @@
+"""Backend-agnostic geometry of the task: the robot, the staircase and the paper's derived quantities.
+
+Every physics backend builds its world from these two frozen dataclasses and nothing else, so the
+MuJoCo and PyBullet worlds cannot drift apart.  Frame conventions shared by all backends:
+
+* x points up the staircase, z up, y to the robot's left; the robot drives along +x.
+* The robot *centroid* G is the midpoint of the main-track axle line (the chassis frame origin).
+* Flipper angle phi is measured in the flipper's own frame: 0 = collinear with the main track,
+  positive = tip raised above the track plane, for the front and the rear flipper alike.
+* The first riser stands at x = 0; the nosing of step k (k = 1..n_steps) is at
+  (x, z) = ((k - 1) * tread, k * rise).  The top of step ``n_steps`` is the upper landing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """An articulated tracked vehicle with front and rear flippers (Absolem/NIFTi class).
+
+    Default dimensions follow the NIFTi UGV "Absolem" (BlueBotics, used in the EU NIFTi and TRADR
+    projects): main tracks about 0.50 m between axles with wheels of about 0.09 m radius, four
+    flippers of about 0.33 m, roughly 0.40 m wide and 20-25 kg (Kruijff et al., "Designing,
+    developing, and deploying systems to support human-robot teams in disaster response",
+    Advanced Robotics 28(23), 2014; Pecka et al., "Controlling robot morphology from incomplete
+    measurements", IEEE TIE 64(2), 2017).  The front flippers are driven together, as are the rear
+    ones, because the paper commands one angle per flipper pair.
+
+    ==========================  =====================================================  ========
+    field                       meaning                                                unit
+    ==========================  =====================================================  ========
+    track_length                l: distance between the main track's end axles         m
+    flipper_length              d: flipper pivot (main end axle) to flipper tip axle   m
+    height                      h in H_critical = h + d sin(pi/4): track height 2r     m
+    width                       outer width over the flipper tracks                    m
+    track_width                 width of one main track                                m
+    flipper_track_width         width of one flipper track                             m
+    wheel_radius                radius of the main-track wheels and flipper root       m
+    flipper_tip_radius          radius of the flipper's tip wheel (flippers taper)     m
+    wheel_spacing_max           largest axle spacing; below 2r the wheels overlap      m
+    chassis_mass                chassis with batteries and main-track wheels' frame    kg
+    flipper_mass                one flipper pair (left + right) without wheels         kg
+    wheel_mass                  one axle's wheels (left + right)                       kg
+    phi_min, phi_max            flipper joint range                                    rad
+    psi_min, psi_max            commanded flipper range, strictly inside the joints    rad
+    track_speed                 belt speed the track servos aim for                    m/s
+    wheel_torque_max            effort cap of each axle's drive                        N m
+    flipper_torque_max          effort cap of each flipper-pair servo                  N m
+    ==========================  =====================================================  ========
+    """
+
+    track_length: float = 0.50
+    flipper_length: float = 0.33
+    height: float = 0.18
+    width: float = 0.43
+    track_width: float = 0.08
+    flipper_track_width: float = 0.05
+    wheel_radius: float = 0.09
+    flipper_tip_radius: float = 0.06
+    wheel_spacing_max: float = 0.09
+    chassis_mass: float = 18.0
+    flipper_mass: float = 1.0
+    wheel_mass: float = 0.25
+    phi_min: float = -math.pi / 4 - 0.15
+    phi_max: float = math.pi / 2 + 0.15
+    psi_min: float = -math.pi / 4
+    psi_max: float = math.pi / 2
+    track_speed: float = 0.5
+    wheel_torque_max: float = 10.0
+    flipper_torque_max: float = 120.0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "track_length", "flipper_length", "height", "width", "track_width",
+            "flipper_track_width", "wheel_radius", "flipper_tip_radius", "wheel_spacing_max",
+            "chassis_mass", "flipper_mass", "wheel_mass", "track_speed", "wheel_torque_max",
+            "flipper_torque_max",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"RobotSpec.{name} must be a finite number > 0, got {value!r}")
+        if not (self.phi_min < self.psi_min < self.psi_max < self.phi_max):
+            raise ValueError(
+                "RobotSpec needs phi_min < psi_min < psi_max < phi_max, got "
+                f"{self.phi_min:.3f}, {self.psi_min:.3f}, {self.psi_max:.3f}, {self.phi_max:.3f}"
+            )
+        if self.flipper_tip_radius > self.wheel_radius:
+            raise ValueError("RobotSpec.flipper_tip_radius must not exceed wheel_radius (flippers taper)")
+        if self.wheel_spacing_max >= 2 * self.flipper_tip_radius:
+            raise ValueError(
+                "RobotSpec.wheel_spacing_max must be below 2 * flipper_tip_radius so that the "
+                f"wheels of every track overlap, got {self.wheel_spacing_max} >= {2 * self.flipper_tip_radius}"
+            )
+        if 2 * (self.track_width + self.flipper_track_width) >= self.width:
+            raise ValueError("RobotSpec.width must exceed the two main tracks plus the two flipper tracks")
+
+    @property
+    def total_mass(self) -> float:
+        return self.chassis_mass + 2 * self.flipper_mass + self.wheel_mass * (
+            len(self.main_wheel_x) + 2 * len(self.flipper_wheel_s)
+        )
+
+    @property
+    def main_wheel_x(self) -> tuple[float, ...]:
+        """Axle x positions of the main-track wheels in the chassis frame, end axles included."""
+        n = math.ceil(self.track_length / self.wheel_spacing_max) + 1
+        return tuple(float(x) for x in np.linspace(-self.track_length / 2, self.track_length / 2, n))
+
+    @property
+    def flipper_wheel_s(self) -> tuple[float, ...]:
+        """Axle distances from the flipper pivot of the flipper wheels (the pivot wheel is the main track's)."""
+        n = math.ceil(self.flipper_length / self.wheel_spacing_max)
+        return tuple(float(s) for s in np.linspace(self.flipper_length / n, self.flipper_length, n))
+
+    def flipper_wheel_radius(self, s: float) -> float:
+        """Radius of the flipper wheel at distance s from the pivot: linear taper to the tip."""
+        return self.wheel_radius + (self.flipper_tip_radius - self.wheel_radius) * s / self.flipper_length
+
+    @property
+    def main_track_y(self) -> float:
+        """Lateral offset of each main track's centre line."""
+        return self.width / 2 - self.flipper_track_width - self.track_width / 2 - 0.005
+
+    @property
+    def flipper_track_y(self) -> float:
+        """Lateral offset of each flipper track's centre line (outboard of the main tracks)."""
+        return self.width / 2 - self.flipper_track_width / 2
+
+    @property
+    def h_critical(self) -> float:
+        """H_critical = h + d sin(pi/4): the tallest rise the robot is expected to negotiate."""
+        return self.height + self.flipper_length * math.sin(math.pi / 4)
+
+    @property
+    def px_bounds(self) -> tuple[float, float]:
+        return (0.0, 1.0)
+
+    @property
+    def py_bounds(self) -> tuple[float, float]:
+        return (-self.flipper_length * math.sin(math.pi / 4), self.h_critical)
+
+    @property
+    def d2(self) -> float:
+        """D2 = d + l/2: the reward starts this far before the first riser."""
+        return self.flipper_length + self.track_length / 2
+
+    @property
+    def d4(self) -> float:
+        """D4 = d + l/2: success once the centroid is this far beyond the last nosing."""
+        return self.d2
+
+    @property
+    def d1(self) -> float:
+        """D1, the unrewarded run-up before D2.  The paper gives no value; one track length lets the
+        tracks reach their speed before the rewarded zone."""
+        return self.track_length
+
+    @property
+    def rise_range(self) -> tuple[float, float]:
+        return (0.5 * self.h_critical, 0.8 * self.h_critical)
+
+    def footprint_length(self) -> float:
+        """Length of the flat robot's track footprint: l + 2d."""
+        return self.track_length + 2 * self.flipper_length
+
+    @property
+    def p_max(self) -> float:
+        """P_max: support-polygon area of the flat robot lying on a plane (flippers flat)."""
+        return self.footprint_length() * self.width
+
+    def h_max(self, beta: float) -> float:
+        """H_max: the largest instability I reachable on an incline of angle beta.
+
+        The paper's printed formula subtracts l*d (m^2) from lengths, so we use its stated meaning:
+        G's height over A' when the robot pivots on its lower foothold, the rear flipper tip, with
+        phi_rear = phi_min.  G can rise at most the tip-to-G distance above that foothold; cos(beta)
+        keeps the paper's incline factor, and the resting height r is subtracted as I subtracts it.
+        """
+        tip_x = -self.track_length / 2 - self.flipper_length * math.cos(self.phi_min)
+        tip_z = self.flipper_length * math.sin(self.phi_min)
+        reach = math.hypot(tip_x, tip_z) + self.flipper_tip_radius
+        return math.cos(beta) * reach - self.wheel_radius
+
+
+@dataclass(frozen=True)
+class StairSpec:
+    """A straight staircase of ``n_steps`` equal steps followed by an upper landing.
+
+    ============  ====================================================  =====
+    field         meaning                                               unit
+    ============  ====================================================  =====
+    rise          H_rise, height of every step                          m
+    angle         beta, stair inclination, strictly inside (0, 90) deg  rad
+    n_steps       number of steps; the top of the last is the landing   -
+    landing       length of the upper landing                           m
+    width         lateral width of the staircase                        m
+    friction      Coulomb friction of the robot-terrain pair            -
+    ============  ====================================================  =====
+    """
+
+    rise: float
+    angle: float
+    n_steps: int = 5
+    landing: float = 2.5
+    width: float = 2.0
+    friction: float = 0.9
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.rise, (int, float)) and math.isfinite(self.rise) and self.rise > 0):
+            raise ValueError(f"StairSpec.rise must be a finite number > 0 m, got {self.rise!r}")
+        if not (isinstance(self.angle, (int, float)) and 0 < self.angle < math.pi / 2):
+            raise ValueError(
+                f"StairSpec.angle must be in (0, pi/2) rad, i.e. (0 deg, 90 deg), got {self.angle!r} rad"
+            )
+        if not (isinstance(self.n_steps, int) and self.n_steps >= 1):
+            raise ValueError(f"StairSpec.n_steps must be an integer >= 1, got {self.n_steps!r}")
+        for name in ("landing", "width", "friction"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"StairSpec.{name} must be a finite number > 0, got {value!r}")
+
+    @property
+    def tread(self) -> float:
+        """D_tread = H_rise / tan(beta)."""
+        return self.rise / math.tan(self.angle)
+
+    @cached_property
+    def nosings(self) -> np.ndarray:
+        """(n_steps, 2) array of nosing positions (x, z)."""
+        k = np.arange(1, self.n_steps + 1)
+        return np.stack([(k - 1) * self.tread, k * self.rise], axis=1)
+
+    @property
+    def last_nosing_x(self) -> float:
+        return (self.n_steps - 1) * self.tread
+
+    @property
+    def top_height(self) -> float:
+        return self.n_steps * self.rise
+
+    def surface_height(self, x: float) -> float:
+        """Height of the terrain surface at x."""
+        if x < 0:
+            return 0.0
+        return min(self.n_steps, math.floor(x / self.tread) + 1) * self.rise
+
+    def boxes(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Solid boxes as (centre, half_extents) that make the staircase.
+
+        Each step is one box from the ground to its top that runs on to the end of the landing, so
+        boxes overlap rather than abut: there is no seam on a tread for a wheel to catch.
+        """
+        end = self.last_nosing_x + self.landing
+        out = []
+        for k in range(1, self.n_steps + 1):
+            x0, top = (k - 1) * self.tread, k * self.rise
+            centre = np.array([(x0 + end) / 2, 0.0, top / 2])
+            half = np.array([(end - x0) / 2, self.width / 2, top / 2])
+            out.append((centre, half))
+        return out
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where an episode starts and ends for one robot on one staircase (paper Fig. 2)."""
+
+    robot: RobotSpec
+    stair: StairSpec
+
+    @property
+    def start_x(self) -> float:
+        """G starts D1 + D2 before the first riser."""
+        return -(self.robot.d1 + self.robot.d2)
+
+    @property
+    def reward_start_x(self) -> float:
+        return -self.robot.d2
+
+    @property
+    def goal_x(self) -> float:
+        return self.stair.last_nosing_x + self.robot.d4
+
+    @property
+    def d_max(self) -> float:
+        """||D_max||: rewarded distance, from where reward starts to the goal, so a success returns 1."""
+        return self.goal_x - self.reward_start_x
+
+    @property
+    def incline_normal(self) -> np.ndarray:
+        """Unit normal (x, z) of the plane A' through the nosings, pointing up and back."""
+        b = self.stair.angle
+        return np.array([-math.sin(b), math.cos(b)])
+
+    def on_incline(self, x: float) -> bool:
+        """Whether G's projection lies between the first and the last nosing."""
+        return 0.0 <= x <= self.stair.last_nosing_x
+
+
+def table_one(robot: RobotSpec = RobotSpec()) -> dict[str, StairSpec]:
+    """Table I of the paper: the small, medium and big evaluation staircases for this robot."""
+    lo, hi = robot.rise_range
+    b_lo, b_hi = BETA_RANGE
+    return {
+        "small": StairSpec(rise=lo, angle=b_lo),
+        "medium": StairSpec(rise=0.5 * (lo + hi), angle=0.5 * (b_lo + b_hi)),
+        "big": StairSpec(rise=hi, angle=b_hi),
+    }
+
+
+BETA_RANGE = (math.radians(20.0), math.radians(30.0))
+DEFAULT_ROBOT = RobotSpec()
+SMALL, MEDIUM, BIG = (table_one(DEFAULT_ROBOT)[k] for k in ("small", "medium", "big"))
+TABLE_I = {"small": SMALL, "medium": MEDIUM, "big": BIG}
+
+
+def sample_staircase(rng: np.random.Generator, robot: RobotSpec = DEFAULT_ROBOT) -> StairSpec:
+    """The paper's per-episode generator: rise ~ U[0.5, 0.8] H_critical, beta ~ U[20, 30] deg,
+    tread = rise / tan(beta)."""
+    rise = float(rng.uniform(*robot.rise_range))
+    angle = float(rng.uniform(*BETA_RANGE))
+    return StairSpec(rise=rise, angle=angle)

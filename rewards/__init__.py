@@ -1,0 +1,6 @@
+"""Reward variants.  Importing this package registers the paper's three."""
+
+from rewards.registry import REWARDS, StepMeasures, make_reward, register_reward
+from rewards import paper as _paper  # noqa: F401  (registers default, nesm, sp)
+
+__all__ = ["REWARDS", "StepMeasures", "make_reward", "register_reward"]

@@ -1,0 +1,25 @@
+"""Collect the benchmark means so that the session ends with a control-steps/s and overhead table."""
+
+import pytest
+
+RATES: dict[tuple[str, str], float] = {}
+
+
+@pytest.fixture
+def record_rate():
+    def record(backend: str, kind: str, benchmark) -> None:
+        RATES[(backend, kind)] = 1.0 / benchmark.stats.stats.mean
+
+    return record
+
+
+def pytest_terminal_summary(terminalreporter):
+    if not RATES:
+        return
+    tr = terminalreporter
+    tr.section("control steps per second (one core)")
+    for backend in sorted({b for b, _ in RATES}):
+        env, raw = RATES.get((backend, "env")), RATES.get((backend, "raw"))
+        if env and raw:
+            tr.write_line(f"{backend:10s} env {env:8.1f}/s   raw engine {raw:8.1f}/s   "
+                          f"env overhead {100 * (raw / env - 1):5.1f}%")

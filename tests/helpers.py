@@ -1,0 +1,32 @@
+"""Shared test helpers: rolling out episodes with simple policies."""
+
+import numpy as np
+
+import backends
+from benchmark.controller import ScriptedController
+from benchmark.env import StairClimbEnv
+
+ALL_BACKENDS = sorted(backends.BACKENDS)
+
+
+def run_episode(env: StairClimbEnv, policy, seed: int = 0):
+    """Roll out ``policy(obs) -> normalised action``; return (observations, rewards, infos)."""
+    obs, info = env.reset(seed=seed)
+    observations, rewards, infos = [obs], [], [info]
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        observations.append(obs)
+        rewards.append(reward)
+        infos.append(info)
+        if terminated or truncated:
+            return np.array(observations), np.array(rewards), infos
+
+
+def scripted(env: StairClimbEnv):
+    controller = ScriptedController()
+    return lambda obs: controller(obs, env)
+
+
+def fixed(env: StairClimbEnv, front: float, rear: float):
+    action = env.angles_to_action(np.array([front, rear]))
+    return lambda obs: action

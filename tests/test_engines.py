@@ -1,0 +1,73 @@
+"""The two engines agree on the task, and a third backend is one class and one registration."""
+
+import dataclasses
+
+import gymnasium as gym
+import pytest
+
+import backends
+from backends.mujoco import MujocoBackend
+from backends.params import MUJOCO
+from benchmark.conditions import grid
+from benchmark.env import StairClimbEnv
+from benchmark.spec import TABLE_I
+from helpers import run_episode, scripted
+
+
+def climb(backend: str, stair: str) -> dict:
+    env = StairClimbEnv(backend=backend, stair=TABLE_I[stair])
+    _, _, infos = run_episode(env, scripted(env))
+    return infos[-1]["episode_stats"]
+
+
+@pytest.mark.parametrize("stair", sorted(TABLE_I))
+def test_engines_agree_on_the_scripted_climb(stair):
+    """Both engines must tell the same story about one controller on one staircase.
+
+    Tolerances: both succeed (progress 1 exactly).  Episode lengths within 15%: the engines' contact
+    models differ (soft convex contacts against Bullet's impulses), which shifts when a wheel slips
+    on a nosing by a control step or two per step climbed; measured 2-6% apart.  Mean instability
+    within 1 cm: I is millimetres to a couple of centimetres here (the paper: 0.017 m), and 1 cm is
+    a third of a wheel radius.  Mean P/P_max within 0.02: it is dominated by how long the robot lies
+    flat on the nosings, measured within 0.005 between the engines.
+    """
+    mj, pb = climb("mujoco", stair), climb("pybullet", stair)
+    assert mj["success"] and pb["success"]
+    assert mj["progress"] == pb["progress"] == 1.0
+    assert abs(mj["length"] - pb["length"]) <= 0.15 * mj["length"]
+    assert abs(mj["instability"] - pb["instability"]) < 0.01
+    assert abs(mj["projection"] - pb["projection"]) < 0.02
+
+
+def test_engines_expose_identical_spaces_and_info_keys():
+    envs = [StairClimbEnv(backend=b, stair=TABLE_I["small"]) for b in ("mujoco", "pybullet")]
+    assert envs[0].observation_space == envs[1].observation_space
+    assert envs[0].action_space == envs[1].action_space
+    keys = []
+    for env in envs:
+        _, reset_info = env.reset(seed=0)
+        _, _, _, _, info = env.step(env.action_space.sample())
+        keys.append((set(reset_info), set(info)))
+    assert keys[0] == keys[1]
+
+
+@pytest.fixture
+def fine_mujoco():
+    """A user's backend: MuJoCo at a 2 ms timestep, registered under its own name."""
+
+    @backends.register_backend("mujoco-2ms")
+    class FineMujoco(MujocoBackend):
+        def __init__(self, robot, control_period):
+            super().__init__(robot, control_period, dataclasses.replace(MUJOCO, timestep=0.002))
+
+    yield "mujoco-2ms"
+    backends.BACKENDS.pop("mujoco-2ms")
+
+
+def test_a_registered_backend_is_picked_up_by_the_registry_env_and_grid(fine_mujoco):
+    assert fine_mujoco in backends.BACKENDS
+    env = gym.make("StairClimb-v0", backend=fine_mujoco, stair=TABLE_I["small"])
+    assert env.unwrapped.backend.n_substeps == 100
+    _, rewards, infos = run_episode(env.unwrapped, scripted(env.unwrapped))
+    assert infos[-1]["success"]
+    assert {r.backend for r in grid(seeds=1)} == {"mujoco", "mujoco-2ms", "pybullet"}

@@ -1,0 +1,113 @@
+"""The Gymnasium task, run against every registered backend."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from benchmark.env import StairClimbEnv
+from benchmark.spec import TABLE_I
+from helpers import run_episode
+
+
+def test_check_env_passes(backend_name):
+    env = gym.make("StairClimb-v0", backend=backend_name, reward="default", noise="none")
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def random_policy(seed):
+    rng = np.random.default_rng(seed)
+    return lambda obs: rng.uniform(-1, 1, size=2).astype(np.float32)
+
+
+@pytest.mark.parametrize("noise", ["none", "high"])
+def test_same_seed_gives_bit_identical_episodes(backend_name, noise):
+    runs = []
+    for _ in range(2):
+        env = StairClimbEnv(backend=backend_name, noise=noise)
+        runs.append(run_episode(env, random_policy(3), seed=11))
+        env.close()
+    (obs_a, rew_a, info_a), (obs_b, rew_b, info_b) = runs
+    assert len(rew_a) > 20
+    assert np.array_equal(obs_a, obs_b)
+    assert np.array_equal(rew_a, rew_b)
+    assert [i["x"] for i in info_a] == [i["x"] for i in info_b]
+
+
+def test_reset_with_another_seed_draws_another_staircase(backend_name):
+    env = StairClimbEnv(backend=backend_name)
+    _, a = env.reset(seed=1)
+    _, b = env.reset(seed=2)
+    assert (a["stair_rise"], a["stair_angle"]) != (b["stair_rise"], b["stair_angle"])
+
+
+def test_fixed_stair_is_kept_across_resets(backend_name):
+    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["big"])
+    for seed in (1, 2):
+        _, info = env.reset(seed=seed)
+        assert info["stair_rise"] == TABLE_I["big"].rise
+
+
+def test_info_reports_each_reward_term_and_the_measures(backend_name):
+    env = StairClimbEnv(backend=backend_name, reward="sp")
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+    for key in ("progress", "success", "instability", "projection", "reward_progress", "reward_nesm",
+                "reward_sp", "tipped_over", "physics_blowup", "stuck"):
+        assert key in info
+    assert reward == pytest.approx(info["reward_progress"] + info["reward_sp"])
+
+
+def test_the_episode_truncates_at_the_horizon(backend_name):
+    env = StairClimbEnv(backend=backend_name, max_steps=7)
+    _, rewards, infos = run_episode(env, random_policy(0))
+    assert len(rewards) == 7
+    assert "episode_stats" in infos[-1] and infos[-1]["episode_stats"]["length"] == 7
+
+
+@pytest.mark.parametrize("kind,value", [("backend", "gazebo"), ("reward", "speed"), ("noise", "extreme")])
+def test_unknown_names_list_the_valid_ones(kind, value):
+    with pytest.raises(ValueError) as err:
+        gym.make("StairClimb-v0", **{kind: value})
+    message = str(err.value)
+    assert value in message
+    expected = {"backend": "mujoco", "reward": "nesm", "noise": "medium"}[kind]
+    assert expected in message
+
+
+@pytest.mark.parametrize("action,match", [
+    (np.array([np.nan, 0.0]), "finite"),
+    (np.array([0.0, np.inf]), "finite"),
+    (np.zeros(3), r"shape \(2,\)"),
+    (np.zeros((2, 1)), r"shape \(2,\)"),
+])
+def test_bad_actions_are_rejected_clearly(backend_name, action, match):
+    env = StairClimbEnv(backend=backend_name)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=match):
+        env.step(action)
+
+
+def test_stair_argument_must_be_a_stair_spec():
+    with pytest.raises(ValueError, match="StairSpec"):
+        StairClimbEnv(stair={"rise": 0.2})
+
+
+def test_action_maps_linearly_onto_the_command_range():
+    env = StairClimbEnv()
+    r = env.robot
+    assert env.action_to_angles(np.array([-1.0, 1.0])) == pytest.approx([r.psi_min, r.psi_max])
+    assert env.angles_to_action(np.array([0.3, -0.2])) == pytest.approx(
+        env.angles_to_action(env.action_to_angles(env.angles_to_action(np.array([0.3, -0.2])))), abs=1e-6)
+
+
+def test_progress_pays_new_ground_only():
+    env = StairClimbEnv(stair=TABLE_I["small"])
+    env.reset(seed=0)
+    lay = env.layout
+    xs = [lay.reward_start_x - 0.2, lay.reward_start_x + 0.3, lay.reward_start_x + 0.1,
+          lay.reward_start_x + 0.3, lay.reward_start_x + 0.5, lay.goal_x + 1.0]
+    paid = [env._advance(x) for x in xs]
+    assert paid[0] == 0.0 and paid[2] == 0.0 and paid[3] == 0.0
+    assert paid[1] == pytest.approx(0.3 / lay.d_max)
+    assert sum(paid) == pytest.approx(1.0)

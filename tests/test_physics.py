@@ -1,0 +1,93 @@
+"""Physical outcomes in every backend: the task is climbable, and only with flipper control."""
+
+import math
+
+import numpy as np
+import pytest
+
+from benchmark.env import StairClimbEnv
+from benchmark.spec import TABLE_I
+from helpers import fixed, run_episode, scripted
+
+
+@pytest.mark.parametrize("stair", sorted(TABLE_I))
+def test_scripted_controller_climbs_every_table_one_staircase(backend_name, stair):
+    env = StairClimbEnv(backend=backend_name, stair=TABLE_I[stair])
+    _, rewards, infos = run_episode(env, scripted(env))
+    final = infos[-1]
+    assert final["success"], f"stopped at progress {final['progress']:.2f}"
+    assert final["z"] > TABLE_I[stair].top_height
+    assert rewards.sum() == pytest.approx(1.0, abs=1e-9)
+    assert final["episode_stats"]["return"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_fixed_flat_flippers_fail_on_the_big_staircase(backend_name):
+    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["big"])
+    _, rewards, infos = run_episode(env, fixed(env, 0.0, 0.0))
+    assert not infos[-1]["success"]
+    assert rewards.sum() < 0.5
+
+
+def test_no_fixed_flipper_posture_climbs_the_big_staircase(backend_name):
+    """A 5 x 5 grid over the commanded range: the task needs flipper control, not a posture."""
+    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["big"])
+    r = env.robot
+    angles = np.linspace(r.psi_min, r.psi_max, 5)
+    climbed = [(f, b) for f in angles for b in angles if run_episode(env, fixed(env, f, b))[2][-1]["success"]]
+    assert climbed == []
+
+
+def test_without_track_effort_the_robot_makes_no_progress(backend_name):
+    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["small"], max_steps=30)
+    env.reset(seed=0)
+    env.backend.set_track_drive(False)
+    x0 = env.backend.chassis_pose().pos[0]
+    controller = scripted(env)
+    obs = env.true_observation().astype(np.float32)
+    for _ in range(30):
+        obs, _, terminated, truncated, info = env.step(controller(obs))
+        if terminated or truncated:
+            break
+    # Free-rolling tracks let the flipper servos scoot the robot a few centimetres, no more.
+    assert abs(info["x"] - x0) < 0.15
+    assert info["progress"] == 0.0
+
+
+def test_the_robot_rides_flat_on_the_nosings_with_flat_flippers(backend_name):
+    """In simulation: whenever the climbing robot lies along the incline with flat flippers, G is
+    at its flat riding height over A' (I ~ 0) and the support polygon is the full footprint."""
+    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["medium"])
+    _, _, infos = run_episode(env, fixed_after_mount(env))
+    beta = TABLE_I["medium"].angle
+    flat = [i for i in infos[1:] if abs(i["pitch"] - beta) < 0.04 and env.layout.on_incline(i["x"])]
+    assert flat, "the robot never lay along the incline"
+    assert max(i["instability"] for i in flat) < 0.03
+    assert min(i["projection"] for i in flat) > 0.95
+
+
+def fixed_after_mount(env, front: float = 0.0, rear: float = 0.0):
+    """Scripted control until G is over the first tread, then the fixed posture (front, rear)."""
+    controller = scripted(env)
+    posture = env.angles_to_action(np.array([front, rear]))
+
+    def policy(obs):
+        x = env.backend.chassis_pose().pos[0]
+        return posture if x > env.layout.stair.tread * 0.8 else controller(obs)
+
+    return policy
+
+
+def test_raising_the_flippers_on_the_incline_lowers_the_projection(backend_name):
+    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["medium"])
+    switch = TABLE_I["medium"].tread * 0.8
+
+    def held_projections(front, rear):
+        """P/P_max over the incline once the posture has been held for three steps."""
+        _, _, infos = run_episode(env, fixed_after_mount(env, front, rear))
+        held = [i for i in infos[1:] if i["x"] > switch]
+        return [i["projection"] for i in held[3:] if env.layout.on_incline(i["x"])]
+
+    flat, raised = held_projections(0.0, 0.0), held_projections(math.pi / 2, math.pi / 2)
+    assert flat and raised
+    assert np.median(flat) > 0.95
+    assert max(raised) < np.median(flat) - 0.1

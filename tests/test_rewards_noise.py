@@ -1,0 +1,75 @@
+"""Reward and noise registries: the paper's variants, and extension by one decorator."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from benchmark.env import StairClimbEnv
+from benchmark.noise import NOISE_LEVELS, noise_xi, register_noise
+from benchmark.spec import TABLE_I
+from helpers import run_episode, scripted
+from rewards import REWARDS, StepMeasures, register_reward
+
+
+def test_paper_rewards_and_noise_levels_are_registered():
+    assert {"default", "nesm", "sp"} <= set(REWARDS)
+    assert {k: NOISE_LEVELS[k] for k in ("none", "low", "medium", "high")} == {
+        "none": 0.0, "low": 0.1, "medium": 0.3, "high": 1.0}
+
+
+def test_reward_formulas():
+    m = StepMeasures(progress=0.02, instability=0.05, projection=0.9, on_incline=True)
+    assert REWARDS["default"](m) == {"progress": 0.02}
+    assert REWARDS["nesm"](m) == pytest.approx({"progress": 0.02, "nesm": -0.05})
+    assert REWARDS["sp"](m) == pytest.approx({"progress": 0.02, "sp": -0.1})
+
+
+@pytest.mark.parametrize("reward", ["nesm", "sp"])
+def test_penalised_rewards_sum_their_terms_over_a_climb(backend_name, reward):
+    env = StairClimbEnv(backend=backend_name, reward=reward, stair=TABLE_I["medium"])
+    _, rewards, infos = run_episode(env, scripted(env))
+    progress = sum(i["reward_progress"] for i in infos[1:])
+    penalty = sum(i[f"reward_{reward}"] for i in infos[1:])
+    assert progress == pytest.approx(1.0)
+    assert penalty < 0
+    assert rewards.sum() == pytest.approx(progress + penalty)
+
+
+def test_a_new_reward_is_one_decorated_function():
+    @register_reward("test-stay-low")
+    def stay_low(m: StepMeasures) -> dict[str, float]:
+        return {"progress": m.progress, "low": -10.0 * m.instability}
+
+    assert "test-stay-low" in REWARDS
+    env = gym.make("StairClimb-v0", reward="test-stay-low", stair=TABLE_I["small"])
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert "reward_low" in info
+    assert reward == pytest.approx(info["reward_progress"] + info["reward_low"])
+
+
+def test_registering_a_name_twice_for_another_function_is_refused():
+    with pytest.raises(ValueError, match="already registered"):
+        register_reward("default")(lambda m: {"progress": 0.0})
+
+
+def test_noise_corrupts_only_the_distances_with_the_paper_sigma():
+    env = StairClimbEnv(noise="medium", stair=TABLE_I["small"])
+    env.reset(seed=4)
+    diffs = []
+    for _ in range(200):
+        true = np.clip(env.true_observation(), env._obs_lo, env._obs_hi)
+        diffs.append(env._observe(env.backend.chassis_pose()) - true)
+    diffs = np.array(diffs)
+    assert np.all(diffs[:, 2:] == 0)
+    # p_x = 1 m is clipped at its bound at the start, so measure sigma on p_y (V_max = H_critical)
+    assert np.std(diffs[:, 1]) == pytest.approx(0.3 * env.robot.h_critical, rel=0.25)
+
+
+def test_noise_levels_can_be_added_and_bad_ones_are_refused():
+    register_noise("test-tiny", 0.01)
+    assert noise_xi("test-tiny") == 0.01
+    with pytest.raises(ValueError, match="xi must be >= 0"):
+        register_noise("test-negative", -0.1)
+    with pytest.raises(ValueError, match="valid noise levels"):
+        noise_xi("absent")
