@@ -46,6 +46,63 @@ def cmd_play(args) -> int:
     return 0 if stats["success"] else 1
 
 
+def cmd_list(args) -> int:
+    from benchmark.conditions import grid
+
+    specs = grid(args.backend, args.conditions, args.seeds, args.steps)
+    table = Table(title=f"{len(specs)} runs")
+    for col in ("backend", "reward", "noise", "seeds", "steps"):
+        table.add_column(col)
+    seen = {}
+    for s in specs:
+        seen.setdefault((s.backend, s.condition), []).append(s.seed)
+    for (backend, cond), seeds in seen.items():
+        table.add_row(backend, cond.reward, cond.noise, ",".join(map(str, seeds)), str(args.steps))
+    console.print(table)
+    return 0
+
+
+def cmd_run(args) -> int:
+    from pathlib import Path
+
+    from benchmark.conditions import grid
+    from benchmark.runner import LocalExecutor, RayExecutor, is_complete, load_config, sweep
+
+    config = load_config(args.config)
+    specs = grid(args.backend, args.conditions, args.seeds, args.steps)
+    out = Path(args.out)
+    todo = [s for s in specs if not is_complete(out, s, config)]
+    console.print(f"{len(specs)} runs in the grid, {len(specs) - len(todo)} already completed, {len(todo)} to run "
+                  f"with the {args.executor} executor")
+    if args.dry_run:
+        for s in todo:
+            console.print(f"  would run {s.relpath} ({s.steps} steps)")
+        return 0
+    if args.executor == "ray":
+        executor = RayExecutor(address=args.address, num_cpus=args.workers)
+    else:
+        executor = LocalExecutor(args.workers)
+    try:
+        summary = sweep(specs, out, config, executor)
+    finally:
+        if hasattr(executor, "close"):
+            executor.close()
+    console.print(f"completed {len(summary['completed'])}, skipped {len(summary['skipped'])}, "
+                  f"failed {len(summary['failed'])}")
+    for run in summary["failed"]:
+        console.print(f"  [red]failed[/red] {run}: see {out / run / 'manifest.json'}")
+    console.print(f"results are in {out.resolve()}")
+    return 1 if summary["failed"] else 0
+
+
+def add_grid_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", nargs="+", default=None, help="backends (default: every registered one)")
+    p.add_argument("--conditions", nargs="+", default=["paper"],
+                   help="'paper' for the paper's six, or reward[-noise] names")
+    p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--steps", type=int, default=10_000, help="PPO time steps per run (paper: 10,000)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="stairbench", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -57,12 +114,30 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--noise", default="none")
     play.add_argument("--seed", type=int, default=0)
     play.set_defaults(func=cmd_play)
+
+    lst = sub.add_parser("list", help="print the experiment grid")
+    add_grid_arguments(lst)
+    lst.set_defaults(func=cmd_list)
+
+    run = sub.add_parser("run", help="train every run of the grid that is not already completed")
+    add_grid_arguments(run)
+    run.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    run.add_argument("--executor", choices=["local", "ray"], default="local")
+    run.add_argument("--address", default=None, help="Ray cluster address (default: start a local one)")
+    run.add_argument("--out", default="results/runs")
+    run.add_argument("--config", default=None, help="a PPO config YAML instead of the package's ppo.yaml")
+    run.add_argument("--dry-run", action="store_true")
+    run.set_defaults(func=cmd_run)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except ValueError as err:
+        console.print(f"[red]error:[/red] {err}")
+        return 2
 
 
 if __name__ == "__main__":

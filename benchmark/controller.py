@@ -26,10 +26,10 @@ class ScriptedController:
 
     mount_height: float = 0.15
     mount_reach: float = 0.6
-    front_mount: float = 0.8
+    front_mount: float = 0.6
     front_rest: float = 0.0
     push_height: float = 0.0
-    rear_push: float = -0.785
+    rear_push: float = -0.6
     rear_rest: float = 0.0
 
     def angles(self, obs: np.ndarray) -> tuple[float, float]:

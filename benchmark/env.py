@@ -8,7 +8,7 @@ reward                  registered reward name ("default", "nesm", "sp", ...)
 noise                   registered noise level ("none", "low", "medium", "high", ...)
 stair                   a fixed StairSpec (evaluation); None samples the paper's generator
 robot                   the RobotSpec; the Absolem-class default
-control_period          seconds of physics per action; 0.2 s
+control_period          seconds of physics per action; 0.3 s
 max_steps               truncation horizon; the paper's 100 control steps
 render_mode             None or "rgb_array" (backends that implement ``render``)
 ======================  ====================================================================
@@ -27,6 +27,7 @@ state terminates with a flag in ``info``; truncation at ``max_steps``.
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 
 import gymnasium as gym
@@ -48,7 +49,7 @@ class StairClimbEnv(gym.Env):
 
     def __init__(self, backend: str = "mujoco", reward: str = "default", noise: str = "none",
                  stair: StairSpec | None = None, robot: RobotSpec = DEFAULT_ROBOT,
-                 control_period: float = 0.2, max_steps: int = 100, render_mode: str | None = None):
+                 control_period: float = 0.3, max_steps: int = 100, render_mode: str | None = None):
         if stair is not None and not isinstance(stair, StairSpec):
             raise ValueError(f"stair must be a StairSpec or None, got {type(stair).__name__}")
         if render_mode not in (None, "rgb_array"):
@@ -59,6 +60,7 @@ class StairClimbEnv(gym.Env):
         self.robot, self.fixed_stair = robot, stair
         self.max_steps, self.render_mode = max_steps, render_mode
         self.backend = make_backend(backend, robot, control_period)
+        self.physics_seconds = 0.0  # wall time spent inside the engine, for the runner's report
 
         py_lo, py_hi = robot.py_bounds
         self._obs_lo = np.array([0.0, py_lo, robot.phi_min, robot.phi_min], dtype=np.float64)
@@ -105,7 +107,9 @@ class StairClimbEnv(gym.Env):
     def step(self, action):
         psi = self.action_to_angles(self._validated(action))
         self.backend.set_flippers(float(psi[0]), float(psi[1]))
+        started = time.perf_counter()
         self.backend.step()
+        self.physics_seconds += time.perf_counter() - started
         self._t += 1
 
         chassis = self.backend.chassis_pose()

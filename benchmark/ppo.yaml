@@ -2,11 +2,11 @@
 # the budget; "remaining parameters were chosen in accordance with [26]", which we read as the
 # library defaults of the time.  Each value below is that default unless its reason says otherwise.
 
-total_timesteps: 10000   # paper IV: "All experiments have 10000 time steps" (~250 episodes)
 policy:
   net_arch: [32, 32]     # paper IV: two layers of 32 neurons ...
   activation: tanh       # ... with tanh activation; the same shape for the value network
   ortho_init: true       # SB3 default
+  log_std_init: 0.0      # SB3 default: the Gaussian's std starts at 1 in the normalised action space
 ppo:
   n_steps: 144           # 10,000 / 144 = 70 policy updates: the paper reports ~60 updates in 200 episodes
   batch_size: 48         # divides n_steps: 3 minibatches per epoch
@@ -19,7 +19,7 @@ ppo:
   vf_coef: 0.5           # SB3 default
   max_grad_norm: 0.5     # SB3 default
 env:
-  control_period: 0.2    # s of physics per action; 100 steps = 20 s, enough to climb at ~0.3 m/s
+  control_period: 0.3    # s of physics per action; a Table I climb takes 40-60 actions (paper: ~40 steps per episode)
   max_steps: 100         # paper IV: an episode ends after at most 100 time steps
 test:
   first_update: 1        # paper IV: test after the first policy update ...

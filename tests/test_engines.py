@@ -67,7 +67,7 @@ def fine_mujoco():
 def test_a_registered_backend_is_picked_up_by_the_registry_env_and_grid(fine_mujoco):
     assert fine_mujoco in backends.BACKENDS
     env = gym.make("StairClimb-v0", backend=fine_mujoco, stair=TABLE_I["small"])
-    assert env.unwrapped.backend.n_substeps == 100
+    assert env.unwrapped.backend.n_substeps == 150
     _, rewards, infos = run_episode(env.unwrapped, scripted(env.unwrapped))
     assert infos[-1]["success"]
     assert {r.backend for r in grid(seeds=1)} == {"mujoco", "mujoco-2ms", "pybullet"}

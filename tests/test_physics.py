@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from benchmark.env import StairClimbEnv
-from benchmark.spec import TABLE_I
+from benchmark.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import fixed, run_episode, scripted
 
 
@@ -38,19 +38,24 @@ def test_no_fixed_flipper_posture_climbs_the_big_staircase(backend_name):
 
 
 def test_without_track_effort_the_robot_makes_no_progress(backend_name):
-    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["small"], max_steps=30)
-    env.reset(seed=0)
-    env.backend.set_track_drive(False)
-    x0 = env.backend.chassis_pose().pos[0]
-    controller = scripted(env)
-    obs = env.true_observation().astype(np.float32)
-    for _ in range(30):
-        obs, _, terminated, truncated, info = env.step(controller(obs))
-        if terminated or truncated:
-            break
-    # Free-rolling tracks let the flipper servos scoot the robot a few centimetres, no more.
-    assert abs(info["x"] - x0) < 0.15
-    assert info["progress"] == 0.0
+    def displacement(drive: bool) -> tuple[float, float]:
+        env = StairClimbEnv(backend=backend_name, stair=TABLE_I["small"], max_steps=30)
+        env.reset(seed=0)
+        env.backend.set_track_drive(drive)
+        x0 = env.backend.chassis_pose().pos[0]
+        controller = scripted(env)
+        obs = env.true_observation().astype(np.float32)
+        for _ in range(30):
+            obs, _, terminated, truncated, info = env.step(controller(obs))
+            if terminated or truncated:
+                break
+        return info["x"] - x0, info["progress"]
+
+    free_dx, free_progress = displacement(False)
+    driven_dx, driven_progress = displacement(True)
+    # Free-rolling tracks let the flipper servos scoot the robot a little, never into the reward zone.
+    assert abs(free_dx) < DEFAULT_ROBOT.d1 and free_progress == 0.0
+    assert driven_dx > 1.0 and driven_progress > 0.2
 
 
 def test_the_robot_rides_flat_on_the_nosings_with_flat_flippers(backend_name):

@@ -1,0 +1,259 @@
+"""Execute a grid of runs, resumably, on a local process pool or a Ray cluster.
+
+Workers only compute (:func:`execute` returns everything a run produced); the driver alone writes,
+one run directory at a time, each file through a temporary name and ``os.replace``, the manifest
+last.  So a crash, a failed run or Ctrl-C never leaves a half-written file, and a completed run is
+exactly a directory whose manifest says ``completed`` with the config hash it was run with.
+
+Layout: ``<out>/<backend>/<reward>-<noise>/seed<k>/{metrics.csv, manifest.json, policy.zip}``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+import traceback
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import asdict
+from importlib import metadata, resources
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Callable, Iterable, Iterator
+
+import pandas as pd
+import yaml
+from tqdm import tqdm
+
+from benchmark.conditions import Condition, RunSpec
+from benchmark.spec import DEFAULT_ROBOT
+
+PACKAGES = ("stairbench", "numpy", "torch", "stable_baselines3", "gymnasium", "mujoco", "pybullet", "scipy",
+            "pandas")
+
+
+def load_config(path: str | os.PathLike | None = None) -> dict:
+    """The PPO/env/test config: the package's ``ppo.yaml`` unless another file is given."""
+    text = Path(path).read_text() if path else resources.files("benchmark").joinpath("ppo.yaml").read_text()
+    return yaml.safe_load(text)
+
+
+def run_config(spec: RunSpec, config: dict) -> dict:
+    """Everything that decides a run's numbers."""
+    return {
+        "backend": spec.backend, "reward": spec.condition.reward, "noise": spec.condition.noise,
+        "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT), **config,
+    }
+
+
+def config_hash(cfg: dict) -> str:
+    return hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def versions() -> dict:
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
+                              cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def platform_record() -> dict:
+    return {"system": platform.system(), "release": platform.release(), "machine": platform.machine(),
+            "processor": platform.processor(), "cpus": os.cpu_count()}
+
+
+# ---- the task function, the same for every executor ------------------------------------------
+def execute(spec: RunSpec, config: dict) -> dict:
+    """Train one run and return its products; any exception becomes a ``failed`` result."""
+    from benchmark.training import train
+
+    cfg = run_config(spec, config)
+    manifest = {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg), "versions": versions(),
+                "platform": platform_record(), "command": sys.argv, "started": time.time()}
+    try:
+        out = train(spec, config)
+    except Exception:
+        manifest.update(status="failed", traceback=traceback.format_exc(), finished=time.time())
+        return {"spec": spec, "manifest": manifest}
+    manifest.update(status="completed", finished=time.time(), wall_seconds=out["wall_seconds"],
+                    physics_seconds=out["physics_seconds"], learn_episodes=out["learn_episodes"],
+                    updates=out["updates"], tests=out["tests"], final_test_return=out["final_test_return"])
+    from benchmark.training import COLUMNS
+
+    csv = pd.DataFrame(out["rows"], columns=COLUMNS).to_csv(index=False, float_format="%.17g")
+    return {"spec": spec, "manifest": manifest, "csv": csv, "policy": out["policy"]}
+
+
+# ---- writing, resuming ---------------------------------------------------------------------------------
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write via a temporary file in the same directory and rename it into place."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_result(out_root: Path, result: dict) -> Path:
+    """Persist one run; the manifest goes last so that it marks a complete directory."""
+    manifest = result["manifest"]
+    run_dir = out_root / manifest["run"]
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if manifest["status"] == "completed":
+        atomic_write(run_dir / "policy.zip", result["policy"])
+        atomic_write(run_dir / "metrics.csv", result["csv"].encode())
+    else:
+        for stale in ("metrics.csv", "policy.zip"):
+            (run_dir / stale).unlink(missing_ok=True)
+    atomic_write(run_dir / "manifest.json", json.dumps(manifest, indent=2, default=str).encode())
+    return run_dir
+
+
+def read_manifest(run_dir: Path) -> dict | None:
+    try:
+        return json.loads((run_dir / "manifest.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
+    run_dir = out_root / spec.relpath
+    manifest = read_manifest(run_dir)
+    return (manifest is not None and manifest.get("status") == "completed"
+            and manifest.get("config_hash") == config_hash(run_config(spec, config))
+            and (run_dir / "metrics.csv").exists())
+
+
+# ---- executors ----------------------------------------------------------------------------------------
+Task = Callable[[RunSpec, dict], dict]
+
+
+def crashed(spec: RunSpec, config: dict, why: str) -> dict:
+    cfg = run_config(spec, config)
+    return {"spec": spec, "manifest": {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg),
+                                       "status": "failed", "traceback": why, "finished": time.time()}}
+
+
+class LocalExecutor:
+    """A process pool of ``workers`` processes (spawned, so each starts clean)."""
+
+    def __init__(self, workers: int | None = None):
+        self.workers = workers or os.cpu_count() or 1
+
+    def run(self, task: Task, specs: list[RunSpec], config: dict) -> Iterator[dict]:
+        pending, retried = list(specs), set()
+        while pending:
+            with ProcessPoolExecutor(self.workers, mp_context=get_context("spawn")) as pool:
+                futures = {pool.submit(task, s, config): s for s in pending}
+                pending = []
+                try:
+                    for fut in as_completed(futures):
+                        spec = futures[fut]
+                        try:
+                            yield fut.result()
+                        except BrokenProcessPool:
+                            # a worker died (not an exception in the run): every pending future breaks
+                            if spec in retried:
+                                yield crashed(spec, config, "worker process died twice")
+                            else:
+                                retried.add(spec)
+                                pending.append(spec)
+                except BaseException:
+                    for fut in futures:
+                        fut.cancel()
+                    raise
+
+
+class RayExecutor:
+    """Ray core tasks with retries on a running cluster (``address``) or a local one it starts."""
+
+    def __init__(self, address: str | None = None, num_cpus: int | None = None, max_retries: int = 2):
+        try:
+            import ray
+        except ImportError as err:
+            raise RuntimeError("the ray executor needs the 'ray' extra: pip install 'stairbench[ray]'") from err
+        self.ray = ray
+        self.started_here = not ray.is_initialized()
+        if self.started_here:
+            kwargs = {"address": address} if address else {"num_cpus": num_cpus}
+            ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+        self.max_retries = max_retries
+
+    def run(self, task: Task, specs: list[RunSpec], config: dict) -> Iterator[dict]:
+        remote = self.ray.remote(num_cpus=1, max_retries=self.max_retries)(task)
+        futures: dict[Future, RunSpec] = {remote.remote(s, config).future(): s for s in specs}
+        for fut in as_completed(futures):
+            try:
+                yield fut.result()
+            except Exception as err:  # the worker died more than max_retries times
+                yield crashed(futures[fut], config, f"ray task failed: {err!r}")
+
+    def close(self) -> None:
+        if self.started_here:
+            self.ray.shutdown()
+
+
+def sweep(specs: Iterable[RunSpec], out_root: str | os.PathLike, config: dict | None = None,
+          executor=None, task: Task = execute, progress: bool = True) -> dict[str, list[str]]:
+    """Run every spec not already completed with the same config; return run paths by outcome."""
+    config = config or load_config()
+    out_root = Path(out_root)
+    specs = list(specs)
+    todo = [s for s in specs if not is_complete(out_root, s, config)]
+    summary = {"skipped": [s.relpath for s in specs if s not in todo], "completed": [], "failed": []}
+    if not todo:
+        return summary
+    executor = executor or LocalExecutor()
+    bar = tqdm(total=len(todo), desc="runs", unit="run", disable=not progress)
+    try:
+        for result in executor.run(task, todo, config):
+            write_result(out_root, result)
+            summary[result["manifest"]["status"]].append(result["manifest"]["run"])
+            bar.set_postfix(failed=len(summary["failed"]))
+            bar.update()
+    finally:
+        bar.close()
+    return summary
+
+
+def load_results(out_root: str | os.PathLike) -> pd.DataFrame:
+    """Every completed run's tidy rows under ``out_root``."""
+    frames = [pd.read_csv(m.parent / "metrics.csv") for m in sorted(Path(out_root).rglob("manifest.json"))
+              if (read_manifest(m.parent) or {}).get("status") == "completed"]
+    if not frames:
+        raise FileNotFoundError(f"no completed runs under {out_root}")
+    return pd.concat(frames, ignore_index=True)
+
+
+def load_policy(run_dir: str | os.PathLike):
+    from stable_baselines3 import PPO
+
+    return PPO.load(io.BytesIO((Path(run_dir) / "policy.zip").read_bytes()), device="cpu")
+
+
+__all__ = ["Condition", "LocalExecutor", "RayExecutor", "RunSpec", "execute", "load_config", "load_results",
+           "sweep"]

@@ -1,0 +1,134 @@
+"""One PPO run as the paper measures it: learning episodes, and deterministic tests on Table I.
+
+``train(spec, config)`` returns the run's tidy rows and its policy; it writes nothing, so the same
+function serves a local process pool and a Ray cluster, and only the driver touches the disk.
+"""
+
+from __future__ import annotations
+
+import io
+import time
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+
+from benchmark.conditions import RunSpec
+from benchmark.env import StairClimbEnv
+from benchmark.spec import TABLE_I
+
+COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep",
+           "metric", "value"]
+EPISODE_METRICS = ("return", "instability", "projection", "success", "length", "progress")
+
+
+def make_env(spec: RunSpec, config: dict, stair=None) -> StairClimbEnv:
+    return StairClimbEnv(backend=spec.backend, reward=spec.condition.reward, noise=spec.condition.noise,
+                         stair=stair, **config["env"])
+
+
+def make_model(spec: RunSpec, env: StairClimbEnv, config: dict) -> PPO:
+    policy = config["policy"]
+    activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[policy["activation"]]
+    return PPO(
+        "MlpPolicy", env, seed=spec.seed, device="cpu", verbose=0,
+        policy_kwargs=dict(net_arch=dict(pi=list(policy["net_arch"]), vf=list(policy["net_arch"])),
+                           activation_fn=activation, ortho_init=policy["ortho_init"],
+                           log_std_init=policy["log_std_init"]),
+        **config["ppo"],
+    )
+
+
+def run_test_episode(model: PPO, env: StairClimbEnv, seed: int) -> dict:
+    """The deterministic policy on one fixed staircase."""
+    obs, _ = env.reset(seed=seed)
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            return info["episode_stats"]
+
+
+class PaperMetrics(BaseCallback):
+    """Records every learning episode, and tests after update 1 and then every 8 updates."""
+
+    def __init__(self, spec: RunSpec, config: dict):
+        super().__init__()
+        self.spec = spec
+        self.first, self.every = config["test"]["first_update"], config["test"]["every_updates"]
+        self.test_envs = {name: make_env(spec, config, stair) for name, stair in TABLE_I.items()}
+        self.rows: list[tuple] = []
+        self.episodes = 0
+        self.tests_done: list[int] = []
+
+    @property
+    def updates(self) -> int:
+        return self.model._n_updates // self.model.n_epochs
+
+    def _row(self, phase, stair, episode, metric, value):
+        c = self.spec.condition
+        self.rows.append((self.spec.backend, c.reward, c.noise, self.spec.seed, phase, stair, episode,
+                          self.updates, self.num_timesteps, metric, float(value)))
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            stats = info.get("episode_stats")
+            if stats is None:
+                continue
+            for metric in EPISODE_METRICS:
+                self._row("learn", "random", self.episodes, metric, stats[metric])
+            self._row("learn", "random", self.episodes, "stair_rise", info["stair_rise"])
+            self._row("learn", "random", self.episodes, "stair_angle", info["stair_angle"])
+            self.episodes += 1
+        return True
+
+    def _due(self, u: int) -> bool:
+        return u not in self.tests_done and (u == self.first or (u > self.first and (u - self.first) % self.every == 0))
+
+    def _test(self) -> None:
+        index = len(self.tests_done)
+        self.tests_done.append(self.updates)
+        for name, env in self.test_envs.items():
+            stats = run_test_episode(self.model, env, seed=10_000 * (self.spec.seed + 1) + index)
+            for metric in EPISODE_METRICS:
+                self._row("test", name, index, metric, stats[metric])
+
+    def _on_rollout_start(self) -> None:
+        if self._due(self.updates):
+            self._test()
+
+    def _on_training_end(self) -> None:
+        if not self.tests_done or self.tests_done[-1] != self.updates:
+            self._test()
+
+    @property
+    def physics_seconds(self) -> float:
+        return sum(e.physics_seconds for e in self.test_envs.values())
+
+
+def train(spec: RunSpec, config: dict) -> dict:
+    """Run PPO for ``spec.steps`` steps; return rows, the policy as zip bytes and timings."""
+    torch.set_num_threads(1)
+    started = time.perf_counter()
+    env = make_env(spec, config)
+    model = make_model(spec, env, config)
+    metrics = PaperMetrics(spec, config)
+    model.learn(total_timesteps=spec.steps, callback=metrics)
+    buffer = io.BytesIO()
+    model.save(buffer)
+    physics = env.physics_seconds + metrics.physics_seconds
+    for e in [env, *metrics.test_envs.values()]:
+        e.close()
+    return {
+        "rows": metrics.rows,
+        "policy": buffer.getvalue(),
+        "wall_seconds": time.perf_counter() - started,
+        "physics_seconds": physics,
+        "learn_episodes": metrics.episodes,
+        "updates": metrics.updates,
+        "tests": len(metrics.tests_done),
+        "final_test_return": float(np.mean([r[-1] for r in metrics.rows
+                                            if r[4] == "test" and r[6] == len(metrics.tests_done) - 1
+                                            and r[9] == "return"])),
+    }
