@@ -1,0 +1,161 @@
+"""The runner at tiny scale: grid, tidy output, determinism, resuming, failures, Ray, Ctrl-C."""
+
+import json
+import os
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import backends
+from benchmark.cli import main
+from benchmark.conditions import PAPER_CONDITIONS, Condition, RunSpec, grid, parse_condition
+from benchmark.runner import (LocalExecutor, RayExecutor, atomic_write, execute, load_config, load_results,
+                              sweep)
+from benchmark.training import COLUMNS
+
+STEPS = 300
+GOOD = [RunSpec("mujoco", Condition("default", "none"), seed, STEPS) for seed in (0, 1)]
+BROKEN = RunSpec("mujoco", Condition("no-such-reward", "none"), 0, STEPS)
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_config()
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory, config):
+    out = tmp_path_factory.mktemp("runs")
+    summary = sweep(GOOD + [BROKEN], out, config, LocalExecutor(2), progress=False)
+    return out, summary
+
+
+def test_the_paper_grid_is_six_conditions_by_three_seeds_per_backend():
+    specs = grid()
+    assert len(specs) == 6 * 3 * len(backends.BACKENDS)
+    assert {s.condition for s in specs} == set(PAPER_CONDITIONS)
+    assert {(s.backend, s.seed) for s in specs} == {(b, k) for b in backends.BACKENDS for k in range(3)}
+
+
+def test_conditions_are_named_from_the_registries():
+    assert parse_condition("sp-low") == Condition("sp", "low")
+    assert parse_condition("nesm") == Condition("nesm", "none")
+    with pytest.raises(ValueError, match="valid rewards"):
+        parse_condition("speed-low")
+    with pytest.raises(ValueError, match="valid noise levels"):
+        parse_condition("sp-extreme")
+
+
+def test_a_run_writes_a_tidy_file_a_manifest_and_a_policy(swept):
+    out, summary = swept
+    assert sorted(summary["completed"]) == sorted(s.relpath for s in GOOD)
+    run_dir = out / GOOD[0].relpath
+    df = pd.read_csv(run_dir / "metrics.csv")
+    assert list(df.columns) == COLUMNS
+    assert set(df.phase) == {"learn", "test"}
+    assert set(df[df.phase == "test"].stair) == {"small", "medium", "big"}
+    assert {"return", "instability", "projection", "success", "length"} <= set(df.metric)
+    assert df["update"].max() >= 2 and df.timestep.max() >= STEPS
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["status"] == "completed"
+    for key in ("config", "config_hash", "versions", "platform", "command", "wall_seconds", "physics_seconds"):
+        assert key in manifest
+    assert manifest["config"]["ppo"]["n_steps"] == 144 and manifest["versions"]["torch"] == "2.13.0+cpu"
+    assert (run_dir / "policy.zip").stat().st_size > 1000
+
+
+def test_test_episodes_come_after_the_first_update_and_at_the_end(swept, config):
+    out, _ = swept
+    df = pd.read_csv(out / GOOD[0].relpath / "metrics.csv")
+    updates = sorted(df[df.phase == "test"]["update"].unique())
+    assert updates[0] == config["test"]["first_update"] and updates[-1] == df["update"].max()
+
+
+def test_the_same_run_twice_gives_identical_metrics(swept, config):
+    out, _ = swept
+    again = execute(GOOD[0], config)
+    assert again["csv"] == (out / GOOD[0].relpath / "metrics.csv").read_text()
+
+
+def test_a_failing_run_is_recorded_and_the_others_complete(swept):
+    out, summary = swept
+    assert summary["failed"] == [BROKEN.relpath]
+    manifest = json.loads((out / BROKEN.relpath / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "no-such-reward" in manifest["traceback"]
+    assert not (out / BROKEN.relpath / "metrics.csv").exists()
+    assert len(load_results(out).seed.unique()) == 2
+
+
+def test_a_second_sweep_skips_completed_runs_and_reruns_failed_ones(swept, config):
+    out, _ = swept
+    stamp = (out / GOOD[0].relpath / "manifest.json").stat().st_mtime_ns
+    summary = sweep(GOOD + [BROKEN], out, config, LocalExecutor(1), progress=False)
+    assert sorted(summary["skipped"]) == sorted(s.relpath for s in GOOD)
+    assert summary["failed"] == [BROKEN.relpath]
+    assert (out / GOOD[0].relpath / "manifest.json").stat().st_mtime_ns == stamp
+
+
+def test_a_changed_config_is_not_skipped(swept, config, tmp_path):
+    out, _ = swept
+    changed = {**config, "ppo": {**config["ppo"], "learning_rate": 1e-4}}
+
+    class Recorder:
+        seen = []
+
+        def run(self, task, specs, cfg):
+            self.seen.extend(specs)
+            return iter(())
+
+    sweep(GOOD, out, changed, Recorder(), progress=False)
+    assert Recorder.seen == GOOD
+
+
+def test_the_ray_executor_gives_the_local_results(swept, config, tmp_path):
+    out, _ = swept
+    ray_executor = RayExecutor(num_cpus=2)
+    try:
+        summary = sweep(GOOD, tmp_path, config, ray_executor, progress=False)
+    finally:
+        ray_executor.close()
+    assert sorted(summary["completed"]) == sorted(s.relpath for s in GOOD)
+    for s in GOOD:
+        assert (tmp_path / s.relpath / "metrics.csv").read_text() == (out / s.relpath / "metrics.csv").read_text()
+
+
+def test_interrupted_writes_leave_no_partial_file(tmp_path, monkeypatch):
+    target = tmp_path / "metrics.csv"
+
+    def interrupted(src, dst):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        atomic_write(target, b"a,b\n1,2\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_during_a_sweep_keeps_finished_runs_whole(swept, config, tmp_path):
+    out, _ = swept
+    finished = execute(GOOD[0], config)
+
+    class InterruptedAfterOne:
+        def run(self, task, specs, cfg):
+            yield finished
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sweep(GOOD, tmp_path, config, InterruptedAfterOne(), progress=False)
+    files = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file())
+    assert files == [f"{GOOD[0].relpath}/{name}" for name in ("manifest.json", "metrics.csv", "policy.zip")]
+
+
+def test_cli_list_and_dry_run(capsys, tmp_path):
+    assert main(["list"]) == 0
+    assert f"{6 * 3 * len(backends.BACKENDS)} runs" in capsys.readouterr().out
+    assert main(["run", "--backend", "mujoco", "--conditions", "sp-low", "--seeds", "2", "--out", str(tmp_path),
+                 "--dry-run"]) == 0
+    text = capsys.readouterr().out
+    assert "would run mujoco/sp-low/seed0" in text and "seed1" in text
+    assert main(["run", "--conditions", "speed", "--dry-run"]) == 2
+    assert "valid rewards" in capsys.readouterr().out
