@@ -95,6 +95,67 @@ def cmd_run(args) -> int:
     return 1 if summary["failed"] else 0
 
 
+def cmd_analyze(args) -> int:
+    from pathlib import Path
+
+    from analysis.report import analyze
+
+    report = analyze(Path(args.runs), Path(args.out), args.workers, args.grid)
+    out = Path(args.out).resolve()
+    console.print(f"tables in {out / 'tables'}, figures in {out / 'figures'}, report at {report.resolve()}")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from pathlib import Path
+
+    from analysis.compare import compare
+
+    table, ok, note = compare(Path(args.new), Path(args.baseline))
+    view = Table(title=f"{args.new} against {args.baseline}: {note}")
+    for col in ("condition", "metric", "seeds", "baseline", "new", "diff", "rule", "ok"):
+        view.add_column(col)
+    for row in table.itertuples(index=False):
+        view.add_row(row.condition, row.metric, str(row.seeds), row.baseline, row.new, f"{row.diff:+.4f}", row.rule,
+                     "[green]ok[/green]" if row.ok else "[red]OUT[/red]")
+    console.print(view)
+    console.print("all metrics within tolerance" if ok else f"{(~table.ok).sum()} metrics outside tolerance")
+    return 0 if ok else 1
+
+
+def cmd_render(args) -> int:
+    import json
+    from pathlib import Path
+
+    import imageio.v2 as imageio
+
+    from benchmark.env import StairClimbEnv
+    from benchmark.runner import load_policy
+    from benchmark.spec import TABLE_I
+
+    run_dir = Path(args.run_dir)
+    cfg = json.loads((run_dir / "manifest.json").read_text())["config"]
+    if args.stair not in TABLE_I:
+        raise ValueError(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
+    model = load_policy(run_dir)
+    env = StairClimbEnv(backend=cfg["backend"], reward=cfg["reward"], noise=cfg["noise"], stair=TABLE_I[args.stair],
+                        render_mode="rgb_array", **cfg["env"])
+    obs, _ = env.reset(seed=0)
+    frames = [env.render()]
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        frames.append(env.render())
+        if terminated or truncated:
+            break
+    env.close()
+    imageio.mimsave(args.out, frames, duration=cfg["env"]["control_period"], loop=0)
+    stats = info["episode_stats"]
+    console.print(f"{len(frames)} frames, return {stats['return']:.3f}, success {stats['success']}: "
+                  f"GIF written to {Path(args.out).resolve()}")
+    return 0
+
+
 def add_grid_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", nargs="+", default=None, help="backends (default: every registered one)")
     p.add_argument("--conditions", nargs="+", default=["paper"],
@@ -128,6 +189,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--config", default=None, help="a PPO config YAML instead of the package's ppo.yaml")
     run.add_argument("--dry-run", action="store_true")
     run.set_defaults(func=cmd_run)
+
+    ana = sub.add_parser("analyze", help="tables, figures, claims and REPORT.md from a results directory")
+    ana.add_argument("runs", help="a directory written by 'stairbench run'")
+    ana.add_argument("--out", default="results")
+    ana.add_argument("--workers", type=int, default=2)
+    ana.add_argument("--grid", type=int, default=4, help="held-out staircases per side for generalisation")
+    ana.set_defaults(func=cmd_analyze)
+
+    cmp_ = sub.add_parser("compare", help="compare final metrics with stored baselines; non-zero exit if outside")
+    cmp_.add_argument("new")
+    cmp_.add_argument("--baseline", default="results/baselines")
+    cmp_.set_defaults(func=cmd_compare)
+
+    ren = sub.add_parser("render", help="GIF of a trained policy on a Table I staircase")
+    ren.add_argument("run_dir")
+    ren.add_argument("--stair", default="big")
+    ren.add_argument("--out", default="climb.gif")
+    ren.set_defaults(func=cmd_render)
     return parser
 
 
@@ -135,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ValueError as err:
+    except (ValueError, FileNotFoundError) as err:
         console.print(f"[red]error:[/red] {err}")
         return 2
 

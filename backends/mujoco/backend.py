@@ -9,13 +9,17 @@ through the general convex solver, which is slower and noisier.
 
 from __future__ import annotations
 
-import mujoco
-import numpy as np
+import os
 
-from backends import geometry
-from backends.base import Backend, Contacts, Pose, register_backend
-from backends.params import MUJOCO, MujocoParams
-from benchmark.spec import RobotSpec, StairSpec
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless CPU rendering (Mesa); must precede the import
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from backends import geometry  # noqa: E402
+from backends.base import Backend, Contacts, Pose, register_backend  # noqa: E402
+from backends.params import MUJOCO, MujocoParams  # noqa: E402
+from benchmark.spec import RobotSpec, StairSpec  # noqa: E402
 
 TERRAIN = 'contype="1" conaffinity="2"'
 ROBOT = 'contype="2" conaffinity="1"'
@@ -87,7 +91,7 @@ def world_mjcf(robot: RobotSpec, stair: StairSpec, p: MujocoParams = MUJOCO) -> 
     return f"""<mujoco model="stairbench">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{p.timestep}" integrator="implicitfast" iterations="{p.iterations}"/>
-  <visual><global offwidth="640" offheight="480"/></visual>
+  <visual><global offwidth="640" offheight="480"/><headlight ambient=".5 .5 .5" diffuse=".6 .6 .6"/></visual>
   <!-- MuJoCo combines friction by taking the larger coefficient, so every geom gets the pair's mu -->
   <default><geom friction="{stair.friction} 0.005 0.0001"/></default>
   <worldbody>

@@ -1,0 +1,1 @@
+"""Tables, figures, claims and comparisons from the runner's tidy results."""

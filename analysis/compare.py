@@ -1,0 +1,76 @@
+"""``stairbench compare NEW --baseline BASE``: final metrics of each condition and engine.
+
+Exact when every compared run has the baseline's platform and package versions (runs are then
+bit-deterministic, so any difference in a metrics file is a regression); otherwise each condition's
+mean over seeds must lie within the baseline's 95% bootstrap interval widened by a tolerance.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.stats import mean_ci
+
+TOLERANCE = {"test_return": 0.1, "learn_return": 0.1, "instability": 0.01, "projection": 0.02}
+WINDOW = 20
+
+
+def run_dirs(root: Path) -> dict[str, Path]:
+    out = {}
+    for m in sorted(Path(root).rglob("manifest.json")):
+        manifest = json.loads(m.read_text())
+        if manifest.get("status") == "completed":
+            out[manifest["run"]] = m.parent
+    return out
+
+
+def final_metrics(run_dir: Path) -> dict:
+    df = pd.read_csv(run_dir / "metrics.csv")
+    learn, test = df[df.phase == "learn"], df[df.phase == "test"]
+    last_round = test[test.episode == test.episode.max()]
+
+    def last(metric):
+        return learn[learn.metric == metric].sort_values("episode").value.tail(WINDOW).mean()
+
+    return {"test_return": last_round[last_round.metric == "return"].value.mean(), "learn_return": last("return"),
+            "instability": last("instability"), "projection": last("projection")}
+
+
+def same_platform(a: Path, b: Path) -> bool:
+    ma, mb = (json.loads((d / "manifest.json").read_text()) for d in (a, b))
+    return ma.get("platform") == mb.get("platform") and ma.get("versions") == mb.get("versions")
+
+
+def compare(new_root: Path, base_root: Path) -> tuple[pd.DataFrame, bool, str]:
+    new, base = run_dirs(new_root), run_dirs(base_root)
+    common = sorted(set(new) & set(base))
+    if not common:
+        raise FileNotFoundError(f"no completed run of {new_root} has a counterpart in {base_root}")
+    exact = all(same_platform(new[r], base[r]) for r in common)
+    rows = []
+    groups: dict[str, list[str]] = {}
+    for r in common:
+        groups.setdefault(r.rsplit("/", 1)[0], []).append(r)
+    for group, runs in sorted(groups.items()):
+        if exact:
+            identical = all(pd.read_csv(new[r] / "metrics.csv").equals(pd.read_csv(base[r] / "metrics.csv"))
+                            for r in runs)
+        finals_new = [final_metrics(new[r]) for r in runs]
+        finals_base = [final_metrics(base[r]) for r in runs]
+        for metric, tol in TOLERANCE.items():
+            b_mean, b_lo, b_hi = mean_ci([f[metric] for f in finals_base])
+            n_mean, n_lo, n_hi = mean_ci([f[metric] for f in finals_new])
+            ok = identical if exact else (b_lo - tol <= n_mean <= b_hi + tol)
+            rows.append({"condition": group, "metric": metric, "seeds": len(runs),
+                         "baseline": f"{b_mean:.3f} [{b_lo:.3f}, {b_hi:.3f}]",
+                         "new": f"{n_mean:.3f} [{n_lo:.3f}, {n_hi:.3f}]", "diff": round(n_mean - b_mean, 4),
+                         "rule": "identical files" if exact else f"within CI +- {tol}", "ok": bool(ok)})
+    missing = sorted(set(base) - set(new))
+    note = f"{len(common)} runs compared ({'exact' if exact else 'tolerance'} mode)"
+    if missing:
+        note += f"; {len(missing)} baseline runs have no new counterpart"
+    table = pd.DataFrame(rows)
+    return table, bool(table.ok.all()), note
