@@ -11,6 +11,7 @@ physics timestep              4 ms, implicit-fast integrator      10 ms, sequent
 solver iterations             Newton, 50 iterations               20 iterations
 track servo                   velocity actuator kv, force cap     VELOCITY_CONTROL, force cap
 flipper servo                 position actuator kp + joint damp.  POSITION_CONTROL gains, force cap
+flipper speed limit           setpoint ramped every 5 substeps    POSITION_CONTROL maxVelocity
 ============================  ==================================  ==================================
 """
 
@@ -28,6 +29,7 @@ class MujocoParams:
     flipper_kp: float = 600.0
     flipper_damping: float = 30.0
     flipper_armature: float = 0.1
+    ramp_substeps: int = 5
 
 
 @dataclass(frozen=True)
@@ -37,7 +39,6 @@ class PybulletParams:
     robot_friction: float = 1.0
     flipper_position_gain: float = 0.3
     flipper_velocity_gain: float = 1.0
-    flipper_max_velocity: float = 3.0
 
 
 MUJOCO = MujocoParams()

@@ -5,7 +5,8 @@ the same inputs.  Three phases, told apart by where the next nosing is relative 
 
 * the nosing is high above G (``p_y > mount_height``) and near (``p_x < mount_reach``): raise the
   front flipper so that its driven underside, not its tip, meets the nosing and hauls the front up;
-* otherwise keep the front flipper flat, so that on the incline the robot rides on the nosings;
+* otherwise keep the front flipper nearly flat (slightly raised, so that it meets the next nosing
+  with its underside), and the robot rides on the nosings;
 * G is above the next nosing (``p_y < push_height``): push the rear flipper down so that the rear
   is lifted and the centroid is carried over the nosing instead of see-sawing on it.
 
@@ -27,7 +28,7 @@ class ScriptedController:
     mount_height: float = 0.15
     mount_reach: float = 0.6
     front_mount: float = 0.6
-    front_rest: float = 0.0
+    front_rest: float = 0.15
     push_height: float = 0.0
     rear_push: float = -0.6
     rear_rest: float = 0.0

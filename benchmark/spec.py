@@ -52,6 +52,7 @@ class RobotSpec:
     track_speed                 belt speed the track servos aim for                    m/s
     wheel_torque_max            effort cap of each axle's drive                        N m
     flipper_torque_max          effort cap of each flipper-pair servo                  N m
+    flipper_speed_max           fastest a flipper servo turns (gear-limited)           rad/s
     ==========================  =====================================================  ========
     """
 
@@ -74,13 +75,14 @@ class RobotSpec:
     track_speed: float = 0.5
     wheel_torque_max: float = 10.0
     flipper_torque_max: float = 120.0
+    flipper_speed_max: float = 1.0
 
     def __post_init__(self) -> None:
         positive = (
             "track_length", "flipper_length", "height", "width", "track_width",
             "flipper_track_width", "wheel_radius", "flipper_tip_radius", "wheel_spacing_max",
             "chassis_mass", "flipper_mass", "wheel_mass", "track_speed", "wheel_torque_max",
-            "flipper_torque_max",
+            "flipper_torque_max", "flipper_speed_max",
         )
         for name in positive:
             value = getattr(self, name)

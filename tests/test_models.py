@@ -84,8 +84,9 @@ def test_pybullet_flipper_joint_limits_hold_against_the_servo(target, limit):
     b.reset(-1.0, (0.0, 0.0))
     for j in b._flipper_joint:
         p.setJointMotorControl2(b._robot, j, p.POSITION_CONTROL, targetPosition=target,
-                                force=ROBOT.flipper_torque_max, physicsClientId=b.client)
-    for _ in range(5):
+                                force=ROBOT.flipper_torque_max, maxVelocity=ROBOT.flipper_speed_max,
+                                physicsClientId=b.client)
+    for _ in range(15):
         b.step()
     assert b.flipper_angles() == pytest.approx((limit, limit), abs=0.02)
     b.close()

@@ -26,12 +26,15 @@ def test_reward_formulas():
 
 @pytest.mark.parametrize("reward", ["nesm", "sp"])
 def test_penalised_rewards_sum_their_terms_over_a_climb(backend_name, reward):
-    env = StairClimbEnv(backend=backend_name, reward=reward, stair=TABLE_I["medium"])
+    env = StairClimbEnv(backend=backend_name, reward=reward, stair=TABLE_I["big"])
     _, rewards, infos = run_episode(env, scripted(env))
-    progress = sum(i["reward_progress"] for i in infos[1:])
-    penalty = sum(i[f"reward_{reward}"] for i in infos[1:])
+    steps = infos[1:]
+    progress = sum(i["reward_progress"] for i in steps)
+    penalty = sum(i[f"reward_{reward}"] for i in steps)
+    measured = (sum(i["instability"] for i in steps) if reward == "nesm"
+                else sum(1.0 - i["projection"] for i in steps))
     assert progress == pytest.approx(1.0)
-    assert penalty < 0
+    assert penalty == pytest.approx(-measured) and measured > 0
     assert rewards.sum() == pytest.approx(progress + penalty)
 
 

@@ -142,12 +142,12 @@ class MujocoBackend(Backend):
         for adr, phi, act in zip(self._flipper_qpos, flipper_angles, self._flipper_act):
             d.qpos[adr] = phi
             d.ctrl[act] = phi
+        self._flipper_target = np.array(flipper_angles, dtype=float)
         self.set_track_drive(True)
         mujoco.mj_forward(m, d)
 
     def set_flippers(self, front: float, rear: float) -> None:
-        self.data.ctrl[self._flipper_act[0]] = front
-        self.data.ctrl[self._flipper_act[1]] = rear
+        self._flipper_target = np.array([front, rear])
 
     def set_track_drive(self, on: bool) -> None:
         kv = self._kv if on else np.zeros_like(self._kv)
@@ -156,7 +156,17 @@ class MujocoBackend(Backend):
         self.data.ctrl[self._wheel_act] = self._wheel_speed if on else 0.0
 
     def step(self) -> None:
-        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+        """Advance one control period, moving the flipper setpoints towards their targets no faster
+        than flipper_speed_max: MuJoCo's position actuator has no speed limit of its own."""
+        act, d = list(self._flipper_act), self.data
+        chunk = self.params.ramp_substeps
+        max_move = self.robot.flipper_speed_max * self.params.timestep * chunk
+        done = 0
+        while done < self.n_substeps:
+            n = min(chunk, self.n_substeps - done)
+            d.ctrl[act] += np.clip(self._flipper_target - d.ctrl[act], -max_move, max_move)
+            mujoco.mj_step(self.model, d, nstep=n)
+            done += n
 
     def _pose(self, body: int) -> Pose:
         return Pose(self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy())

@@ -120,7 +120,7 @@ class PybulletBackend(Backend):
         for j, target in zip(self._flipper_joint, (front, rear)):
             p.setJointMotorControl2(self._robot, j, p.POSITION_CONTROL, targetPosition=target,
                                     force=self.robot.flipper_torque_max, positionGain=prm.flipper_position_gain,
-                                    velocityGain=prm.flipper_velocity_gain, maxVelocity=prm.flipper_max_velocity,
+                                    velocityGain=prm.flipper_velocity_gain, maxVelocity=self.robot.flipper_speed_max,
                                     physicsClientId=self.client)
 
     def set_track_drive(self, on: bool) -> None:
