@@ -3,7 +3,9 @@
 Each claim is a function of one engine's tidy rows returning (measured, low, high, holds, detail).
 Units of resampling: learning-episode values are pooled over the three seeds (the last or first
 ``WINDOW`` episodes of each); convergence episodes are per seed (three values, so their interval is
-coarse); test values pool the three staircases of the last test round of each seed.
+coarse); test values pool the three staircases of the last test round of each seed.  A claim of a
+direction holds when the 95% interval of the difference excludes zero on the claimed side; a claim
+of no difference holds when the interval contains zero.
 """
 
 from __future__ import annotations
@@ -43,12 +45,13 @@ def final_test_values(df, backend, reward, noise, metric):
 
 
 def convergence_episodes(df, backend, reward, noise):
-    """Per seed: first episode where the EMA-smoothed return reaches 95% of its final level."""
+    """Per seed: the episode from which the EMA-smoothed return stays at or above 95% of its final
+    level (the mean of the last WINDOW episodes); a lucky first success does not count."""
     out = []
     for s in per_seed(condition_rows(df, backend, reward, noise), "learn", "return").values():
         smooth = ema(s.values, EMA_LEARN)
-        target = 0.95 * np.mean(s.values[-WINDOW:])
-        out.append(int(np.argmax(smooth >= target)) if np.any(smooth >= target) else len(smooth))
+        below = np.flatnonzero(smooth < 0.95 * np.mean(s.values[-WINDOW:]))
+        out.append(int(below[-1]) + 1 if len(below) else 0)
     return out
 
 
@@ -69,7 +72,7 @@ def c_rise(df, b):
 def c_safety_costs_return(df, b):
     d = diff_ci(learn_values(df, b, "default", "none", "return"),
                 learn_values(df, b, "nesm", "none", "return") + learn_values(df, b, "sp", "none", "return"))
-    return (*d, d[0] > 0, "final return default minus NESM/SP (pooled); paper: safety rewards slightly lower")
+    return (*d, d[1] > 0, "final return default minus NESM/SP (pooled); paper: safety rewards slightly lower")
 
 
 def c_test_improves(df, b):
@@ -91,11 +94,15 @@ def c_instability_rises(df, b):
     return (*d, bool(late) and d[1] > 0, "mean I after minus before episode 100; paper: I rises after 100")
 
 
+def sp_minus_others(df, b, values, metric):
+    """SP's values minus the pooled default and NESM values of the same kind."""
+    others = values(df, b, "default", "none", metric) + values(df, b, "nesm", "none", metric)
+    return diff_ci(values(df, b, "sp", "none", metric), others)
+
+
 def c_sp_least_stable(df, b):
-    sp = learn_values(df, b, "sp", "none", "instability")
-    d = diff_ci(sp, learn_values(df, b, "default", "none", "instability")
-                + learn_values(df, b, "nesm", "none", "instability"))
-    return (*d, d[0] > 0, "final I of SP minus default/NESM; paper: SP has the highest instability at the end")
+    d = sp_minus_others(df, b, learn_values, "instability")
+    return (*d, d[1] > 0, "final I of SP minus default/NESM; paper: SP has the highest instability at the end")
 
 
 def c_nesm_not_safer(df, b):
@@ -105,23 +112,19 @@ def c_nesm_not_safer(df, b):
 
 
 def c_sp_most_traction(df, b):
-    sp = learn_values(df, b, "sp", "none", "projection")
-    d = diff_ci(sp, learn_values(df, b, "default", "none", "projection")
-                + learn_values(df, b, "nesm", "none", "projection"))
-    return (*d, d[0] > 0, "final P/P_max of SP minus default/NESM (learning); paper: SP keeps the highest")
+    d = sp_minus_others(df, b, learn_values, "projection")
+    return (*d, d[1] > 0, "final P/P_max of SP minus default/NESM (learning); paper: SP keeps the highest")
 
 
 def c_sp_most_traction_test(df, b):
-    sp = final_test_values(df, b, "sp", "none", "projection")
-    d = diff_ci(sp, final_test_values(df, b, "default", "none", "projection")
-                + final_test_values(df, b, "nesm", "none", "projection"))
-    return (*d, d[0] > 0, "final-round test P/P_max of SP minus default/NESM; paper: SP highest in tests")
+    d = sp_minus_others(df, b, final_test_values, "projection")
+    return (*d, d[1] > 0, "final-round test P/P_max of SP minus default/NESM; paper: SP highest in tests")
 
 
 def c_high_noise_slower(df, b):
     high, none = convergence_episodes(df, b, "default", "high"), convergence_episodes(df, b, "default", "none")
     d = diff_ci(high, none)
-    return (*d, d[0] > 0, f"convergence episode high minus none, per seed {high} vs {none}")
+    return (*d, d[1] > 0, f"convergence episode high minus none, per seed {high} vs {none}")
 
 
 def c_high_noise_same_final(df, b):
@@ -140,7 +143,7 @@ def c_low_medium_converge_alike(df, b):
 def c_high_noise_hurts_tests(df, b):
     d = diff_ci(final_test_values(df, b, "default", "high", "return"),
                 final_test_values(df, b, "default", "none", "return"))
-    return (*d, d[0] < 0, "final test return high minus none; paper: high noise lowers the test reward")
+    return (*d, d[2] < 0, "final test return high minus none; paper: high noise lowers the test reward")
 
 
 def c_noise_keeps_safety(df, b):

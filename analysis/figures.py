@@ -17,6 +17,9 @@ REWARD_LINES = [("default", "none", "default"), ("nesm", "none", "NESM"), ("sp",
 NOISE_LINES = [("default", n, n) for n in ("none", "low", "medium", "high")]
 FIGURES = {
     "fig5_return": ("return", REWARD_LINES, "cumulative reward R(tau)"),
+    # SP's penalty sums to several units per episode here, which hides the distance part of Fig. 5;
+    # this companion plots the distance return (Eq. 4) alone, comparable across the three rewards.
+    "fig5_progress": ("progress", REWARD_LINES, "distance return (Eq. 4)"),
     "fig6_instability": ("instability", REWARD_LINES, "instability I [m]"),
     "fig7_projection": ("projection", REWARD_LINES, "projection P/P_max"),
     "fig8_return_noise": ("return", NOISE_LINES, "cumulative reward R(tau)"),

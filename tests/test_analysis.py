@@ -40,7 +40,7 @@ def test_smoke_writes_every_table_figure_and_the_report(smoke):
     for backend in ("mujoco", "pybullet"):
         for t in ("table2_learning", "table3_testing"):
             expected += [f"tables/{t}_{backend}.md", f"tables/{t}_{backend}.csv"]
-    for fig in ("fig5_return", "fig6_instability", "fig7_projection", "fig8_return_noise"):
+    for fig in ("fig5_return", "fig5_progress", "fig6_instability", "fig7_projection", "fig8_return_noise"):
         expected += [f"figures/{fig}.png", f"figures/{fig}.pdf"]
     for name in expected:
         assert (report / name).stat().st_size > 0, name
