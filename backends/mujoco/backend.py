@@ -142,12 +142,12 @@ class MujocoBackend(Backend):
         for adr, phi, act in zip(self._flipper_qpos, flipper_angles, self._flipper_act):
             d.qpos[adr] = phi
             d.ctrl[act] = phi
-        self._flipper_target = np.array(flipper_angles, dtype=float)
+        self._flipper_target = (float(flipper_angles[0]), float(flipper_angles[1]))
         self.set_track_drive(True)
         mujoco.mj_forward(m, d)
 
     def set_flippers(self, front: float, rear: float) -> None:
-        self._flipper_target = np.array([front, rear])
+        self._flipper_target = (float(front), float(rear))
 
     def set_track_drive(self, on: bool) -> None:
         kv = self._kv if on else np.zeros_like(self._kv)
@@ -158,14 +158,17 @@ class MujocoBackend(Backend):
     def step(self) -> None:
         """Advance one control period, moving the flipper setpoints towards their targets no faster
         than flipper_speed_max: MuJoCo's position actuator has no speed limit of its own."""
-        act, d = list(self._flipper_act), self.data
+        ctrl, (front, rear) = self.data.ctrl, self._flipper_act
         chunk = self.params.ramp_substeps
         max_move = self.robot.flipper_speed_max * self.params.timestep * chunk
+        target_front, target_rear = self._flipper_target
         done = 0
         while done < self.n_substeps:
+            # plain floats: this runs 15 times per control step, numpy's per-call cost would show
+            ctrl[front] += max(-max_move, min(max_move, target_front - ctrl[front]))
+            ctrl[rear] += max(-max_move, min(max_move, target_rear - ctrl[rear]))
             n = min(chunk, self.n_substeps - done)
-            d.ctrl[act] += np.clip(self._flipper_target - d.ctrl[act], -max_move, max_move)
-            mujoco.mj_step(self.model, d, nstep=n)
+            mujoco.mj_step(self.model, self.data, nstep=n)
             done += n
 
     def _pose(self, body: int) -> Pose:

@@ -2,7 +2,8 @@
 
 The scripted controller's climb of the medium staircase is recorded once; the env benchmark replays
 its actions through ``env.step`` and the raw benchmark replays its flipper targets straight into the
-engine (``mj_step`` / ``stepSimulation`` for the same substeps), so both simulate the same contacts.
+engine (``mj_step`` / ``stepSimulation`` for the same substeps, with the same flipper speed limit),
+so both simulate the same contacts.
 """
 
 import mujoco
@@ -14,7 +15,7 @@ from benchmark.env import StairClimbEnv
 from benchmark.spec import TABLE_I
 from helpers import ALL_BACKENDS, run_episode, scripted
 
-ROUNDS = 300
+ROUNDS = 600
 
 
 def recorded_climb(backend: str):
@@ -49,17 +50,27 @@ def test_env_control_steps(benchmark, record_rate, backend):
 def raw_stepper(env: StairClimbEnv):
     b = env.backend
     if b.name == "mujoco":
-        m, d, fa = b.model, b.data, b._flipper_act
+        # the flipper speed limit is part of the servo model, so the bare loop ramps the setpoints too
+        m, d, (front, rear) = b.model, b.data, b._flipper_act
+        chunk = b.params.ramp_substeps
+        max_move = env.robot.flipper_speed_max * b.params.timestep * chunk
 
         def step(psi):
-            d.ctrl[fa[0]], d.ctrl[fa[1]] = psi
-            mujoco.mj_step(m, d, nstep=b.n_substeps)
+            for done in range(0, b.n_substeps, chunk):
+                d.ctrl[front] += max(-max_move, min(max_move, psi[0] - d.ctrl[front]))
+                d.ctrl[rear] += max(-max_move, min(max_move, psi[1] - d.ctrl[rear]))
+                mujoco.mj_step(m, d, nstep=min(chunk, b.n_substeps - done))
 
         return step
     if b.name == "pybullet":
+        prm = b.params
+
         def step(psi):
-            p.setJointMotorControlArray(b._robot, b._flipper_joint, p.POSITION_CONTROL, targetPositions=list(psi),
-                                        forces=[env.robot.flipper_torque_max] * 2, physicsClientId=b.client)
+            for joint, target in zip(b._flipper_joint, psi):
+                p.setJointMotorControl2(b._robot, joint, p.POSITION_CONTROL, targetPosition=target,
+                                        force=env.robot.flipper_torque_max, positionGain=prm.flipper_position_gain,
+                                        velocityGain=prm.flipper_velocity_gain,
+                                        maxVelocity=env.robot.flipper_speed_max, physicsClientId=b.client)
             for _ in range(b.n_substeps):
                 p.stepSimulation(physicsClientId=b.client)
 
