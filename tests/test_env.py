@@ -97,8 +97,8 @@ def test_action_maps_linearly_onto_the_command_range():
     env = StairClimbEnv()
     r = env.robot
     assert env.action_to_angles(np.array([-1.0, 1.0])) == pytest.approx([r.psi_min, r.psi_max])
-    assert env.angles_to_action(np.array([0.3, -0.2])) == pytest.approx(
-        env.angles_to_action(env.action_to_angles(env.angles_to_action(np.array([0.3, -0.2])))), abs=1e-6)
+    angles = np.array([0.3, -0.2])
+    assert env.action_to_angles(env.angles_to_action(angles)) == pytest.approx(angles, abs=1e-6)
 
 
 def test_progress_pays_new_ground_only():
@@ -111,3 +111,48 @@ def test_progress_pays_new_ground_only():
     assert paid[0] == 0.0 and paid[2] == 0.0 and paid[3] == 0.0
     assert paid[1] == pytest.approx(0.3 / lay.d_max)
     assert sum(paid) == pytest.approx(1.0)
+
+
+def poison(env: StairClimbEnv) -> None:
+    """Put a NaN velocity into the engine's state, the way a diverging simulation would."""
+    b = env.backend
+    if b.name == "mujoco":
+        b.data.qvel[:] = np.nan
+    elif b.name == "pybullet":
+        from backends.pybullet.quiet import pybullet as p
+
+        p.resetBaseVelocity(b._robot, [np.nan] * 3, [0, 0, 0], physicsClientId=b.client)
+    else:
+        pytest.skip(f"no way to poison backend {b.name!r}")
+
+
+def test_a_physics_blowup_terminates_with_a_flag_and_never_raises(backend_name):
+    env = StairClimbEnv(backend=backend_name)
+    env.reset(seed=0)
+    poison(env)
+    obs, reward, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+    assert terminated and not truncated
+    assert info["physics_blowup"] and reward == 0.0
+    assert env.observation_space.contains(obs)
+    assert info["episode_stats"]["length"] == 1
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert not info["physics_blowup"] and np.isfinite(info["x"])
+
+
+def test_a_tip_over_terminates_with_a_flag(backend_name):
+    env = StairClimbEnv(backend=backend_name)
+    env.reset(seed=0)
+    b = env.backend
+    if b.name == "mujoco":
+        b.data.qpos[3:7] = (0.0, 1.0, 0.0, 0.0)  # upside down about x
+        b.data.qpos[2] = 0.3
+    elif b.name == "pybullet":
+        from backends.pybullet.quiet import pybullet as p
+
+        p.resetBasePositionAndOrientation(b._robot, [b.chassis_pose().pos[0], 0, 0.3], [1, 0, 0, 0],
+                                          physicsClientId=b.client)
+    else:
+        pytest.skip(f"no way to flip backend {b.name!r}")
+    _, _, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert terminated and info["tipped_over"] and not info["success"]

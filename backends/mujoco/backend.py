@@ -90,7 +90,10 @@ def world_mjcf(robot: RobotSpec, stair: StairSpec, p: MujocoParams = MUJOCO) -> 
     )
     return f"""<mujoco model="stairbench">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{p.timestep}" integrator="implicitfast" iterations="{p.iterations}"/>
+  <!-- no autoreset: MuJoCo would silently reset a diverged state; the env must see the NaN -->
+  <option timestep="{p.timestep}" integrator="implicitfast" iterations="{p.iterations}">
+    <flag autoreset="disable"/>
+  </option>
   <visual><global offwidth="640" offheight="480"/><headlight ambient=".5 .5 .5" diffuse=".6 .6 .6"/></visual>
   <!-- MuJoCo combines friction by taking the larger coefficient, so every geom gets the pair's mu -->
   <default><geom friction="{stair.friction} 0.005 0.0001"/></default>
