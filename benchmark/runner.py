@@ -83,7 +83,7 @@ def platform_record() -> dict:
 # ---- the task function, the same for every executor ------------------------------------------
 def execute(spec: RunSpec, config: dict) -> dict:
     """Train one run and return its products; any exception becomes a ``failed`` result."""
-    from benchmark.training import train
+    from benchmark.training import COLUMNS, train  # torch and SB3 load in the worker only
 
     cfg = run_config(spec, config)
     manifest = {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg), "versions": versions(),
@@ -96,8 +96,6 @@ def execute(spec: RunSpec, config: dict) -> dict:
     manifest.update(status="completed", finished=time.time(), wall_seconds=out["wall_seconds"],
                     physics_seconds=out["physics_seconds"], learn_episodes=out["learn_episodes"],
                     updates=out["updates"], tests=out["tests"], final_test_return=out["final_test_return"])
-    from benchmark.training import COLUMNS
-
     csv = pd.DataFrame(out["rows"], columns=COLUMNS).to_csv(index=False, float_format="%.17g")
     return {"spec": spec, "manifest": manifest, "csv": csv, "policy": out["policy"]}
 
