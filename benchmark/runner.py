@@ -81,13 +81,17 @@ def platform_record() -> dict:
 
 
 # ---- the task function, the same for every executor ------------------------------------------
+def manifest_header(spec: RunSpec, config: dict) -> dict:
+    cfg = run_config(spec, config)
+    return {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg), "versions": versions(),
+            "platform": platform_record(), "command": sys.argv}
+
+
 def execute(spec: RunSpec, config: dict) -> dict:
     """Train one run and return its products; any exception becomes a ``failed`` result."""
     from benchmark.training import COLUMNS, train  # torch and SB3 load in the worker only
 
-    cfg = run_config(spec, config)
-    manifest = {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg), "versions": versions(),
-                "platform": platform_record(), "command": sys.argv, "started": time.time()}
+    manifest = {**manifest_header(spec, config), "started": time.time()}
     try:
         out = train(spec, config)
     except Exception:
@@ -151,9 +155,9 @@ Task = Callable[[RunSpec, dict], dict]
 
 
 def crashed(spec: RunSpec, config: dict, why: str) -> dict:
-    cfg = run_config(spec, config)
-    return {"spec": spec, "manifest": {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg),
-                                       "status": "failed", "traceback": why, "finished": time.time()}}
+    """The result of a run whose worker died: no exception of its own to record."""
+    return {"spec": spec, "manifest": {**manifest_header(spec, config), "status": "failed", "traceback": why,
+                                       "finished": time.time()}}
 
 
 class LocalExecutor:

@@ -61,6 +61,7 @@ class PaperMetrics(BaseCallback):
         self.rows: list[tuple] = []
         self.episodes = 0
         self.tests_done: list[int] = []
+        self.last_test_returns: list[float] = []
 
     @property
     def updates(self) -> int:
@@ -89,8 +90,10 @@ class PaperMetrics(BaseCallback):
     def _test(self) -> None:
         index = len(self.tests_done)
         self.tests_done.append(self.updates)
+        self.last_test_returns = []
         for name, env in self.test_envs.items():
             stats = run_test_episode(self.model, env, seed=10_000 * (self.spec.seed + 1) + index)
+            self.last_test_returns.append(stats["return"])
             for metric in EPISODE_METRICS:
                 self._row("test", name, index, metric, stats[metric])
 
@@ -128,7 +131,5 @@ def train(spec: RunSpec, config: dict) -> dict:
         "learn_episodes": metrics.episodes,
         "updates": metrics.updates,
         "tests": len(metrics.tests_done),
-        "final_test_return": float(np.mean([r[-1] for r in metrics.rows
-                                            if r[4] == "test" and r[6] == len(metrics.tests_done) - 1
-                                            and r[9] == "return"])),
+        "final_test_return": float(np.mean(metrics.last_test_returns)),
     }

@@ -107,6 +107,19 @@ def world_mjcf(robot: RobotSpec, stair: StairSpec, p: MujocoParams = MUJOCO) -> 
 </mujoco>"""
 
 
+def ramped_steps(model: mujoco.MjModel, data: mujoco.MjData, flipper_act: tuple[int, int],
+                 target: tuple[float, float], n_substeps: int, chunk: int, max_move_per_substep: float) -> None:
+    """Step ``n_substeps``, moving the flipper setpoints towards ``target`` by at most
+    ``max_move_per_substep`` per substep: MuJoCo's position actuator has no speed limit of its own."""
+    ctrl, (front, rear) = data.ctrl, flipper_act
+    max_move = max_move_per_substep * chunk
+    for done in range(0, n_substeps, chunk):
+        # plain floats: this runs 15 times per control step, numpy's per-call cost would show
+        ctrl[front] += max(-max_move, min(max_move, target[0] - ctrl[front]))
+        ctrl[rear] += max(-max_move, min(max_move, target[1] - ctrl[rear]))
+        mujoco.mj_step(model, data, nstep=min(chunk, n_substeps - done))
+
+
 @register_backend("mujoco")
 class MujocoBackend(Backend):
     """MuJoCo implementation of :class:`backends.base.Backend`."""
@@ -159,20 +172,8 @@ class MujocoBackend(Backend):
         self.data.ctrl[self._wheel_act] = self._wheel_speed if on else 0.0
 
     def step(self) -> None:
-        """Advance one control period, moving the flipper setpoints towards their targets no faster
-        than flipper_speed_max: MuJoCo's position actuator has no speed limit of its own."""
-        ctrl, (front, rear) = self.data.ctrl, self._flipper_act
-        chunk = self.params.ramp_substeps
-        max_move = self.robot.flipper_speed_max * self.params.timestep * chunk
-        target_front, target_rear = self._flipper_target
-        done = 0
-        while done < self.n_substeps:
-            # plain floats: this runs 15 times per control step, numpy's per-call cost would show
-            ctrl[front] += max(-max_move, min(max_move, target_front - ctrl[front]))
-            ctrl[rear] += max(-max_move, min(max_move, target_rear - ctrl[rear]))
-            n = min(chunk, self.n_substeps - done)
-            mujoco.mj_step(self.model, self.data, nstep=n)
-            done += n
+        ramped_steps(self.model, self.data, self._flipper_act, self._flipper_target, self.n_substeps,
+                     self.params.ramp_substeps, self.robot.flipper_speed_max * self.params.timestep)
 
     def _pose(self, body: int) -> Pose:
         return Pose(self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy())

@@ -1,4 +1,4 @@
-"""Collect the benchmark means so that the session ends with a control-steps/s and overhead table."""
+"""Collect the benchmark medians so that the session ends with a control-steps/s and overhead table."""
 
 import pytest
 
@@ -8,7 +8,7 @@ RATES: dict[tuple[str, str], float] = {}
 @pytest.fixture
 def record_rate():
     def record(backend: str, kind: str, benchmark) -> None:
-        RATES[(backend, kind)] = 1.0 / benchmark.stats.stats.mean
+        RATES[(backend, kind)] = 1.0 / benchmark.stats.stats.median  # robust to the VM's hiccups
 
     return record
 

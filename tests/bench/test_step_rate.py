@@ -6,10 +6,10 @@ engine (``mj_step`` / ``stepSimulation`` for the same substeps, with the same fl
 so both simulate the same contacts.
 """
 
-import mujoco
 import numpy as np
 import pytest
 
+from backends.mujoco.backend import ramped_steps
 from backends.pybullet.quiet import pybullet as p
 from benchmark.env import StairClimbEnv
 from benchmark.spec import TABLE_I
@@ -43,7 +43,7 @@ def cycling(actions, step, reset):
 def test_env_control_steps(benchmark, record_rate, backend):
     env, actions = recorded_climb(backend)
     env.reset(seed=0)
-    benchmark.pedantic(cycling(actions, env.step, lambda: env.reset(seed=0)), rounds=ROUNDS, iterations=1)
+    benchmark.pedantic(cycling(actions, env.step, lambda: env.reset(seed=0)), rounds=ROUNDS, iterations=1, warmup_rounds=50)
     record_rate(backend, "env", benchmark)
 
 
@@ -51,26 +51,15 @@ def raw_stepper(env: StairClimbEnv):
     b = env.backend
     if b.name == "mujoco":
         # the flipper speed limit is part of the servo model, so the bare loop ramps the setpoints too
-        m, d, (front, rear) = b.model, b.data, b._flipper_act
-        chunk = b.params.ramp_substeps
-        max_move = env.robot.flipper_speed_max * b.params.timestep * chunk
+        max_move = env.robot.flipper_speed_max * b.params.timestep
 
         def step(psi):
-            for done in range(0, b.n_substeps, chunk):
-                d.ctrl[front] += max(-max_move, min(max_move, psi[0] - d.ctrl[front]))
-                d.ctrl[rear] += max(-max_move, min(max_move, psi[1] - d.ctrl[rear]))
-                mujoco.mj_step(m, d, nstep=min(chunk, b.n_substeps - done))
+            ramped_steps(b.model, b.data, b._flipper_act, psi, b.n_substeps, b.params.ramp_substeps, max_move)
 
         return step
     if b.name == "pybullet":
-        prm = b.params
-
         def step(psi):
-            for joint, target in zip(b._flipper_joint, psi):
-                p.setJointMotorControl2(b._robot, joint, p.POSITION_CONTROL, targetPosition=target,
-                                        force=env.robot.flipper_torque_max, positionGain=prm.flipper_position_gain,
-                                        velocityGain=prm.flipper_velocity_gain,
-                                        maxVelocity=env.robot.flipper_speed_max, physicsClientId=b.client)
+            b.set_flippers(*psi)  # the motor command itself, nothing of the env
             for _ in range(b.n_substeps):
                 p.stepSimulation(physicsClientId=b.client)
 
@@ -84,5 +73,5 @@ def test_raw_engine_control_steps(benchmark, record_rate, backend):
     env.reset(seed=0)
     targets = [tuple(env.action_to_angles(np.asarray(a))) for a in actions]
     step = raw_stepper(env)
-    benchmark.pedantic(cycling(targets, step, lambda: env.reset(seed=0)), rounds=ROUNDS, iterations=1)
+    benchmark.pedantic(cycling(targets, step, lambda: env.reset(seed=0)), rounds=ROUNDS, iterations=1, warmup_rounds=50)
     record_rate(backend, "raw", benchmark)
