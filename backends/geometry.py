@@ -66,14 +66,14 @@ def wheels(robot: RobotSpec) -> list[Wheel]:
     """Main-track axles first, then each flipper's axles from pivot to tip."""
     out = [
         Wheel(f"main_wheel{i}", "chassis", x, robot.wheel_radius, robot.main_track_y,
-              robot.track_width / 2, robot.wheel_mass, +1.0)
+              robot.track_width / 2, robot.axle_mass, +1.0)
         for i, x in enumerate(robot.main_wheel_x)
     ]
     for flip in flippers(robot):
         axis = +1.0 if flip.yaw == 0.0 else -1.0
         out += [
             Wheel(f"{flip.name}_wheel{j}", flip.name, s, robot.flipper_wheel_radius(s),
-                  robot.flipper_track_y, robot.flipper_track_width / 2, robot.wheel_mass, axis)
+                  robot.flipper_track_y, robot.flipper_track_width / 2, robot.axle_mass, axis)
             for j, s in enumerate(robot.flipper_wheel_s)
         ]
     return out

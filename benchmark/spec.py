@@ -43,10 +43,11 @@ class RobotSpec:
     flipper_track_width         width of one flipper track                             m
     wheel_radius                radius of the main-track wheels and flipper root       m
     flipper_tip_radius          radius of the flipper's tip wheel (flippers taper)     m
-    wheel_spacing_max           largest axle spacing; below 2r the wheels overlap      m
+    wheel_spacing_max           largest axle spacing; sets the depth of the notches    m
+                                between neighbouring wheels (``track_notch_depth``)
     chassis_mass                chassis with batteries and main-track wheels' frame    kg
     flipper_mass                one flipper pair (left + right) without wheels         kg
-    wheel_mass                  one axle's wheels (left + right)                       kg
+    wheels_mass                 all wheels together, split equally over the axles      kg
     phi_min, phi_max            flipper joint range                                    rad
     psi_min, psi_max            commanded flipper range, strictly inside the joints    rad
     track_speed                 belt speed the track servos aim for                    m/s
@@ -64,10 +65,10 @@ class RobotSpec:
     flipper_track_width: float = 0.05
     wheel_radius: float = 0.09
     flipper_tip_radius: float = 0.06
-    wheel_spacing_max: float = 0.09
+    wheel_spacing_max: float = 0.06
     chassis_mass: float = 18.0
     flipper_mass: float = 1.0
-    wheel_mass: float = 0.25
+    wheels_mass: float = 3.75
     phi_min: float = -math.pi / 4 - 0.15
     phi_max: float = math.pi / 2 + 0.15
     psi_min: float = -math.pi / 4
@@ -81,7 +82,7 @@ class RobotSpec:
         positive = (
             "track_length", "flipper_length", "height", "width", "track_width",
             "flipper_track_width", "wheel_radius", "flipper_tip_radius", "wheel_spacing_max",
-            "chassis_mass", "flipper_mass", "wheel_mass", "track_speed", "wheel_torque_max",
+            "chassis_mass", "flipper_mass", "wheels_mass", "track_speed", "wheel_torque_max",
             "flipper_torque_max", "flipper_speed_max",
         )
         for name in positive:
@@ -105,9 +106,32 @@ class RobotSpec:
 
     @property
     def total_mass(self) -> float:
-        return self.chassis_mass + 2 * self.flipper_mass + self.wheel_mass * (
-            len(self.main_wheel_x) + 2 * len(self.flipper_wheel_s)
-        )
+        return self.chassis_mass + 2 * self.flipper_mass + self.wheels_mass
+
+    @property
+    def n_axles(self) -> int:
+        return len(self.main_wheel_x) + 2 * len(self.flipper_wheel_s)
+
+    @property
+    def axle_mass(self) -> float:
+        """One axle's wheel pair: how finely a track is discretised must not change the robot's mass."""
+        return self.wheels_mass / self.n_axles
+
+    @property
+    def track_notch_depth(self) -> float:
+        """Deepest notch between two neighbouring wheels, below their common tangent.
+
+        A real belt has none; a stair nosing caught in such a notch wedges the robot (the wheels on
+        either side push against each other) until the flippers shake it free, so the notches must
+        stay small against the nosing (REPRODUCE.md).  Flipper wheels taper, so their notch is
+        bounded with the tip radius.
+        """
+        def notch(spacing: float, radius: float) -> float:
+            return radius - math.sqrt(radius**2 - (spacing / 2) ** 2)
+
+        main = notch(float(np.diff(self.main_wheel_x).max()), self.wheel_radius)
+        flipper = notch(float(np.diff((0.0, *self.flipper_wheel_s)).max()), self.flipper_tip_radius)
+        return max(main, flipper)
 
     @property
     def main_wheel_x(self) -> tuple[float, ...]:

@@ -13,6 +13,7 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.torch_layers import FlattenExtractor
 
 from benchmark.conditions import RunSpec
 from benchmark.env import StairClimbEnv
@@ -28,14 +29,34 @@ def make_env(spec: RunSpec, config: dict, stair=None) -> StairClimbEnv:
                          stair=stair, **config["env"])
 
 
+class BoundsScaler(FlattenExtractor):
+    """Maps each observation component from its [low, high] bounds to [-1, 1] before the MLP.
+
+    The state's components span very different ranges (p_y 0.64 m, the flipper angles 2.7 rad),
+    and the decisions hinge on a few centimetres of p_y; a fixed affine map, unlike running
+    statistics, is part of the saved policy and identical in every run.
+    """
+
+    def __init__(self, observation_space):
+        super().__init__(observation_space)
+        low = torch.as_tensor(observation_space.low, dtype=torch.float32)
+        high = torch.as_tensor(observation_space.high, dtype=torch.float32)
+        self.register_buffer("centre", (high + low) / 2)
+        self.register_buffer("half_range", (high - low) / 2)
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        return super().forward((observations - self.centre) / self.half_range)
+
+
 def make_model(spec: RunSpec, env: StairClimbEnv, config: dict) -> PPO:
     policy = config["policy"]
     activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[policy["activation"]]
+    extractor = BoundsScaler if policy["scale_observations"] else FlattenExtractor
     return PPO(
         "MlpPolicy", env, seed=spec.seed, device="cpu", verbose=0,
         policy_kwargs=dict(net_arch=dict(pi=list(policy["net_arch"]), vf=list(policy["net_arch"])),
                            activation_fn=activation, ortho_init=policy["ortho_init"],
-                           log_std_init=policy["log_std_init"]),
+                           log_std_init=policy["log_std_init"], features_extractor_class=extractor),
         **config["ppo"],
     )
 

@@ -126,7 +126,8 @@ def poison(env: StairClimbEnv) -> None:
         pytest.skip(f"no way to poison backend {b.name!r}")
 
 
-def test_a_physics_blowup_terminates_with_a_flag_and_never_raises(backend_name):
+def test_a_physics_blowup_terminates_with_a_flag_and_never_raises(backend_name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working directory
     env = StairClimbEnv(backend=backend_name)
     env.reset(seed=0)
     poison(env)

@@ -62,7 +62,7 @@ def test_mujoco_masses_match_the_spec(mj):
     assert m.body_subtreemass[m.body("chassis").id] == pytest.approx(ROBOT.total_mass)
     assert m.body_mass[m.body("front_flipper").id] == pytest.approx(ROBOT.flipper_mass)
     for w in geometry.wheels(ROBOT):
-        assert m.body_mass[m.body(w.name).id] == pytest.approx(ROBOT.wheel_mass)
+        assert m.body_mass[m.body(w.name).id] == pytest.approx(ROBOT.axle_mass)
 
 
 def test_pybullet_joints_match_the_spec(pb):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from benchmark.env import StairClimbEnv
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec
 from helpers import fixed, run_episode, scripted
 
 
@@ -28,13 +28,38 @@ def test_fixed_flat_flippers_fail_on_the_big_staircase(backend_name):
     assert rewards.sum() < 0.5
 
 
-def test_no_fixed_flipper_posture_climbs_the_big_staircase(backend_name):
-    """A 5 x 5 grid over the commanded range: the task needs flipper control, not a posture."""
-    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["big"])
-    r = env.robot
-    angles = np.linspace(r.psi_min, r.psi_max, 5)
-    climbed = [(f, b) for f in angles for b in angles if run_episode(env, fixed(env, f, b))[2][-1]["success"]]
-    assert climbed == []
+def test_no_fixed_flipper_posture_climbs_every_table_one_staircase(backend_name):
+    """A 5 x 5 grid over the commanded range: the task needs flipper control, not a posture.
+
+    With tracks dense enough not to trap nosings some postures climb one or two staircases (MuJoCo:
+    2 small, 1 medium, 1 big; PyBullet: 3 small, 2 medium, 0 big); none climbs all three, and at
+    most one of the 25 climbs the big one.
+    """
+    angles = np.linspace(DEFAULT_ROBOT.psi_min, DEFAULT_ROBOT.psi_max, 5)
+    climbed = {
+        name: {(f, b) for f in angles for b in angles if run_episode(env, fixed(env, f, b))[2][-1]["success"]}
+        for name, env in ((n, StairClimbEnv(backend=backend_name, stair=s)) for n, s in TABLE_I.items())
+    }
+    assert set.intersection(*climbed.values()) == set()
+    assert len(climbed["big"]) <= 1
+
+
+def test_a_nosing_does_not_wedge_between_neighbouring_wheels(backend_name):
+    """Front raised, rear pushed down: the small staircase is climbed with the default tracks.
+
+    With the axles 9 cm apart (16 mm notches) the same posture wedges the second nosing between
+    the front main wheel and the first flipper wheel, and only shaking the flippers frees the robot;
+    that made every deterministic policy stall where its noisy training version climbed.
+    """
+    posture = (0.43, -0.31)
+    coarse = RobotSpec(wheel_spacing_max=0.09)
+    assert DEFAULT_ROBOT.track_notch_depth < 0.5 * coarse.track_notch_depth
+    dense_env = StairClimbEnv(backend=backend_name, stair=TABLE_I["small"])
+    coarse_env = StairClimbEnv(backend=backend_name, stair=TABLE_I["small"], robot=coarse)
+    dense = run_episode(dense_env, fixed(dense_env, *posture))[2][-1]
+    wedged = run_episode(coarse_env, fixed(coarse_env, *posture))[2][-1]
+    assert dense["success"]
+    assert wedged["stuck"] and wedged["progress"] < 0.3
 
 
 def test_without_track_effort_the_robot_makes_no_progress(backend_name):

@@ -26,7 +26,8 @@ def test_reward_formulas():
 
 @pytest.mark.parametrize("reward", ["nesm", "sp"])
 def test_penalised_rewards_sum_their_terms_over_a_climb(backend_name, reward):
-    env = StairClimbEnv(backend=backend_name, reward=reward, stair=TABLE_I["big"])
+    # small: the scripted climb of big rides flat on the nosings throughout, so its I is exactly 0
+    env = StairClimbEnv(backend=backend_name, reward=reward, stair=TABLE_I["small"])
     _, rewards, infos = run_episode(env, scripted(env))
     steps = infos[1:]
     progress = sum(i["reward_progress"] for i in steps)

@@ -76,3 +76,23 @@ def test_staircase_boxes_overlap_and_reach_the_nosings():
         assert centre[0] - half[0] == pytest.approx(x)
         assert centre[2] + half[2] == pytest.approx(z)
         assert centre[0] + half[0] == pytest.approx(s.last_nosing_x + s.landing)
+
+
+def test_track_notch_depth_is_the_gap_under_the_wheels_common_tangent():
+    """Numerically: the lowest wheel surface over the main track versus the tangent z = -r."""
+    r = RobotSpec()
+    xs = np.linspace(r.main_wheel_x[0], r.main_wheel_x[-1], 20_001)
+    centres = np.array(r.main_wheel_x)[:, None]
+    reach = np.sqrt(np.clip(r.wheel_radius**2 - (xs - centres) ** 2, 0.0, None)).max(axis=0)
+    main_notch = r.wheel_radius - reach.min()
+    half_gap = np.diff(r.main_wheel_x).max() / 2
+    assert main_notch == pytest.approx(r.wheel_radius - math.sqrt(r.wheel_radius**2 - half_gap**2), rel=1e-3)
+    assert main_notch <= r.track_notch_depth
+    assert RobotSpec(wheel_spacing_max=0.03).track_notch_depth < r.track_notch_depth
+
+
+def test_robot_mass_does_not_depend_on_how_finely_the_tracks_are_discretised():
+    fine, coarse = RobotSpec(wheel_spacing_max=0.03), RobotSpec(wheel_spacing_max=0.09)
+    assert fine.n_axles > coarse.n_axles
+    assert fine.total_mass == coarse.total_mass == pytest.approx(23.75)
+    assert fine.axle_mass * fine.n_axles == pytest.approx(fine.wheels_mass)
