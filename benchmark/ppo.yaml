@@ -8,7 +8,7 @@ policy:
   ortho_init: true       # SB3 default
   scale_observations: true  # not SB3's default: each input mapped from its bounds to [-1, 1] inside the policy;
                             # with raw inputs (p_y spans 0.64 m, the angles 2.7 rad) the final test target was
-                            # met in 1 of 3 MuJoCo and 0 of 3 PyBullet seeds (REPRODUCE.md)
+                            # met in 1 of 3 MuJoCo and 0 of 3 PyBullet seeds (REPRODUCE.md, headline)
   log_std_init: 0.0      # SB3 default: the Gaussian's std starts at 1 in the normalised action space
 ppo:
   n_steps: 144           # 10,000 / 144 = 70 policy updates: the paper reports ~60 updates in 200 episodes

@@ -26,10 +26,11 @@ def test_engines_agree_on_the_scripted_climb(stair):
 
     Tolerances: both succeed (progress 1 exactly).  Episode lengths within 15%: the engines' contact
     models differ (soft convex contacts against Bullet's impulses), which shifts when a wheel slips
-    on a nosing by a control step or two per step climbed; measured 2-6% apart.  Mean instability
-    within 1 cm: I is millimetres to a couple of centimetres here (the paper: 0.017 m), and 1 cm is
-    a third of a wheel radius.  Mean P/P_max within 0.02: it is dominated by how long the robot lies
-    flat on the nosings, measured within 0.005 between the engines.
+    on a nosing by a control step or two per step climbed; measured 0-3% apart (35/40/48 control
+    steps in MuJoCo, 35/39/47 in PyBullet; with PyBullet's solver at 20 iterations, 23-50%).
+    Mean instability within 1 cm: I is millimetres to a couple of centimetres here (the paper:
+    0.017 m), and 1 cm is a third of a wheel radius.  Mean P/P_max within 0.02: it is dominated by how long the robot lies
+    flat on the nosings, measured within 0.005 between the engines (I within 0.003 m).
     """
     mj, pb = climb("mujoco", stair), climb("pybullet", stair)
     assert mj["success"] and pb["success"]
