@@ -49,7 +49,7 @@ def test_a_nosing_does_not_wedge_between_neighbouring_wheels(backend_name):
 
     With the axles 9 cm apart (16 mm notches) the same posture wedges the second nosing between
     the front main wheel and the first flipper wheel, and only shaking the flippers frees the robot;
-    that made every deterministic policy stall where its noisy training version climbed.
+    that made deterministic policies stall where their noisy training versions climbed.
     """
     posture = (0.43, -0.31)
     coarse = RobotSpec(wheel_spacing_max=0.09)
