@@ -7,24 +7,15 @@ mean over seeds must lie within the baseline's 95% bootstrap interval widened by
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pandas as pd
 
 from analysis.stats import mean_ci
+from benchmark.runner import completed_runs, read_manifest
 
 TOLERANCE = {"test_return": 0.1, "learn_return": 0.1, "instability": 0.01, "projection": 0.02}
 WINDOW = 20
-
-
-def run_dirs(root: Path) -> dict[str, Path]:
-    out = {}
-    for m in sorted(Path(root).rglob("manifest.json")):
-        manifest = json.loads(m.read_text())
-        if manifest.get("status") == "completed":
-            out[manifest["run"]] = m.parent
-    return out
 
 
 def final_metrics(run_dir: Path) -> dict:
@@ -40,12 +31,12 @@ def final_metrics(run_dir: Path) -> dict:
 
 
 def same_platform(a: Path, b: Path) -> bool:
-    ma, mb = (json.loads((d / "manifest.json").read_text()) for d in (a, b))
+    ma, mb = read_manifest(a), read_manifest(b)
     return ma.get("platform") == mb.get("platform") and ma.get("versions") == mb.get("versions")
 
 
 def compare(new_root: Path, base_root: Path) -> tuple[pd.DataFrame, bool, str]:
-    new, base = run_dirs(new_root), run_dirs(base_root)
+    new, base = completed_runs(new_root), completed_runs(base_root)
     common = sorted(set(new) & set(base))
     if not common:
         raise FileNotFoundError(f"no completed run of {new_root} has a counterpart in {base_root}")

@@ -6,7 +6,6 @@ them without containing any of the Table I staircases (corners and centre).
 
 from __future__ import annotations
 
-import json
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
@@ -15,6 +14,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from benchmark.runner import completed_runs
 from benchmark.spec import BETA_RANGE, DEFAULT_ROBOT, StairSpec
 
 GRID = 4
@@ -30,36 +30,29 @@ def held_out_stairs(grid: int = GRID) -> list[StairSpec]:
 def evaluate_policy(run_dir: str, grid: int = GRID) -> list[dict]:
     import torch
 
-    from benchmark.env import StairClimbEnv
-    from benchmark.runner import load_policy
-    from benchmark.training import run_test_episode
+    from benchmark.runner import load_policy, load_run
+    from benchmark.training import make_env, run_test_episode
 
     torch.set_num_threads(1)
-    manifest = json.loads((Path(run_dir) / "manifest.json").read_text())
-    cfg = manifest["config"]
+    spec, cfg = load_run(run_dir)
     model = load_policy(run_dir)
     rows = []
     for i, stair in enumerate(held_out_stairs(grid)):
-        env = StairClimbEnv(backend=cfg["backend"], reward=cfg["reward"], noise=cfg["noise"], stair=stair,
-                            **cfg["env"])
+        env = make_env(spec, cfg, stair)
         stats = run_test_episode(model, env, seed=i)
         env.close()
-        rows.append({"backend": cfg["backend"], "reward": cfg["reward"], "noise": cfg["noise"], "seed": cfg["seed"],
-                     "rise": stair.rise, "angle_deg": float(np.degrees(stair.angle)),
+        rows.append({"backend": spec.backend, "reward": spec.condition.reward, "noise": spec.condition.noise,
+                     "seed": spec.seed, "rise": stair.rise, "angle_deg": float(np.degrees(stair.angle)),
                      "success": float(stats["success"]), "return": stats["return"]})
     return rows
 
 
-def completed_runs(root: Path) -> list[str]:
-    out = []
-    for m in sorted(root.rglob("manifest.json")):
-        if json.loads(m.read_text()).get("status") == "completed" and (m.parent / "policy.zip").exists():
-            out.append(str(m.parent))
-    return out
+def runs_with_policies(root: Path) -> list[str]:
+    return [str(d) for d in completed_runs(root).values() if (d / "policy.zip").exists()]
 
 
 def evaluate_all(root: Path, workers: int = 2, grid: int = GRID) -> pd.DataFrame:
-    runs = completed_runs(root)
+    runs = runs_with_policies(root)
     rows: list[dict] = []
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
         results = pool.map(evaluate_policy, runs, [grid] * len(runs))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import platform
 from pathlib import Path
 
@@ -12,11 +11,11 @@ from analysis.claims import evaluate_claims
 from analysis.figures import write_figures
 from analysis.generalisation import evaluate_all, summarise
 from analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table, write_tables
-from benchmark.runner import load_results
+from benchmark.runner import load_results, read_manifest
 
 
 def manifests(root: Path) -> list[dict]:
-    return [json.loads(m.read_text()) for m in sorted(root.rglob("manifest.json"))]
+    return [m for m in (read_manifest(p.parent) for p in sorted(root.rglob("manifest.json"))) if m is not None]
 
 
 def headline(df: pd.DataFrame) -> pd.DataFrame:

@@ -124,33 +124,23 @@ def cmd_compare(args) -> int:
 
 
 def cmd_render(args) -> int:
-    import json
     from pathlib import Path
 
     import imageio.v2 as imageio
 
-    from benchmark.env import StairClimbEnv
-    from benchmark.runner import load_policy
+    from benchmark.runner import load_policy, load_run
     from benchmark.spec import TABLE_I
+    from benchmark.training import make_env, run_test_episode
 
-    run_dir = Path(args.run_dir)
-    cfg = json.loads((run_dir / "manifest.json").read_text())["config"]
     if args.stair not in TABLE_I:
         raise ValueError(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
-    model = load_policy(run_dir)
-    env = StairClimbEnv(backend=cfg["backend"], reward=cfg["reward"], noise=cfg["noise"], stair=TABLE_I[args.stair],
-                        render_mode="rgb_array", **cfg["env"])
-    obs, _ = env.reset(seed=0)
-    frames = [env.render()]
-    while True:
-        action, _ = model.predict(obs, deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        frames.append(env.render())
-        if terminated or truncated:
-            break
+    spec, cfg = load_run(args.run_dir)
+    model = load_policy(args.run_dir)
+    env = make_env(spec, cfg, TABLE_I[args.stair], render_mode="rgb_array")
+    frames = []
+    stats = run_test_episode(model, env, seed=0, on_state=lambda: frames.append(env.render()))
     env.close()
     imageio.mimsave(args.out, frames, duration=cfg["env"]["control_period"], loop=0)
-    stats = info["episode_stats"]
     console.print(f"{len(frames)} frames, return {stats['return']:.3f}, success {stats['success']}: "
                   f"GIF written to {Path(args.out).resolve()}")
     return 0

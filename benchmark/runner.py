@@ -242,13 +242,31 @@ def sweep(specs: Iterable[RunSpec], out_root: str | os.PathLike, config: dict | 
     return summary
 
 
+def completed_runs(out_root: str | os.PathLike) -> dict[str, Path]:
+    """Run path (``backend/condition/seedK``) to directory, for every completed run under ``out_root``."""
+    out = {}
+    for m in sorted(Path(out_root).rglob("manifest.json")):
+        manifest = read_manifest(m.parent)
+        if manifest is not None and manifest.get("status") == "completed":
+            out[manifest["run"]] = m.parent
+    return out
+
+
 def load_results(out_root: str | os.PathLike) -> pd.DataFrame:
     """Every completed run's tidy rows under ``out_root``."""
-    frames = [pd.read_csv(m.parent / "metrics.csv") for m in sorted(Path(out_root).rglob("manifest.json"))
-              if (read_manifest(m.parent) or {}).get("status") == "completed"]
+    frames = [pd.read_csv(d / "metrics.csv") for d in completed_runs(out_root).values()]
     if not frames:
         raise FileNotFoundError(f"no completed runs under {out_root}")
     return pd.concat(frames, ignore_index=True)
+
+
+def load_run(run_dir: str | os.PathLike) -> tuple[RunSpec, dict]:
+    """The spec and config a run directory was trained with, from its manifest."""
+    manifest = read_manifest(Path(run_dir))
+    if manifest is None:
+        raise FileNotFoundError(f"no readable manifest.json in {run_dir}")
+    cfg = manifest["config"]
+    return RunSpec(cfg["backend"], Condition(cfg["reward"], cfg["noise"]), cfg["seed"], cfg["steps"]), cfg
 
 
 def load_policy(run_dir: str | os.PathLike):
@@ -257,5 +275,5 @@ def load_policy(run_dir: str | os.PathLike):
     return PPO.load(io.BytesIO((Path(run_dir) / "policy.zip").read_bytes()), device="cpu")
 
 
-__all__ = ["Condition", "LocalExecutor", "RayExecutor", "RunSpec", "execute", "load_config", "load_results",
-           "sweep"]
+__all__ = ["Condition", "LocalExecutor", "RayExecutor", "RunSpec", "completed_runs", "execute", "load_config",
+           "load_policy", "load_results", "load_run", "sweep"]

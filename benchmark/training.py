@@ -24,9 +24,9 @@ COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "u
 EPISODE_METRICS = ("return", "instability", "projection", "success", "length", "progress")
 
 
-def make_env(spec: RunSpec, config: dict, stair=None) -> StairClimbEnv:
+def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = None) -> StairClimbEnv:
     return StairClimbEnv(backend=spec.backend, reward=spec.condition.reward, noise=spec.condition.noise,
-                         stair=stair, **config["env"])
+                         stair=stair, render_mode=render_mode, **config["env"])
 
 
 class BoundsScaler(FlattenExtractor):
@@ -61,13 +61,18 @@ def make_model(spec: RunSpec, env: StairClimbEnv, config: dict) -> PPO:
     )
 
 
-def run_test_episode(model: PPO, env: StairClimbEnv, seed: int) -> dict:
-    """The deterministic policy on one fixed staircase."""
+def run_test_episode(model: PPO, env: StairClimbEnv, seed: int, on_state=None) -> dict:
+    """The deterministic policy on one fixed staircase; ``on_state()`` is called after the reset
+    and after every step (``stairbench render`` grabs its frames there)."""
     obs, _ = env.reset(seed=seed)
     while True:
+        if on_state:
+            on_state()
         action, _ = model.predict(obs, deterministic=True)
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
+            if on_state:
+                on_state()
             return info["episode_stats"]
 
 
