@@ -10,7 +10,7 @@ WORKERS ?= $(shell nproc)
 OUT ?= results/runs
 REPORT_DIR ?= results
 BASELINE ?= results/baselines
-GRID ?= 4
+EVAL_GRID ?= 4
 
 .PHONY: venv test bench reproduce smoke clean
 
@@ -30,15 +30,16 @@ bench: $(STAMP)
 	$(BIN)/python -m pytest -q --benchmark-only --benchmark-columns=min,mean,median,ops,rounds tests/bench
 
 reproduce: $(STAMP)
-	$(BIN)/stairbench run --backend $(BACKENDS) --seeds $(SEEDS) --steps $(STEPS) --workers $(WORKERS) --out $(OUT)
-	$(BIN)/stairbench analyze $(OUT) --out $(REPORT_DIR) --workers $(WORKERS) --grid $(GRID)
+	$(BIN)/stairbench run --backend $(BACKENDS) --seeds $(SEEDS) --steps $(STEPS) --workers $(WORKERS) \
+		--eval-grid $(EVAL_GRID) --out $(OUT)
+	$(BIN)/stairbench analyze $(OUT) --out $(REPORT_DIR)
 	$(BIN)/stairbench compare $(OUT) --baseline $(BASELINE)
 	@echo "tables: $(REPORT_DIR)/tables  figures: $(REPORT_DIR)/figures  report: $(REPORT_DIR)/REPORT.md"
 
 # The same pipeline at a tiny scale; it compares its runs with themselves (exact mode).
 smoke: $(STAMP)
 	$(MAKE) reproduce OUT=results/smoke/runs REPORT_DIR=results/smoke BASELINE=results/smoke/runs \
-		SEEDS=1 STEPS=300 GRID=2 BACKENDS="$(BACKENDS)"
+		SEEDS=1 STEPS=300 EVAL_GRID=2 BACKENDS="$(BACKENDS)"
 
 clean:
 	rm -rf $(VENV) results/smoke .pytest_cache

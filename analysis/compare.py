@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.stats import mean_ci
-from benchmark.runner import completed_runs, read_manifest
+from benchmark.runner import completed_runs, read_manifest, verify_run
 
 TOLERANCE = {"test_return": 0.1, "learn_return": 0.1, "instability": 0.01, "projection": 0.02}
 WINDOW = 20
@@ -35,11 +35,16 @@ def same_platform(a: Path, b: Path) -> bool:
     return ma.get("platform") == mb.get("platform") and ma.get("versions") == mb.get("versions")
 
 
-def compare(new_root: Path, base_root: Path) -> tuple[pd.DataFrame, bool, str]:
+def compare(new_root: Path, base_root: Path) -> tuple[pd.DataFrame, bool, str, list[str]]:
+    """The comparison table, whether every metric is within its rule, a note on the mode, and the
+    baseline runs that have no new counterpart.  Every compared file is verified first."""
     new, base = completed_runs(new_root), completed_runs(base_root)
     common = sorted(set(new) & set(base))
     if not common:
         raise FileNotFoundError(f"no completed run of {new_root} has a counterpart in {base_root}")
+    for r in common:
+        verify_run(new[r])
+        verify_run(base[r])
     exact = all(same_platform(new[r], base[r]) for r in common)
     rows = []
     groups: dict[str, list[str]] = {}
@@ -62,6 +67,6 @@ def compare(new_root: Path, base_root: Path) -> tuple[pd.DataFrame, bool, str]:
     missing = sorted(set(base) - set(new))
     note = f"{len(common)} runs compared ({'exact' if exact else 'tolerance'} mode)"
     if missing:
-        note += f"; {len(missing)} baseline runs have no new counterpart"
+        note += f"; {len(missing)} baseline runs have no new counterpart (listed below)"
     table = pd.DataFrame(rows)
-    return table, bool(table.ok.all()), note
+    return table, bool(table.ok.all()), note, missing

@@ -22,14 +22,14 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class MujocoParams:
-    timestep: float = 0.004
+    timestep: float = 0.012
     iterations: int = 50
     wheel_kv: float = 4.0
     wheel_armature: float = 0.02
     flipper_kp: float = 600.0
     flipper_damping: float = 30.0
     flipper_armature: float = 0.1
-    ramp_substeps: int = 5
+    ramp_substeps: int = 1
 
 
 @dataclass(frozen=True)
@@ -39,10 +39,10 @@ class PybulletParams:
     35/39/47, for about 10% more time per control step (102 against 112 steps/s, one noisy
     measurement of the scripted climbs)."""
 
-    timestep: float = 0.01
-    iterations: int = 40
+    timestep: float = 0.02
+    iterations: int = 50
     robot_friction: float = 1.0
-    flipper_position_gain: float = 0.3
+    flipper_position_gain: float = 0.6
     flipper_velocity_gain: float = 1.0
 
 

@@ -1,4 +1,4 @@
-"""The ``stairbench`` command line: play, list, run, analyze, compare, render."""
+"""The ``stairbench`` command line: play, list, calibrate, run, evaluate, analyze, compare, render."""
 
 from __future__ import annotations
 
@@ -9,6 +9,20 @@ from rich.console import Console
 from rich.table import Table
 
 console = Console()
+
+
+def print_table(df, title: str, markdown: bool = False) -> None:
+    """A rich table on a terminal; whole cells in Markdown elsewhere (a log or a pipe has no width
+    to squeeze them into), or when asked for."""
+    if markdown or not console.is_terminal:
+        print(f"{title}\n\n{df.to_markdown(index=False, floatfmt='.3f')}")
+        return
+    table = Table(title=title)
+    for col in df.columns:
+        table.add_column(str(col), justify="right", overflow="fold")
+    for row in df.itertuples(index=False):
+        table.add_row(*(f"{v:.3f}" if isinstance(v, float) else str(v) for v in row))
+    console.print(table)
 
 
 def cmd_play(args) -> int:
@@ -69,6 +83,10 @@ def cmd_run(args) -> int:
     from benchmark.runner import LocalExecutor, RayExecutor, is_complete, load_config, sweep
 
     config = load_config(args.config)
+    if args.eval_grid is not None:
+        if args.eval_grid < 2:
+            raise ValueError(f"--eval-grid must be >= 2 (a 1 x 1 grid is the medium Table I staircase), got {args.eval_grid}")
+        config["evaluation"]["grid"] = args.eval_grid
     specs = grid(args.backend, args.conditions, args.seeds, args.steps)
     out = Path(args.out)
     todo = [s for s in specs if not is_complete(out, s, config)]
@@ -95,31 +113,65 @@ def cmd_run(args) -> int:
     return 1 if summary["failed"] else 0
 
 
+def cmd_calibrate(args) -> int:
+    from pathlib import Path
+
+    import backends
+    from benchmark.calibrate import calibrate, summarise
+
+    if args.backend not in backends.BACKENDS:
+        raise ValueError(f"unknown backend {args.backend!r}; valid backends: {sorted(backends.BACKENDS)}")
+    rows = calibrate(args.backend, args.episodes, args.seed)
+    summary = summarise(rows)
+    print_table(summary.drop(columns="backend"),
+                f"task difficulty, {args.backend} ({args.episodes} generator staircases, seed {args.seed})")
+    out = Path(args.out or f"results/calibration/{args.backend}.csv")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows.to_csv(out, index=False, float_format="%.17g")
+    summary.to_csv(out.with_name(out.stem + "_summary.csv"), index=False, float_format="%.6g")
+    console.print(f"tidy rows in {out.resolve()}, summary in {out.with_name(out.stem + '_summary.csv').resolve()}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from pathlib import Path
+
+    from benchmark.evaluation import fill_in
+
+    summary = fill_in(Path(args.runs), args.backend)
+    console.print(f"evaluated {len(summary['evaluated'])} runs, {len(summary['up to date'])} already up to date; "
+                  f"evaluation.csv files are in {Path(args.runs).resolve()}")
+    return 0
+
+
 def cmd_analyze(args) -> int:
     from pathlib import Path
 
     from analysis.report import analyze
 
-    report = analyze(Path(args.runs), Path(args.out), args.workers, args.grid)
+    report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete)
     out = Path(args.out).resolve()
     console.print(f"tables in {out / 'tables'}, figures in {out / 'figures'}, report at {report.resolve()}")
     return 0
 
 
 def cmd_compare(args) -> int:
+    import json
     from pathlib import Path
 
     from analysis.compare import compare
 
-    table, ok, note = compare(Path(args.new), Path(args.baseline))
-    view = Table(title=f"{args.new} against {args.baseline}: {note}")
-    for col in ("condition", "metric", "seeds", "baseline", "new", "diff", "rule", "ok"):
-        view.add_column(col)
-    for row in table.itertuples(index=False):
-        view.add_row(row.condition, row.metric, str(row.seeds), row.baseline, row.new, f"{row.diff:+.4f}", row.rule,
-                     "[green]ok[/green]" if row.ok else "[red]OUT[/red]")
-    console.print(view)
-    console.print("all metrics within tolerance" if ok else f"{(~table.ok).sum()} metrics outside tolerance")
+    table, ok, note, missing = compare(Path(args.new), Path(args.baseline))
+    verdict = "all metrics within tolerance" if ok else f"{(~table.ok).sum()} metrics outside tolerance"
+    if args.format == "json":
+        print(json.dumps({"new": args.new, "baseline": args.baseline, "note": note, "ok": ok, "verdict": verdict,
+                          "missing": missing, "rows": table.to_dict(orient="records")}, indent=2))
+        return 0 if ok else 1
+    shown = table.assign(diff=table["diff"].map("{:+.4f}".format), ok=table.ok.map({True: "ok", False: "OUT"}))
+    print_table(shown, f"{args.new} against {args.baseline}: {note}", markdown=args.format == "markdown")
+    for run in missing:
+        print(f"baseline run without a new counterpart: {run}")
+    print(verdict)
     return 0 if ok else 1
 
 
@@ -128,12 +180,13 @@ def cmd_render(args) -> int:
 
     import imageio.v2 as imageio
 
-    from benchmark.runner import load_policy, load_run
+    from benchmark.runner import load_policy, load_run, verify_run
     from benchmark.spec import TABLE_I
     from benchmark.training import make_env, run_test_episode
 
     if args.stair not in TABLE_I:
         raise ValueError(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
+    verify_run(Path(args.run_dir))
     spec, cfg = load_run(args.run_dir)
     model = load_policy(args.run_dir)
     env = make_env(spec, cfg, TABLE_I[args.stair], render_mode="rgb_array")
@@ -177,19 +230,35 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--address", default=None, help="Ray cluster address (default: start a local one)")
     run.add_argument("--out", default="results/runs")
     run.add_argument("--config", default=None, help="a PPO config YAML instead of the package's ppo.yaml")
+    run.add_argument("--eval-grid", type=int, default=None,
+                     help="side of the held-out evaluation grid (default: the config's, 4)")
     run.add_argument("--dry-run", action="store_true")
     run.set_defaults(func=cmd_run)
+
+    cal = sub.add_parser("calibrate", help="task difficulty without training: untrained, fixed and scripted policies")
+    cal.add_argument("--backend", default="mujoco")
+    cal.add_argument("--episodes", type=int, default=100, help="generator staircases for the untrained policy")
+    cal.add_argument("--seed", type=int, default=0, help="the first staircase seed")
+    cal.add_argument("--out", default=None, help="tidy CSV (default: results/calibration/<backend>.csv)")
+    cal.set_defaults(func=cmd_calibrate)
+
+    ev = sub.add_parser("evaluate", help="evaluate stored policies in every backend they lack (resumable)")
+    ev.add_argument("runs", help="a directory written by 'stairbench run'")
+    ev.add_argument("--backend", nargs="+", default=None, help="test backends (default: every registered one)")
+    ev.set_defaults(func=cmd_evaluate)
 
     ana = sub.add_parser("analyze", help="tables, figures, claims and REPORT.md from a results directory")
     ana.add_argument("runs", help="a directory written by 'stairbench run'")
     ana.add_argument("--out", default="results")
-    ana.add_argument("--workers", type=int, default=2)
-    ana.add_argument("--grid", type=int, default=4, help="held-out staircases per side for generalisation")
+    ana.add_argument("--allow-incomplete", action="store_true",
+                     help="report on the runs there are when some are missing, failed or damaged")
     ana.set_defaults(func=cmd_analyze)
 
     cmp_ = sub.add_parser("compare", help="compare final metrics with stored baselines; non-zero exit if outside")
     cmp_.add_argument("new")
     cmp_.add_argument("--baseline", default="results/baselines")
+    cmp_.add_argument("--format", choices=["table", "markdown", "json"], default="table",
+                      help="table (whole cells when not a terminal), markdown, or json for scripts")
     cmp_.set_defaults(func=cmd_compare)
 
     ren = sub.add_parser("render", help="GIF of a trained policy on a Table I staircase")

@@ -10,8 +10,9 @@ the same inputs.  Three phases, told apart by where the next nosing is relative 
 * G is above the next nosing (``p_y < push_height``): push the rear flipper down so that the rear
   is lifted and the centroid is carried over the nosing instead of see-sawing on it.
 
-The thresholds were searched on the Table I staircases in MuJoCo and kept where the same rule also
-climbs all three in PyBullet, with neighbouring values doing so too (REPRODUCE.md).
+The thresholds were searched on the Table I staircases in both engines (162 rules, REPRODUCE.md) and
+taken where the rule climbs all three in both with the closest episode lengths, its neighbouring
+values doing so too.
 """
 
 from __future__ import annotations
@@ -25,10 +26,10 @@ import numpy as np
 class ScriptedController:
     """Flipper targets in rad; call with an observation, get ``(psi_front, psi_rear)``."""
 
-    mount_height: float = 0.15
-    mount_reach: float = 0.6
-    front_mount: float = 0.6
-    front_rest: float = 0.15
+    mount_height: float = 0.2
+    mount_reach: float = 0.7
+    front_mount: float = 0.5
+    front_rest: float = 0.2
     push_height: float = 0.0
     rear_push: float = -0.6
     rear_rest: float = 0.0

@@ -13,6 +13,8 @@ max_steps               truncation horizon; the paper's 100 control steps
 render_mode             None or "rgb_array" (backends that implement ``render``)
 ======================  ====================================================================
 
+``reset(options={"stair": StairSpec})`` runs one episode on that staircase whatever ``stair`` says.
+
 Observation ``(p_x, p_y, phi_front, phi_rear)``: the centroid's distances to the next nosing ahead
 (x forward, y up; past the last nosing, the last one) and the measured flipper angles.  Noise, when
 asked for, corrupts p_x and p_y only.  Action: ``(psi_front, psi_rear)`` normalised to [-1, 1] and
@@ -80,18 +82,24 @@ class StairClimbEnv(gym.Env):
         lo, hi = self.robot.psi_min, self.robot.psi_max
         return (2.0 * (np.asarray(angles, dtype=np.float64) - lo) / (hi - lo) - 1.0).astype(np.float32)
 
-    def _validated(self, action) -> np.ndarray:
+    def _angle(self, a: float) -> float:
+        """One normalised action component to its flipper angle; plain floats on the hot path."""
+        lo, hi = self.robot.psi_min, self.robot.psi_max
+        return lo + (min(max(a, -1.0), 1.0) + 1.0) * 0.5 * (hi - lo)
+
+    def _validated(self, action) -> tuple[float, float]:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,) = (psi_front, psi_rear), got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
+        front, rear = float(a[0]), float(a[1])
+        if not (math.isfinite(front) and math.isfinite(rear)):
             raise ValueError(f"action must be finite, got {a.tolist()}")
-        return a
+        return front, rear
 
     # ---- gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        stair = self.fixed_stair or sample_staircase(self.np_random, self.robot)
+        stair = (options or {}).get("stair") or self.fixed_stair or sample_staircase(self.np_random, self.robot)
         self.layout = Layout(self.robot, stair)
         self.backend.build(stair)
         self.backend.reset(self.layout.start_x, (0.0, 0.0))
@@ -105,8 +113,8 @@ class StairClimbEnv(gym.Env):
         return self._observe(chassis), self._info(chassis, {}, instab=0.0, proj=1.0, flags={})
 
     def step(self, action):
-        psi = self.action_to_angles(self._validated(action))
-        self.backend.set_flippers(float(psi[0]), float(psi[1]))
+        front_action, rear_action = self._validated(action)
+        self.backend.set_flippers(self._angle(front_action), self._angle(rear_action))
         started = time.perf_counter()
         self.backend.step()
         self.physics_seconds += time.perf_counter() - started
@@ -137,7 +145,7 @@ class StairClimbEnv(gym.Env):
         flags = {
             "success": x >= self.layout.goal_x and z > self.layout.stair.top_height,
             "tipped_over": float(chassis.rot[2, 2]) < TIPPED_UP_COMPONENT,
-            "stuck": len(self._xs) == STUCK_WINDOW and float(np.std(self._xs)) < STUCK_STD,
+            "stuck": self._stuck(),
         }
         terminated = any(flags.values())
         truncated = not terminated and self._t >= self.max_steps
@@ -147,6 +155,13 @@ class StairClimbEnv(gym.Env):
         return self._observe(chassis), reward, terminated, truncated, info
 
     # ---- helpers --------------------------------------------------------------------------------
+    def _stuck(self) -> bool:
+        """Std of the last STUCK_WINDOW x positions below STUCK_STD (in plain floats: 25 values)."""
+        if len(self._xs) < STUCK_WINDOW:
+            return False
+        mean = sum(self._xs) / STUCK_WINDOW
+        return math.sqrt(sum((v - mean) ** 2 for v in self._xs) / STUCK_WINDOW) < STUCK_STD
+
     def _advance(self, x: float) -> float:
         """Delta x / ||D_max|| over ground not rewarded before."""
         lay = self.layout

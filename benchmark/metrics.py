@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -21,24 +22,25 @@ from backends.base import Pose
 from benchmark.spec import Layout, RobotSpec
 
 
-def _segment_corners(pose: Pose, length_from: float, length_to: float, half_width: float) -> np.ndarray:
-    local = np.array([
-        [length_from, half_width, 0.0], [length_from, -half_width, 0.0],
-        [length_to, half_width, 0.0], [length_to, -half_width, 0.0],
-    ])
-    return pose.pos + local @ pose.rot.T
+def _rectangle(length_from: float, length_to: float, half_width: float) -> np.ndarray:
+    return np.array([[length_from, half_width, 0.0], [length_from, -half_width, 0.0],
+                     [length_to, half_width, 0.0], [length_to, -half_width, 0.0]])
 
 
-def footprint_points(robot: RobotSpec, chassis: Pose, front: Pose, rear: Pose) -> np.ndarray:
-    """World corners (n, 3) of the track footprint: main tracks and both flipper pairs."""
+@lru_cache(maxsize=8)
+def footprint_corners(robot: RobotSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Corners (4, 3) of the main tracks, the front and the rear flipper pair, each in its body frame."""
     half_l = robot.track_length / 2
     main_w = robot.main_track_y + robot.track_width / 2
     flip_w = robot.flipper_track_y + robot.flipper_track_width / 2
-    return np.concatenate([
-        _segment_corners(chassis, -half_l, half_l, main_w),
-        _segment_corners(front, 0.0, robot.flipper_length, flip_w),
-        _segment_corners(rear, 0.0, robot.flipper_length, flip_w),
-    ])
+    flipper = _rectangle(0.0, robot.flipper_length, flip_w)
+    return _rectangle(-half_l, half_l, main_w), flipper, flipper
+
+
+def footprint_points(robot: RobotSpec, chassis: Pose, front: Pose, rear: Pose) -> np.ndarray:
+    """World corners (12, 3) of the track footprint: main tracks and both flipper pairs."""
+    return np.concatenate([pose.pos + local @ pose.rot.T
+                           for pose, local in zip((chassis, front, rear), footprint_corners(robot))])
 
 
 def surface_tangent(layout: Layout, x: float) -> np.ndarray:

@@ -27,3 +27,5 @@ env:
 test:
   first_update: 1        # paper IV: test after the first policy update ...
   every_updates: 8       # ... and then every 8 policy updates, on the three Table I staircases
+evaluation:
+  grid: 4                # each final policy, deterministic, on Table I and a held-out 4 x 4 grid of staircases, in every engine

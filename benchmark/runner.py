@@ -5,7 +5,9 @@ one run directory at a time, each file through a temporary name and ``os.replace
 last.  So a crash, a failed run or Ctrl-C never leaves a half-written file, and a completed run is
 exactly a directory whose manifest says ``completed`` with the config hash it was run with.
 
-Layout: ``<out>/<backend>/<reward>-<noise>/seed<k>/{metrics.csv, manifest.json, policy.zip}``.
+Layout: ``<out>/<backend>/<reward>-<noise>/seed<k>/{metrics.csv, policy.zip, evaluation.csv, manifest.json}``.
+The manifest records every other file of its run with its size and sha256, and the git commit of
+the code that made the run.
 """
 
 from __future__ import annotations
@@ -67,12 +69,19 @@ def versions() -> dict:
     return out
 
 
-def git_commit() -> str:
+def git_state() -> dict:
+    """The commit of the code that runs, and whether its work tree differs from that commit."""
+    here = Path(__file__).resolve().parent
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], capture_output=True, text=True, timeout=10, cwd=here).stdout.strip()
+
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
-                              cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
+        commit = git("rev-parse", "HEAD")
+        dirty = bool(git("status", "--porcelain", "--untracked-files=no")) if commit else None
     except (OSError, subprocess.SubprocessError):
-        return "unknown"
+        commit, dirty = "", None
+    return {"git_commit": commit or "unknown", "git_dirty": dirty}
 
 
 def platform_record() -> dict:
@@ -84,24 +93,34 @@ def platform_record() -> dict:
 def manifest_header(spec: RunSpec, config: dict) -> dict:
     cfg = run_config(spec, config)
     return {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg), "versions": versions(),
-            "platform": platform_record(), "command": sys.argv}
+            "platform": platform_record(), "command": sys.argv, **git_state()}
 
 
 def execute(spec: RunSpec, config: dict) -> dict:
-    """Train one run and return its products; any exception becomes a ``failed`` result."""
+    """Train one run, evaluate its final policy in every backend, and return the products; any
+    exception becomes a ``failed`` result."""
+    import backends
+    from benchmark.evaluation import evaluate_policy
+    from benchmark.evaluation import to_csv as evaluation_csv
     from benchmark.training import COLUMNS, train  # torch and SB3 load in the worker only
 
     manifest = {**manifest_header(spec, config), "started": time.time()}
     try:
         out = train(spec, config)
+        started = time.perf_counter()
+        test_backends = sorted(backends.BACKENDS)
+        rows = evaluate_policy(policy_from_bytes(out["policy"]), spec, config, test_backends)
+        evaluation = {"test_backends": test_backends, "seconds": time.perf_counter() - started}
     except Exception:
         manifest.update(status="failed", traceback=traceback.format_exc(), finished=time.time())
         return {"spec": spec, "manifest": manifest}
     manifest.update(status="completed", finished=time.time(), wall_seconds=out["wall_seconds"],
                     physics_seconds=out["physics_seconds"], learn_episodes=out["learn_episodes"],
-                    updates=out["updates"], tests=out["tests"], final_test_return=out["final_test_return"])
-    csv = pd.DataFrame(out["rows"], columns=COLUMNS).to_csv(index=False, float_format="%.17g")
-    return {"spec": spec, "manifest": manifest, "csv": csv, "policy": out["policy"]}
+                    updates=out["updates"], tests=out["tests"], final_test_return=out["final_test_return"],
+                    evaluation=evaluation)
+    files = {"metrics.csv": pd.DataFrame(out["rows"], columns=COLUMNS).to_csv(index=False, float_format="%.17g").encode(),
+             "policy.zip": out["policy"], "evaluation.csv": evaluation_csv(rows).encode()}
+    return {"spec": spec, "manifest": manifest, "files": files}
 
 
 # ---- writing, resuming ---------------------------------------------------------------------------------
@@ -120,19 +139,65 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
+RUN_FILES = ("metrics.csv", "policy.zip", "evaluation.csv")
+
+
+def file_record(data: bytes) -> dict:
+    return {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def write_manifest(run_dir: Path, manifest: dict) -> None:
+    atomic_write(run_dir / "manifest.json", json.dumps(manifest, indent=2, default=str).encode())
+
+
+def write_files(run_dir: Path, manifest: dict, files: dict[str, bytes]) -> None:
+    """Write ``files`` into ``run_dir`` and record them in the manifest, which is written last."""
+    for name, data in files.items():
+        atomic_write(run_dir / name, data)
+    manifest["files"] = {**manifest.get("files", {}), **{name: file_record(data) for name, data in files.items()}}
+    write_manifest(run_dir, manifest)
+
+
 def write_result(out_root: Path, result: dict) -> Path:
     """Persist one run; the manifest goes last so that it marks a complete directory."""
     manifest = result["manifest"]
     run_dir = out_root / manifest["run"]
     run_dir.mkdir(parents=True, exist_ok=True)
     if manifest["status"] == "completed":
-        atomic_write(run_dir / "policy.zip", result["policy"])
-        atomic_write(run_dir / "metrics.csv", result["csv"].encode())
+        write_files(run_dir, manifest, result["files"])
     else:
-        for stale in ("metrics.csv", "policy.zip"):
+        for stale in RUN_FILES:
             (run_dir / stale).unlink(missing_ok=True)
-    atomic_write(run_dir / "manifest.json", json.dumps(manifest, indent=2, default=str).encode())
+        write_manifest(run_dir, manifest)
     return run_dir
+
+
+class DamagedRun(ValueError):
+    """A run directory whose manifest cannot be read or whose files do not match their record."""
+
+
+def verify_run(run_dir: Path) -> dict:
+    """The run's manifest, after checking every file it records for size and sha256."""
+    manifest = read_manifest(run_dir)
+    if manifest is None:
+        raise DamagedRun(f"{run_dir}: manifest.json is missing or not valid JSON")
+    if manifest.get("status") != "completed":
+        return manifest
+    records = manifest.get("files")
+    if not records:
+        raise DamagedRun(f"{run_dir}: manifest.json records no file sizes and hashes (made before they existed); "
+                         "regenerate the run with `stairbench run`")
+    for name, record in records.items():
+        path = run_dir / name
+        if not path.exists():
+            raise DamagedRun(f"{run_dir}: {name} is missing")
+        data = path.read_bytes()
+        if len(data) != record["bytes"]:
+            raise DamagedRun(f"{run_dir}: {name} has {len(data)} bytes, its manifest records {record['bytes']} "
+                             "(truncated or altered)")
+        if hashlib.sha256(data).hexdigest() != record["sha256"]:
+            raise DamagedRun(f"{run_dir}: {name} does not match the sha256 in its manifest (altered)")
+    return manifest
 
 
 def read_manifest(run_dir: Path) -> dict | None:
@@ -269,10 +334,14 @@ def load_run(run_dir: str | os.PathLike) -> tuple[RunSpec, dict]:
     return RunSpec(cfg["backend"], Condition(cfg["reward"], cfg["noise"]), cfg["seed"], cfg["steps"]), cfg
 
 
-def load_policy(run_dir: str | os.PathLike):
+def policy_from_bytes(data: bytes):
     from stable_baselines3 import PPO
 
-    return PPO.load(io.BytesIO((Path(run_dir) / "policy.zip").read_bytes()), device="cpu")
+    return PPO.load(io.BytesIO(data), device="cpu")
+
+
+def load_policy(run_dir: str | os.PathLike):
+    return policy_from_bytes((Path(run_dir) / "policy.zip").read_bytes())
 
 
 __all__ = ["Condition", "LocalExecutor", "RayExecutor", "RunSpec", "completed_runs", "execute", "load_config",

@@ -73,10 +73,10 @@ class RobotSpec:
     phi_max: float = math.pi / 2 + 0.15
     psi_min: float = -math.pi / 4
     psi_max: float = math.pi / 2
-    track_speed: float = 0.5
+    track_speed: float = 0.6
     wheel_torque_max: float = 10.0
     flipper_torque_max: float = 120.0
-    flipper_speed_max: float = 1.0
+    flipper_speed_max: float = 0.55
 
     def __post_init__(self) -> None:
         positive = (
@@ -252,7 +252,7 @@ class StairSpec:
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"StairSpec.{name} must be a finite number > 0, got {value!r}")
 
-    @property
+    @cached_property
     def tread(self) -> float:
         """D_tread = H_rise / tan(beta)."""
         return self.rise / math.tan(self.angle)
@@ -263,11 +263,11 @@ class StairSpec:
         k = np.arange(1, self.n_steps + 1)
         return np.stack([(k - 1) * self.tread, k * self.rise], axis=1)
 
-    @property
+    @cached_property
     def last_nosing_x(self) -> float:
         return (self.n_steps - 1) * self.tread
 
-    @property
+    @cached_property
     def top_height(self) -> float:
         return self.n_steps * self.rise
 
@@ -295,30 +295,31 @@ class StairSpec:
 
 @dataclass(frozen=True)
 class Layout:
-    """Where an episode starts and ends for one robot on one staircase (paper Fig. 2)."""
+    """Where an episode starts and ends for one robot on one staircase (paper Fig. 2); the
+    distances are cached because the env reads them every step."""
 
     robot: RobotSpec
     stair: StairSpec
 
-    @property
+    @cached_property
     def start_x(self) -> float:
         """G starts D1 + D2 before the first riser."""
         return -(self.robot.d1 + self.robot.d2)
 
-    @property
+    @cached_property
     def reward_start_x(self) -> float:
         return -self.robot.d2
 
-    @property
+    @cached_property
     def goal_x(self) -> float:
         return self.stair.last_nosing_x + self.robot.d4
 
-    @property
+    @cached_property
     def d_max(self) -> float:
         """||D_max||: rewarded distance, from where reward starts to the goal, so a success returns 1."""
         return self.goal_x - self.reward_start_x
 
-    @property
+    @cached_property
     def incline_normal(self) -> np.ndarray:
         """Unit normal (x, z) of the plane A' through the nosings, pointing up and back."""
         b = self.stair.angle
@@ -352,3 +353,17 @@ def sample_staircase(rng: np.random.Generator, robot: RobotSpec = DEFAULT_ROBOT)
     rise = float(rng.uniform(*robot.rise_range))
     angle = float(rng.uniform(*BETA_RANGE))
     return StairSpec(rise=rise, angle=angle)
+
+
+HELD_OUT_GRID = 4
+
+
+def held_out_stairs(grid: int = HELD_OUT_GRID, robot: RobotSpec = DEFAULT_ROBOT) -> list[StairSpec]:
+    """The centres of a ``grid`` x ``grid`` partition of the generator's rise and angle ranges: they
+    span what training sees without containing any Table I staircase (corners and centre)."""
+    if not (isinstance(grid, int) and grid >= 1):
+        raise ValueError(f"the held-out grid needs an integer size >= 1, got {grid!r}")
+    lo, hi = robot.rise_range
+    fractions = (np.arange(grid) + 0.5) / grid
+    return [StairSpec(rise=float(lo + f * (hi - lo)), angle=float(BETA_RANGE[0] + g * (BETA_RANGE[1] - BETA_RANGE[0])))
+            for f in fractions for g in fractions]

@@ -61,10 +61,10 @@ def make_model(spec: RunSpec, env: StairClimbEnv, config: dict) -> PPO:
     )
 
 
-def run_test_episode(model: PPO, env: StairClimbEnv, seed: int, on_state=None) -> dict:
-    """The deterministic policy on one fixed staircase; ``on_state()`` is called after the reset
-    and after every step (``stairbench render`` grabs its frames there)."""
-    obs, _ = env.reset(seed=seed)
+def run_test_episode(model: PPO, env: StairClimbEnv, seed: int, on_state=None, stair=None) -> dict:
+    """The deterministic policy on one staircase (``stair``, or the env's own); ``on_state()`` is
+    called after the reset and after every step (``stairbench render`` grabs its frames there)."""
+    obs, _ = env.reset(seed=seed, options={"stair": stair})
     while True:
         if on_state:
             on_state()

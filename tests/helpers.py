@@ -1,4 +1,8 @@
-"""Shared test helpers: rolling out episodes with simple policies."""
+"""Shared test helpers: rolling out episodes with simple policies, calling the CLI, editing runs."""
+
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -30,3 +34,21 @@ def scripted(env: StairClimbEnv):
 def fixed(env: StairClimbEnv, front: float, rear: float):
     action = env.angles_to_action(np.array([front, rear]))
     return lambda obs: action
+
+
+STAIRBENCH = [sys.executable, "-m", "benchmark"]
+
+
+def stairbench(*args, check=True):
+    out = subprocess.run([*STAIRBENCH, *args], capture_output=True, text=True, timeout=900)
+    if check:
+        assert out.returncode == 0, out.stdout + out.stderr
+    return out
+
+
+def rewrite_run_file(path: Path, text: str) -> None:
+    """Replace a run's file *and* its manifest record: a genuinely different run, not a damaged one."""
+    from benchmark.runner import read_manifest, write_files
+
+    manifest = read_manifest(path.parent)
+    write_files(path.parent, manifest, {path.name: text.encode()})

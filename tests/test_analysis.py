@@ -2,8 +2,6 @@
 
 import json
 import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
@@ -11,26 +9,7 @@ import pytest
 
 from analysis.claims import CLAIMS
 from analysis.curves import ema
-
-STAIRBENCH = [sys.executable, "-m", "benchmark"]
-
-
-def stairbench(*args, check=True):
-    out = subprocess.run([*STAIRBENCH, *args], capture_output=True, text=True, timeout=900)
-    if check:
-        assert out.returncode == 0, out.stdout + out.stderr
-    return out
-
-
-@pytest.fixture(scope="module")
-def smoke(tmp_path_factory):
-    """The pipeline of `make smoke`: both engines, the paper's six conditions, one seed, 300 steps."""
-    root = tmp_path_factory.mktemp("smoke")
-    runs, report = root / "runs", root / "report"
-    stairbench("run", "--seeds", "1", "--steps", "300", "--workers", "2", "--out", str(runs))
-    out = stairbench("analyze", str(runs), "--out", str(report), "--grid", "2")
-    assert str(report / "REPORT.md") in out.stdout.replace("\n", "")
-    return runs, report
+from helpers import rewrite_run_file, stairbench
 
 
 def test_smoke_writes_every_table_figure_and_the_report(smoke):
@@ -76,7 +55,7 @@ def test_generalisation_uses_held_out_staircases_only(smoke):
     g = pd.read_csv(report / "generalisation.csv")
     table_one = {(round(s.rise, 6), round(np.degrees(s.angle), 6)) for s in TABLE_I.values()}
     assert not {(round(r, 6), round(a, 6)) for r, a in zip(g.rise, g.angle_deg)} & table_one
-    assert len(g) == 12 * 4
+    assert len(g) == 12 * 4  # 12 runs, each on the 2 x 2 held-out grid in its own engine
 
 
 def test_compare_passes_against_itself_and_fails_on_altered_values(smoke, tmp_path):
@@ -87,7 +66,7 @@ def test_compare_passes_against_itself_and_fails_on_altered_values(smoke, tmp_pa
     csv = altered / "mujoco/default-none/seed0/metrics.csv"
     df = pd.read_csv(csv)
     df.loc[(df.phase == "test") & (df.metric == "return"), "value"] += 0.5
-    df.to_csv(csv, index=False)
+    rewrite_run_file(csv, df.to_csv(index=False))
     out = stairbench("compare", str(altered), "--baseline", str(runs), check=False)
     assert out.returncode == 1
     assert "exact" in out.stdout and "OUT" in out.stdout
@@ -106,7 +85,7 @@ def test_compare_uses_tolerances_across_platforms(smoke, tmp_path):
     csv = other / "pybullet/sp-none/seed0/metrics.csv"
     df = pd.read_csv(csv)
     df.loc[df.metric == "projection", "value"] -= 0.2
-    df.to_csv(csv, index=False)
+    rewrite_run_file(csv, df.to_csv(index=False))
     assert stairbench("compare", str(other), "--baseline", str(runs), check=False).returncode == 1
 
 

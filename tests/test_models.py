@@ -1,5 +1,7 @@
 """The compiled engine models match RobotSpec: read back from each engine, not from our XML."""
 
+import math
+
 import mujoco
 import numpy as np
 import pytest
@@ -86,7 +88,7 @@ def test_pybullet_flipper_joint_limits_hold_against_the_servo(target, limit):
         p.setJointMotorControl2(b._robot, j, p.POSITION_CONTROL, targetPosition=target,
                                 force=ROBOT.flipper_torque_max, maxVelocity=ROBOT.flipper_speed_max,
                                 physicsClientId=b.client)
-    for _ in range(15):
+    for _ in range(math.ceil(abs(limit) / ROBOT.flipper_speed_max / 0.2) + 5):  # the gear limit sets the time
         b.step()
     assert b.flipper_angles() == pytest.approx((limit, limit), abs=0.02)
     b.close()

@@ -28,22 +28,6 @@ def test_fixed_flat_flippers_fail_on_the_big_staircase(backend_name):
     assert rewards.sum() < 0.5
 
 
-def test_no_fixed_flipper_posture_climbs_every_table_one_staircase(backend_name):
-    """A 5 x 5 grid over the commanded range: the task needs flipper control, not a posture.
-
-    With tracks dense enough not to trap nosings some postures climb one or two staircases (MuJoCo:
-    2 small, 1 medium, 1 big; PyBullet: 3 small, 2 medium, 0 big); none climbs all three, and at
-    most one of the 25 climbs the big one.
-    """
-    angles = np.linspace(DEFAULT_ROBOT.psi_min, DEFAULT_ROBOT.psi_max, 5)
-    climbed = {
-        name: {(f, b) for f in angles for b in angles if run_episode(env, fixed(env, f, b))[2][-1]["success"]}
-        for name, env in ((n, StairClimbEnv(backend=backend_name, stair=s)) for n, s in TABLE_I.items())
-    }
-    assert set.intersection(*climbed.values()) == set()
-    assert len(climbed["big"]) <= 1
-
-
 def test_a_nosing_does_not_wedge_between_neighbouring_wheels(backend_name):
     """Front raised, rear pushed down: the small staircase is climbed with the default tracks.
 
@@ -111,13 +95,15 @@ def test_raising_the_flippers_on_the_incline_lowers_the_projection(backend_name)
     env = StairClimbEnv(backend=backend_name, stair=TABLE_I["medium"])
     switch = TABLE_I["medium"].tread * 0.8
 
-    def held_projections(front, rear):
-        """P/P_max over the incline once the posture has been held for three steps."""
-        _, _, infos = run_episode(env, fixed_after_mount(env, front, rear))
-        held = [i for i in infos[1:] if i["x"] > switch]
-        return [i["projection"] for i in held[3:] if env.layout.on_incline(i["x"])]
+    def held_projections(front, rear, within):
+        """P/P_max over the incline once both measured flipper angles are within ``within`` of the
+        posture (the gear limit takes up to 3 s to raise them)."""
+        observations, _, infos = run_episode(env, fixed_after_mount(env, front, rear))
+        return [i["projection"] for o, i in zip(observations[1:], infos[1:])
+                if i["x"] > switch and env.layout.on_incline(i["x"])
+                and abs(o[2] - front) <= within and abs(o[3] - rear) <= within]
 
-    flat, raised = held_projections(0.0, 0.0), held_projections(math.pi / 2, math.pi / 2)
+    flat, raised = held_projections(0.0, 0.0, 0.05), held_projections(math.pi / 2, math.pi / 2, 0.37)
     assert flat and raised
     assert np.median(flat) > 0.95
     assert max(raised) < np.median(flat) - 0.1

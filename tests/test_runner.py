@@ -20,7 +20,10 @@ BROKEN = RunSpec("mujoco", Condition("no-such-reward", "none"), 0, STEPS)
 
 @pytest.fixture(scope="module")
 def config():
-    return load_config()
+    """The package config with a 2 x 2 held-out grid, so each run's evaluation stays short."""
+    cfg = load_config()
+    cfg["evaluation"]["grid"] = 2
+    return cfg
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +61,12 @@ def test_a_run_writes_a_tidy_file_a_manifest_and_a_policy(swept):
     assert df["update"].max() >= 2 and df.timestep.max() >= STEPS
     manifest = json.loads((run_dir / "manifest.json").read_text())
     assert manifest["status"] == "completed"
-    for key in ("config", "config_hash", "versions", "platform", "command", "wall_seconds", "physics_seconds"):
+    for key in ("config", "config_hash", "versions", "platform", "command", "wall_seconds", "physics_seconds",
+                "git_commit", "git_dirty", "evaluation", "files"):
         assert key in manifest
+    assert len(manifest["git_commit"]) == 40
+    assert set(manifest["files"]) == {"metrics.csv", "policy.zip", "evaluation.csv"}
+    assert manifest["files"]["policy.zip"]["bytes"] == (run_dir / "policy.zip").stat().st_size
     assert manifest["config"]["ppo"]["n_steps"] == 144 and manifest["versions"]["torch"] == "2.13.0+cpu"
     assert (run_dir / "policy.zip").stat().st_size > 1000
 
@@ -74,7 +81,7 @@ def test_test_episodes_come_after_the_first_update_and_at_the_end(swept, config)
 def test_the_same_run_twice_gives_identical_metrics(swept, config):
     out, _ = swept
     again = execute(GOOD[0], config)
-    assert again["csv"] == (out / GOOD[0].relpath / "metrics.csv").read_text()
+    assert again["files"]["metrics.csv"] == (out / GOOD[0].relpath / "metrics.csv").read_bytes()
 
 
 def test_a_failing_run_is_recorded_and_the_others_complete(swept):
@@ -146,7 +153,8 @@ def test_ctrl_c_during_a_sweep_keeps_finished_runs_whole(swept, config, tmp_path
     with pytest.raises(KeyboardInterrupt):
         sweep(GOOD, tmp_path, config, InterruptedAfterOne(), progress=False)
     files = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file())
-    assert files == [f"{GOOD[0].relpath}/{name}" for name in ("manifest.json", "metrics.csv", "policy.zip")]
+    assert files == [f"{GOOD[0].relpath}/{name}"
+                     for name in ("evaluation.csv", "manifest.json", "metrics.csv", "policy.zip")]
 
 
 def test_cli_list_and_dry_run(capsys, tmp_path):

@@ -2,13 +2,13 @@
 
 import pytest
 
-RATES: dict[tuple[str, str], float] = {}
+RATES: dict[tuple[str, str, str], float] = {}
 
 
 @pytest.fixture
 def record_rate():
-    def record(backend: str, kind: str, benchmark) -> None:
-        RATES[(backend, kind)] = 1.0 / benchmark.stats.stats.median  # robust to the VM's hiccups
+    def record(backend: str, workload: str, kind: str, benchmark) -> None:
+        RATES[(backend, workload, kind)] = 1.0 / benchmark.stats.stats.median  # robust to the VM's hiccups
 
     return record
 
@@ -17,9 +17,9 @@ def pytest_terminal_summary(terminalreporter):
     if not RATES:
         return
     tr = terminalreporter
-    tr.section("control steps per second (one core)")
-    for backend in sorted({b for b, _ in RATES}):
-        env, raw = RATES.get((backend, "env")), RATES.get((backend, "raw"))
+    tr.section("control steps per second (one core, median round)")
+    for backend, workload in sorted({(b, w) for b, w, _ in RATES}):
+        env, raw = RATES.get((backend, workload, "env")), RATES.get((backend, workload, "raw"))
         if env and raw:
-            tr.write_line(f"{backend:10s} env {env:8.1f}/s   raw engine {raw:8.1f}/s   "
+            tr.write_line(f"{backend:10s} {workload:9s} env {env:8.1f}/s   raw engine {raw:8.1f}/s   "
                           f"env overhead {100 * (raw / env - 1):5.1f}%")

@@ -1,65 +1,95 @@
-"""Control steps per second of each env and of its engine's bare stepping loop, on one trajectory.
+"""Control steps per second of each env, beside its engine's bare stepping loop, on two workloads.
 
-The scripted controller's climb of the medium staircase is recorded once; the env benchmark replays
-its actions through ``env.step`` and the raw benchmark replays its flipper targets straight into the
-engine (``mj_step`` / ``stepSimulation`` for the same substeps, with the same flipper speed limit),
-so both simulate the same contacts.
+=========  ==========================================================================================
+workload   what is replayed
+=========  ==========================================================================================
+scripted   the scripted controller's climb of the medium staircase, recorded once, cycled
+random     PPO's initial policy (actions ~ N(0, 1), clipped) on 8 generator staircases, resets
+           included: flippers striking the stairs, the expensive case early training is made of
+=========  ==========================================================================================
+
+The env benchmark replays the recorded actions through ``env.reset``/``env.step``; the raw benchmark
+replays the same flipper targets straight into the engine (``mj_step`` / ``stepSimulation`` for the
+same substeps, with the same flipper speed limit) after the engine's own rebuild, so both simulate
+the same contacts and the difference is the task's own cost.  Each round is one control step.
 """
+
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from backends.mujoco.backend import ramped_steps
 from backends.pybullet.quiet import pybullet as p
+from benchmark.calibrate import untrained
 from benchmark.env import StairClimbEnv
-from benchmark.spec import TABLE_I
+from benchmark.spec import TABLE_I, sample_staircase
 from helpers import ALL_BACKENDS, run_episode, scripted
 
 ROUNDS = 600
+RANDOM_EPISODES = 8
 
 
-def recorded_climb(backend: str):
-    env = StairClimbEnv(backend=backend, stair=TABLE_I["medium"])
-    observations, _, _ = run_episode(env, scripted(env))
-    controller = scripted(env)
-    actions = [controller(o) for o in observations[:-1]]
-    return env, actions
+@dataclass
+class Recording:
+    """Episodes as (staircase, reset seed, normalised actions)."""
+
+    episodes: list
 
 
-def cycling(actions, step, reset):
-    state = {"i": 0}
+def record(env: StairClimbEnv, workload: str) -> Recording:
+    if workload == "scripted":
+        observations, _, _ = run_episode(env, scripted(env))
+        controller = scripted(env)
+        return Recording([(TABLE_I["medium"], 0, [controller(o) for o in observations[:-1]])])
+    episodes = []
+    for seed in range(RANDOM_EPISODES):
+        stair = sample_staircase(np.random.default_rng(seed))
+        rng = np.random.default_rng(seed)
+        env.reset(seed=seed, options={"stair": stair})
+        actions = []
+        while True:
+            actions.append(untrained(None, env, rng))
+            _, _, terminated, truncated, _ = env.step(actions[-1])
+            if terminated or truncated:
+                break
+        episodes.append((stair, seed, actions))
+    return Recording(episodes)
+
+
+def cycling(recording: Recording, reset, step):
+    """One control step per call, moving through the recorded episodes and resetting between them."""
+    flat = [(k, a) for k, (_, _, actions) in enumerate(recording.episodes) for a in actions]
+    state = {"i": len(flat)}
 
     def one_control_step():
-        if state["i"] == len(actions):
-            reset()
+        if state["i"] == len(flat):
             state["i"] = 0
-        step(actions[state["i"]])
+        k, action = flat[state["i"]]
+        if state["i"] == 0 or flat[state["i"] - 1][0] != k:
+            stair, seed, _ = recording.episodes[k]
+            reset(stair, seed)
+        step(action)
         state["i"] += 1
 
     return one_control_step
 
 
-@pytest.mark.parametrize("backend", ALL_BACKENDS)
-def test_env_control_steps(benchmark, record_rate, backend):
-    env, actions = recorded_climb(backend)
-    env.reset(seed=0)
-    benchmark.pedantic(cycling(actions, env.step, lambda: env.reset(seed=0)), rounds=ROUNDS, iterations=1, warmup_rounds=50)
-    record_rate(backend, "env", benchmark)
-
-
 def raw_stepper(env: StairClimbEnv):
+    """The engine's bare loop for one control step, from a normalised action to its flipper targets."""
     b = env.backend
     if b.name == "mujoco":
         # the flipper speed limit is part of the servo model, so the bare loop ramps the setpoints too
         max_move = env.robot.flipper_speed_max * b.params.timestep
 
-        def step(psi):
+        def step(action):
+            psi = tuple(env.action_to_angles(np.asarray(action)))
             ramped_steps(b.model, b.data, b._flipper_act, psi, b.n_substeps, b.params.ramp_substeps, max_move)
 
         return step
     if b.name == "pybullet":
-        def step(psi):
-            b.set_flippers(*psi)  # the motor command itself, nothing of the env
+        def step(action):
+            b.set_flippers(*env.action_to_angles(np.asarray(action)))  # the motor command itself
             for _ in range(b.n_substeps):
                 p.stepSimulation(physicsClientId=b.client)
 
@@ -67,11 +97,30 @@ def raw_stepper(env: StairClimbEnv):
     pytest.skip(f"no raw stepping loop written for backend {b.name!r}")
 
 
+@pytest.mark.parametrize("workload", ["scripted", "random"])
 @pytest.mark.parametrize("backend", ALL_BACKENDS)
-def test_raw_engine_control_steps(benchmark, record_rate, backend):
-    env, actions = recorded_climb(backend)
-    env.reset(seed=0)
-    targets = [tuple(env.action_to_angles(np.asarray(a))) for a in actions]
+def test_env_control_steps(benchmark, record_rate, backend, workload):
+    env = StairClimbEnv(backend=backend)
+    recording = record(env, workload)
+
+    def reset(stair, seed):
+        env.reset(seed=seed, options={"stair": stair})
+
+    benchmark.pedantic(cycling(recording, reset, env.step), rounds=ROUNDS, iterations=1, warmup_rounds=50)
+    record_rate(backend, workload, "env", benchmark)
+
+
+@pytest.mark.parametrize("workload", ["scripted", "random"])
+@pytest.mark.parametrize("backend", ALL_BACKENDS)
+def test_raw_engine_control_steps(benchmark, record_rate, backend, workload):
+    env = StairClimbEnv(backend=backend)
+    recording = record(env, workload)
     step = raw_stepper(env)
-    benchmark.pedantic(cycling(targets, step, lambda: env.reset(seed=0)), rounds=ROUNDS, iterations=1, warmup_rounds=50)
-    record_rate(backend, "raw", benchmark)
+
+    def reset(stair, seed):
+        env.layout = None
+        env.backend.build(stair)
+        env.backend.reset(-(env.robot.d1 + env.robot.d2), (0.0, 0.0))
+
+    benchmark.pedantic(cycling(recording, reset, step), rounds=ROUNDS, iterations=1, warmup_rounds=50)
+    record_rate(backend, workload, "raw", benchmark)

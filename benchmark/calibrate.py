@@ -1,0 +1,127 @@
+"""How hard the task is for a backend and robot model, measured without training anything.
+
+``stairbench calibrate --backend B`` runs four probes and reports the figures that the paper's
+task-difficulty anchors are checked against (REPRODUCE.md, "Calibration"):
+
+==================  ==================================================================================
+probe               what it runs
+==================  ==================================================================================
+untrained           PPO's initial policy: actions ~ N(0, 1) in the normalised action space, clipped
+                    to [-1, 1] (SB3's log_std_init 0 and a near-zero initial mean), on ``episodes``
+                    generator staircases; episode ``i`` is staircase seed ``seed + i``
+mid-posture         action 0 (both flippers at the middle of [psi_min, psi_max]) on the same staircases
+scripted            the scripted controller on the Table I staircases and on the held-out grid
+postures            every posture of a 5 x 5 grid over [psi_min, psi_max]^2, held fixed, on Table I
+==================  ==================================================================================
+
+Rows are tidy (``backend, probe, stair, episode, metric, value``), one per episode and metric, so a
+sweep of model parameters is a concatenation of calibrations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from benchmark.controller import ScriptedController
+from benchmark.env import StairClimbEnv
+from benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
+
+COLUMNS = ["backend", "probe", "stair", "episode", "metric", "value"]
+METRICS = ("return", "success", "length", "progress")
+POSTURES = 5
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One calibration episode: which probe, on which staircase, with which policy."""
+
+    probe: str
+    stair_name: str
+    index: int
+    stair: StairSpec | None  # None: the generator, seeded with ``seed``
+    seed: int
+    policy: object  # (obs, env, rng) -> normalised action
+
+
+def untrained(obs, env, rng) -> np.ndarray:
+    return np.clip(rng.normal(0.0, 1.0, size=2), -1.0, 1.0)
+
+
+def mid_posture(obs, env, rng) -> np.ndarray:
+    return np.zeros(2)
+
+
+def fixed_posture(front: float, rear: float):
+    def policy(obs, env, rng) -> np.ndarray:
+        return env.angles_to_action(np.array([front, rear]))
+
+    return policy
+
+
+def scripted(obs, env, rng) -> np.ndarray:
+    return ScriptedController()(obs, env)
+
+
+def plan(episodes: int, seed: int, robot: RobotSpec, grid: int) -> list[Episode]:
+    """Every episode the four probes run, in a fixed order."""
+    out = [Episode("untrained", "generator", i, None, seed + i, untrained) for i in range(episodes)]
+    out += [Episode("mid-posture", "generator", i, None, seed + i, mid_posture) for i in range(episodes)]
+    out += [Episode("scripted", name, 0, stair, 0, scripted) for name, stair in TABLE_I.items()]
+    out += [Episode("scripted", "held-out", i, stair, i, scripted) for i, stair in enumerate(held_out_stairs(grid, robot))]
+    angles = np.linspace(robot.psi_min, robot.psi_max, POSTURES)
+    k = 0
+    for front in angles:
+        for rear in angles:
+            for name, stair in TABLE_I.items():
+                out.append(Episode("postures", name, k, stair, 0, fixed_posture(float(front), float(rear))))
+            k += 1
+    return out
+
+
+def run(env: StairClimbEnv, ep: Episode) -> dict:
+    obs, _ = env.reset(seed=ep.seed, options={"stair": ep.stair})
+    rng = np.random.default_rng(ep.seed)
+    while True:
+        obs, _, terminated, truncated, info = env.step(ep.policy(obs, env, rng))
+        if terminated or truncated:
+            return info["episode_stats"]
+
+
+def calibrate(backend: str, episodes: int = 100, seed: int = 0, robot: RobotSpec = DEFAULT_ROBOT,
+              grid: int = 4, progress: bool = True) -> pd.DataFrame:
+    """Tidy rows of every probe for one backend (see the module docstring)."""
+    if not (isinstance(episodes, int) and episodes >= 1):
+        raise ValueError(f"calibrate needs episodes >= 1, got {episodes!r}")
+    env = StairClimbEnv(backend=backend, robot=robot)
+    rows = []
+    try:
+        for ep in tqdm(plan(episodes, seed, robot, grid), desc=f"calibrate {backend}", unit="episode",
+                       disable=not progress):
+            stats = run(env, ep)
+            rows += [(backend, ep.probe, ep.stair_name, ep.index, m, float(stats[m])) for m in METRICS]
+    finally:
+        env.close()
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def summarise(rows: pd.DataFrame) -> pd.DataFrame:
+    """One line per backend, probe and staircase group: mean return, success rate, number of
+    successes, mean length, and the episodes that 10,000 steps would hold at that length (the
+    paper's anchor is about 250; not for the posture grid, whose successes count postures)."""
+    wide = rows.pivot_table(index=["backend", "probe", "stair", "episode"], columns="metric", values="value")
+    out = []
+    for (backend, probe, stair), g in wide.groupby(level=["backend", "probe", "stair"], sort=False):
+        line = {"backend": backend, "probe": probe, "stair": stair, "episodes": len(g),
+                "return": g["return"].mean(), "success": g.success.mean(),
+                "successes": int(g.success.sum()), "length": g.length.mean()}
+        line["per 10k steps"] = 10_000 / line["length"] if probe != "postures" else math.nan
+        out.append(line)
+    order = {"untrained": 0, "mid-posture": 1, "scripted": 2, "postures": 3}
+    table = pd.DataFrame(out)
+    return table.sort_values(["backend", "probe"], key=lambda c: c.map(order) if c.name == "probe" else c,
+                             kind="stable").reset_index(drop=True)

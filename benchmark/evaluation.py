@@ -1,0 +1,119 @@
+"""A final policy, evaluated once, in every engine: the rows behind generalisation and transfer.
+
+Each trained policy runs deterministically on the three Table I staircases and on the held-out
+grid (:func:`benchmark.spec.held_out_stairs`) in every registered backend, its own included.  The
+runner does it inside the worker right after training, so the cost runs in parallel with the other
+runs and ``stairbench analyze`` only reads; ``stairbench evaluate RUNS`` fills in what is missing
+(runs made before this stage, or a backend registered after them) without retraining anything.
+
+Rows are tidy, one per episode and metric, and carry the engine the policy was trained in
+(``backend``) and the one it is tested in (``test_backend``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from benchmark.conditions import RunSpec
+from benchmark.spec import HELD_OUT_GRID, TABLE_I, held_out_stairs
+
+COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric",
+           "value"]
+METRICS = ("return", "success", "length", "progress", "instability", "projection")
+
+
+def staircases(grid: int) -> list[tuple[str, str, object]]:
+    """(set, name, StairSpec) for every evaluation episode: Table I first, then the held-out grid."""
+    out = [("table1", name, stair) for name, stair in TABLE_I.items()]
+    out += [("held-out", f"h{i}", stair) for i, stair in enumerate(held_out_stairs(grid))]
+    return out
+
+
+def evaluate_policy(model, spec: RunSpec, config: dict, test_backends: list[str]) -> list[tuple]:
+    """Rows of the deterministic ``model`` on every evaluation staircase in each test backend; the
+    held-out grid's size is the config's ``evaluation.grid``."""
+    from benchmark.training import make_env, run_test_episode
+
+    c = spec.condition
+    rows = []
+    for test_backend in test_backends:
+        test_spec = RunSpec(test_backend, c, spec.seed, spec.steps)
+        env = make_env(test_spec, config)
+        try:
+            for i, (group, name, stair) in enumerate(staircases(config["evaluation"]["grid"])):
+                stats = run_test_episode(model, env, seed=i, stair=stair)
+                rows += [(spec.backend, c.reward, c.noise, spec.seed, test_backend, group, name, stair.rise,
+                          float(np.degrees(stair.angle)), m, float(stats[m])) for m in METRICS]
+        finally:
+            env.close()
+    return rows
+
+
+def to_csv(rows: list[tuple]) -> str:
+    return pd.DataFrame(rows, columns=COLUMNS).to_csv(index=False, float_format="%.17g")
+
+
+def evaluated_in(manifest: dict) -> list[str]:
+    """The backends a run's ``evaluation.csv`` holds, as its manifest records them."""
+    if "evaluation.csv" not in manifest.get("files", {}):
+        return []
+    return list(manifest.get("evaluation", {}).get("test_backends", []))
+
+
+def evaluate_run(run_dir: Path, test_backends: list[str]) -> list[tuple]:
+    """Rows of a stored policy in ``test_backends``, with the config it was trained with."""
+    import torch
+
+    from benchmark.runner import load_policy, load_run
+
+    torch.set_num_threads(1)
+    spec, cfg = load_run(run_dir)
+    cfg = {**cfg, "evaluation": cfg.get("evaluation", {"grid": HELD_OUT_GRID})}
+    return evaluate_policy(load_policy(run_dir), spec, cfg, test_backends)
+
+
+def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool = True) -> dict[str, list[str]]:
+    """Evaluate every completed run under ``root`` in each of ``test_backends`` (default: every
+    registered backend) that its ``evaluation.csv`` lacks; returns run paths by what was done.
+
+    Files are verified first, and each run's new rows are appended and recorded in its manifest
+    before the next run starts, so an interrupted ``evaluate`` resumes where it stopped.
+    """
+    import backends
+    from benchmark.runner import completed_runs, verify_run, write_files
+
+    wanted = list(test_backends or sorted(backends.BACKENDS))
+    unknown = [b for b in wanted if b not in backends.BACKENDS]
+    if unknown:
+        raise ValueError(f"unknown backend(s) {unknown}; valid backends: {sorted(backends.BACKENDS)}")
+    runs = completed_runs(root)
+    if not runs:
+        raise FileNotFoundError(f"no completed runs under {root}")
+    summary: dict[str, list[str]] = {"evaluated": [], "up to date": []}
+    for run, run_dir in tqdm(runs.items(), desc="evaluate", unit="run", disable=not progress):
+        manifest = verify_run(run_dir)
+        done = evaluated_in(manifest)
+        missing = [b for b in wanted if b not in done]
+        if not missing:
+            summary["up to date"].append(run)
+            continue
+        text = (run_dir / "evaluation.csv").read_text() if done else ""
+        new = to_csv(evaluate_run(run_dir, missing))
+        text = text + new.split("\n", 1)[1] if text else new
+        manifest["evaluation"] = {**manifest.get("evaluation", {}), "test_backends": done + missing}
+        write_files(run_dir, manifest, {"evaluation.csv": text.encode()})
+        summary["evaluated"].append(run)
+    return summary
+
+
+def load_evaluations(root: Path, runs: dict[str, Path]) -> pd.DataFrame:
+    """Every run's evaluation rows; a run without them is an error that says how to fill them in."""
+    lacking = [run for run, d in runs.items() if not (d / "evaluation.csv").exists()]
+    if lacking:
+        raise FileNotFoundError(f"{len(lacking)} runs under {root} have no evaluation.csv (first: {lacking[0]}); "
+                                f"run `stairbench evaluate {root}` to fill them in")
+    return pd.concat([pd.read_csv(d / "evaluation.csv") for d in runs.values()], ignore_index=True)

@@ -1,0 +1,131 @@
+"""Result files prove their integrity; evaluation fills in what is missing; analyze only reads.
+
+Every test works on a copy of the smoke pipeline's real run tree (`conftest.smoke`).
+"""
+
+import dataclasses
+import json
+import shutil
+
+import pytest
+
+import backends
+from analysis.report import analyze
+from backends.mujoco import MujocoBackend
+from backends.params import MUJOCO
+from benchmark.evaluation import fill_in
+from benchmark.runner import DamagedRun, read_manifest, verify_run
+from helpers import stairbench
+
+RUN = "mujoco/default-none/seed0"
+
+
+@pytest.fixture
+def copy(smoke, tmp_path):
+    runs, _ = smoke
+    out = tmp_path / "runs"
+    shutil.copytree(runs, out)
+    return out
+
+
+def truncate(path):
+    path.write_bytes(path.read_bytes()[:500])
+
+
+def corrupt_manifest(path):
+    path.write_text(path.read_text()[: len(path.read_text()) // 2])
+
+
+def alter_one_byte(path):
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0x01
+    path.write_bytes(bytes(data))
+
+
+DAMAGE = {
+    "truncated metrics.csv": ("metrics.csv", truncate),
+    "corrupt manifest.json": ("manifest.json", corrupt_manifest),
+    "missing policy.zip": ("policy.zip", lambda p: p.unlink()),
+    "one byte of evaluation.csv altered": ("evaluation.csv", alter_one_byte),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGE))
+def test_damaged_files_make_analyze_and_compare_fail_naming_the_run(smoke, copy, tmp_path, damage):
+    runs, _ = smoke
+    name, spoil = DAMAGE[damage]
+    spoil(copy / RUN / name)
+    with pytest.raises(DamagedRun):
+        verify_run(copy / RUN)
+    out = stairbench("analyze", str(copy), "--out", str(tmp_path / "report"), check=False)
+    assert out.returncode != 0
+    assert str(copy / RUN) in out.stdout.replace("\n", "")
+    assert not (tmp_path / "report" / "REPORT.md").exists()
+    if name != "manifest.json":  # a run without a readable manifest is not a run compare can pair
+        cmp_ = stairbench("compare", str(copy), "--baseline", str(runs), check=False)
+        assert cmp_.returncode != 0
+        assert str(copy / RUN) in cmp_.stdout.replace("\n", "") and name in cmp_.stdout.replace("\n", "")
+
+
+def test_allow_incomplete_reports_on_the_rest_and_says_what_is_missing(copy, tmp_path):
+    shutil.rmtree(copy / "pybullet/sp-none/seed0")
+    truncate(copy / RUN / "metrics.csv")
+    assert stairbench("analyze", str(copy), "--out", str(tmp_path / "r1"), check=False).returncode != 0
+    stairbench("analyze", str(copy), "--out", str(tmp_path / "r2"), "--allow-incomplete")
+    report = (tmp_path / "r2" / "REPORT.md").read_text()
+    top = report.split("## Headline")[0]
+    assert "Incomplete: 2 runs" in top
+    assert f"missing: {copy / 'pybullet/sp-none/seed0'}" in top
+    assert f"damaged: {copy / RUN}: metrics.csv" in top
+
+
+def test_analyze_reads_files_and_constructs_no_backend(copy, tmp_path, monkeypatch):
+    class Unbuildable(MujocoBackend):
+        def __init__(self, *args, **kwargs):
+            raise AssertionError("analyze constructed a physics backend")
+
+    for name in list(backends.BACKENDS):
+        monkeypatch.setitem(backends.BACKENDS, name, Unbuildable)
+    report = analyze(copy, tmp_path / "report")
+    assert "Generalisation to unseen staircases" in report.read_text()
+
+
+def test_evaluate_fills_in_a_backend_registered_later_and_resumes(copy):
+    @backends.register_backend("mujoco-2ms")
+    class FineMujoco(MujocoBackend):
+        def __init__(self, robot, control_period):
+            super().__init__(robot, control_period, dataclasses.replace(MUJOCO, timestep=0.002))
+
+    try:
+        before = (copy / RUN / "evaluation.csv").read_text()
+        done = fill_in(copy, ["mujoco", "pybullet"], progress=False)
+        assert done["evaluated"] == [] and len(done["up to date"]) == 12
+        one = copy / "mujoco/default-none"
+        done = fill_in(one, ["mujoco-2ms"], progress=False)
+        assert done["evaluated"] == [RUN]
+        after = (copy / RUN / "evaluation.csv").read_text()
+        assert after.startswith(before)
+        assert "mujoco-2ms" in after and "mujoco-2ms" not in before
+        manifest = verify_run(copy / RUN)
+        assert manifest["evaluation"]["test_backends"] == ["mujoco", "pybullet", "mujoco-2ms"]
+        stamp = (copy / RUN / "evaluation.csv").stat().st_mtime_ns
+        assert fill_in(one, ["mujoco-2ms"], progress=False)["up to date"] == [RUN]
+        assert (copy / RUN / "evaluation.csv").stat().st_mtime_ns == stamp
+    finally:
+        backends.BACKENDS.pop("mujoco-2ms")
+
+
+def test_the_manifest_records_the_commit_and_every_file(smoke):
+    runs, _ = smoke
+    manifest = read_manifest(runs / RUN)
+    assert len(manifest["git_commit"]) == 40 and isinstance(manifest["git_dirty"], bool)
+    assert sorted(manifest["files"]) == ["evaluation.csv", "metrics.csv", "policy.zip"]
+
+
+def test_compare_output_is_whole_when_piped_and_json_parses(smoke):
+    runs, _ = smoke
+    piped = stairbench("compare", str(runs), "--baseline", str(runs))
+    assert "…" not in piped.stdout and "mujoco/default-none" in piped.stdout and "test_return" in piped.stdout
+    data = json.loads(stairbench("compare", str(runs), "--baseline", str(runs), "--format", "json").stdout)
+    assert data["ok"] is True and data["missing"] == []
+    assert {r["condition"] for r in data["rows"]} >= {"mujoco/default-none", "pybullet/sp-none"}
