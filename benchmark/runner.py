@@ -69,8 +69,11 @@ def versions() -> dict:
     return out
 
 
+CODE_PATHS = ("backends", "benchmark", "rewards", "analysis", "pyproject.toml")
+
+
 def git_state() -> dict:
-    """The commit of the code that runs, and whether its work tree differs from that commit."""
+    """The commit of the code that runs, and whether that code (not results/) differs from it."""
     here = Path(__file__).resolve().parent
 
     def git(*args: str) -> str:
@@ -78,7 +81,7 @@ def git_state() -> dict:
 
     try:
         commit = git("rev-parse", "HEAD")
-        dirty = bool(git("status", "--porcelain", "--untracked-files=no")) if commit else None
+        dirty = bool(git("status", "--porcelain", "--", *CODE_PATHS)) if commit else None
     except (OSError, subprocess.SubprocessError):
         commit, dirty = "", None
     return {"git_commit": commit or "unknown", "git_dirty": dirty}
