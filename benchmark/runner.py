@@ -81,7 +81,7 @@ def git_state() -> dict:
 
     try:
         commit = git("rev-parse", "HEAD")
-        dirty = bool(git("status", "--porcelain", "--", *CODE_PATHS)) if commit else None
+        dirty = bool(git("status", "--porcelain", "--", *(f":(top){p}" for p in CODE_PATHS))) if commit else None
     except (OSError, subprocess.SubprocessError):
         commit, dirty = "", None
     return {"git_commit": commit or "unknown", "git_dirty": dirty}
