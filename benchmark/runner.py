@@ -69,7 +69,7 @@ def versions() -> dict:
     return out
 
 
-CODE_PATHS = ("backends", "benchmark", "rewards", "analysis", "pyproject.toml")
+CODE_PATHS = ("backends", "benchmark", "rewards", "pyproject.toml")  # what decides a run's numbers
 
 
 def git_state() -> dict:
