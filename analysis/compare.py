@@ -30,6 +30,11 @@ def final_metrics(run_dir: Path) -> dict:
             "instability": last("instability"), "projection": last("projection")}
 
 
+def seed_of(run: str) -> int:
+    """``backend/condition/seedK`` -> K."""
+    return int(run.rsplit("/seed", 1)[1])
+
+
 def same_platform(a: Path, b: Path) -> bool:
     ma, mb = read_manifest(a), read_manifest(b)
     return ma.get("platform") == mb.get("platform") and ma.get("versions") == mb.get("versions")
@@ -64,9 +69,13 @@ def compare(new_root: Path, base_root: Path) -> tuple[pd.DataFrame, bool, str, l
                          "baseline": f"{b_mean:.3f} [{b_lo:.3f}, {b_hi:.3f}]",
                          "new": f"{n_mean:.3f} [{n_lo:.3f}, {n_hi:.3f}]", "diff": round(n_mean - b_mean, 4),
                          "rule": "identical files" if exact else f"within CI +- {tol}", "ok": bool(ok)})
-    missing = sorted(set(base) - set(new))
+    seeds = {seed_of(r) for r in new}
+    missing = sorted(r for r in set(base) - set(new) if seed_of(r) in seeds)
     note = f"{len(common)} runs compared ({'exact' if exact else 'tolerance'} mode)"
     if missing:
-        note += f"; {len(missing)} baseline runs have no new counterpart (listed below)"
+        note += f"; {len(missing)} baseline runs of these seeds have no new counterpart (listed below)"
+    others = len({r for r in base if seed_of(r) not in seeds})
+    if others:
+        note += f"; {others} baseline runs of other seeds not compared"
     table = pd.DataFrame(rows)
     return table, bool(table.ok.all()), note, missing

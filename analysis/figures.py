@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
@@ -61,3 +62,43 @@ def write_figures(df: pd.DataFrame, out_dir: Path) -> list[Path]:
             written.append(path)
         plt.close(fig)
     return written
+
+
+VERDICT_COLOURS = {"holds": "tab:green", "contradicted": "tab:red", "inconclusive": "tab:gray"}
+
+
+def claims_figure(claims: pd.DataFrame, path: Path) -> None:
+    """A forest plot per engine: each claim's value and 95% interval over runs, the region where it
+    holds shaded green, the marker coloured by verdict.  One small axis per claim, since the claims
+    have different units."""
+    backends = sorted(claims.backend.unique())
+    keys = list(dict.fromkeys(claims.claim))
+    fig, axes = plt.subplots(len(keys), len(backends), figsize=(5.2 * len(backends), 0.62 * len(keys) + 1.0),
+                             squeeze=False)
+    for c, backend in enumerate(backends):
+        sub = claims[claims.backend == backend].set_index("claim")
+        for r, key in enumerate(keys):
+            ax, row = axes[r, c], sub.loc[key]
+            finite = [v for v in (row.value, row.ci_low, row.ci_high, row.holds_from, row.holds_to, 0.0)
+                      if np.isfinite(v)]
+            lo, hi = min(finite), max(finite)
+            pad = 0.15 * (hi - lo or 1.0)
+            ax.set_xlim(lo - pad, hi + pad)
+            start = row.holds_from if np.isfinite(row.holds_from) else lo - pad
+            end = row.holds_to if np.isfinite(row.holds_to) else hi + pad
+            ax.axvspan(start, end, color="tab:green", alpha=0.15, lw=0)
+            ax.axvline(0.0, color="k", lw=0.5, alpha=0.4)
+            colour = VERDICT_COLOURS[row.verdict]
+            if np.isfinite(row.value):
+                ax.plot([row.ci_low, row.ci_high], [0, 0], color=colour, lw=2.5)
+                ax.plot(row.value, 0, "o", color=colour, ms=6)
+            ax.set_yticks([])
+            ax.tick_params(axis="x", labelsize=6, pad=1)
+            ax.set_title(f"{row.text} ({row.verdict})", fontsize=7, loc="left", pad=2)
+        axes[0, c].annotate(backend, (0.5, 1.0), xytext=(0, 18), textcoords="offset points",
+                            xycoords="axes fraction", ha="center", fontsize=10, weight="bold")
+    fig.suptitle("The paper's claims: value and 95% interval over runs; green: where the claim holds", fontsize=9)
+    fig.tight_layout()
+    for ext in ("png", "pdf"):
+        fig.savefig(path.with_suffix(f".{ext}"), dpi=120)
+    plt.close(fig)

@@ -1,33 +1,74 @@
-"""Bootstrap intervals (scipy.stats.bootstrap, percentile, 95%), seeded so reports are reproducible."""
+"""Run-level statistics as rliable does them: the run (seed) is the unit of replication.
+
+Every function takes per-run values, one number per run, grouped in strata (one stratum per
+condition).  Intervals are 95% percentile bootstraps (scipy.stats.bootstrap) that resample runs
+within each stratum independently (rliable's stratified bootstrap), seeded so that a report is
+reproducible.  Episodes of one run are never treated as independent samples: they share one
+policy's trajectory.
+"""
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import bootstrap
+from scipy.stats import bootstrap, trim_mean
 
 RESAMPLES = 2000
+CONFIDENCE = 0.95
+
+
+def _interval(samples: list[np.ndarray], statistic) -> tuple[float, float, float]:
+    """(statistic, low, high); a point interval when resampling cannot change the statistic."""
+    samples = [np.asarray(s, dtype=float) for s in samples]
+    value = float(statistic(*samples))
+    if any(len(s) < 2 for s in samples) or len(np.unique(np.concatenate(samples))) < 2:
+        return value, value, value
+    res = bootstrap(samples, lambda *xs, axis=-1: statistic(*xs, axis=axis), confidence_level=CONFIDENCE,
+                    n_resamples=RESAMPLES, method="percentile", random_state=np.random.default_rng(0))
+    return value, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
 def mean_ci(values) -> tuple[float, float, float]:
-    """(mean, low, high) of the mean; with fewer than two distinct values the interval is the mean."""
+    """(mean, low, high) of one group of per-run values."""
     v = np.asarray(values, dtype=float)
     if len(v) == 0:
         return (float("nan"),) * 3
-    m = float(v.mean())
-    if len(np.unique(v)) < 2:
-        return m, m, m
-    res = bootstrap((v,), np.mean, confidence_level=0.95, n_resamples=RESAMPLES, method="percentile",
-                    random_state=np.random.default_rng(0))
-    return m, float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return _interval([v], lambda x, axis=-1: np.mean(x, axis=axis))
 
 
-def diff_ci(a, b) -> tuple[float, float, float]:
-    """(mean(a) - mean(b), low, high), resampling the two groups independently."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    d = float(a.mean() - b.mean())
-    if len(np.unique(np.concatenate([a, b]))) < 2 or len(a) < 2 or len(b) < 2:
-        return d, d, d
-    res = bootstrap((a, b), lambda x, y, axis=-1: np.mean(x, axis=axis) - np.mean(y, axis=axis),
-                    confidence_level=0.95, n_resamples=RESAMPLES, method="percentile",
-                    random_state=np.random.default_rng(0))
-    return d, float(res.confidence_interval.low), float(res.confidence_interval.high)
+def stratified_mean_ci(strata: list) -> tuple[float, float, float]:
+    """Mean over strata of each stratum's mean, resampling runs within each stratum."""
+    n = len(strata)
+    return _interval(list(strata), lambda *xs, axis=-1: sum(np.mean(x, axis=axis) for x in xs) / n)
+
+
+def stratified_diff_ci(a: list, b: list) -> tuple[float, float, float]:
+    """(mean over a's strata) - (mean over b's strata) of per-run values, each stratum resampled
+    on its own: the difference between two sets of conditions with the run as the unit."""
+    na, nb = len(a), len(b)
+
+    def diff(*xs, axis=-1):
+        return (sum(np.mean(x, axis=axis) for x in xs[:na]) / na
+                - sum(np.mean(x, axis=axis) for x in xs[na:]) / nb)
+
+    return _interval(list(a) + list(b), diff)
+
+
+def iqm(values, axis=-1):
+    """Interquartile mean (rliable's IQM): the mean of the middle 50% of runs."""
+    return trim_mean(values, 0.25, axis=axis)
+
+
+def iqm_ci(values) -> tuple[float, float, float]:
+    return _interval([np.asarray(values, dtype=float)], iqm)
+
+
+def probability_of_improvement(x, y) -> tuple[float, float, float]:
+    """P(X > Y) for a run of X against a run of Y (ties count half), with its bootstrap interval."""
+
+    def poi(a, b, axis=-1):
+        a, b = np.moveaxis(a, axis, -1), np.moveaxis(b, axis, -1)
+        greater = (a[..., :, None] > b[..., None, :]).mean(axis=(-2, -1))
+        ties = (a[..., :, None] == b[..., None, :]).mean(axis=(-2, -1))
+        return greater + 0.5 * ties
+
+    return _interval([np.asarray(x, dtype=float), np.asarray(y, dtype=float)], poi)

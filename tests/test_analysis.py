@@ -19,6 +19,9 @@ def test_smoke_writes_every_table_figure_and_the_report(smoke):
     for backend in ("mujoco", "pybullet"):
         for t in ("table2_learning", "table3_testing"):
             expected += [f"tables/{t}_{backend}.md", f"tables/{t}_{backend}.csv"]
+    expected += ["tables/transfer.csv", "tables/transfer.md", "figures/transfer.png", "figures/transfer.pdf",
+                 "tables/aggregates.csv", "tables/aggregates.md", "tables/improvement.csv", "figures/aggregates.png",
+                 "figures/claims.png", "figures/claims.pdf"]
     for fig in ("fig5_return", "fig5_progress", "fig6_instability", "fig7_projection", "fig8_return_noise"):
         expected += [f"figures/{fig}.png", f"figures/{fig}.pdf"]
     for name in expected:
@@ -41,6 +44,8 @@ def test_report_lists_every_claim_per_engine_with_intervals(smoke):
     _, report = smoke
     claims = pd.read_csv(report / "claims.csv")
     assert len(claims) == 2 * len(CLAIMS)
+    assert set(claims.verdict) <= {"holds", "contradicted", "inconclusive"}
+    assert set(claims.runs) == {1}
     assert set(claims.backend) == {"mujoco", "pybullet"}
     text = (report / "REPORT.md").read_text()
     for claim in CLAIMS:
@@ -110,3 +115,32 @@ def test_render_writes_a_gif_of_the_policy_climbing(smoke, tmp_path, backend):
     assert len(frames) > 10
     assert frames[0].shape[:2] == (480, 640)
     assert np.std(frames[0]) > 5 and not np.array_equal(frames[0], frames[-1])
+
+
+def test_transfer_matrix_covers_every_pair_and_its_diagonal_is_the_generalisation(smoke):
+    _, report = smoke
+    t = pd.read_csv(report / "tables/transfer.csv")
+    assert len(t) == 6 * 2 * 2 * 2  # conditions x train x test x {Table I, held-out}
+    g = pd.read_csv(report / "generalisation.csv")
+    own = t[(t.train == t.test) & (t.set == "held-out")].set_index(["train", "condition"]).success
+    general = g.assign(condition=g.reward + "-" + g.noise).groupby(["backend", "condition"]).success.mean()
+    assert own.sort_index().values == pytest.approx(general.sort_index().values)
+    assert "## Sim-to-sim transfer" in (report / "REPORT.md").read_text()
+
+
+def test_transfer_loss_pairs_each_run_with_itself():
+    from analysis.transfer import losses, per_run
+
+    rows = []
+    for seed, own_success in ((0, 1.0), (1, 0.0), (2, 1.0)):
+        for test, success in (("a", own_success), ("b", own_success - 0.5 * own_success)):
+            for metric, value in (("success", success), ("return", success)):
+                rows.append(("a", "default", "none", seed, test, "held-out", "h0", 0.3, 25.0, metric, value))
+    ev = pd.DataFrame(rows, columns=["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise",
+                                     "angle_deg", "metric", "value"])
+    lost = losses(per_run(ev)).iloc[0]
+    # per-run changes -0.5, 0, -0.5: an unpaired difference of means would be the same mean, but the
+    # interval must come from the three paired changes only
+    assert lost["success change"] == pytest.approx(-1 / 3)
+    assert lost["success change_lo"] == pytest.approx(-0.5) and lost["success change_hi"] == pytest.approx(0.0)
+    assert lost.runs == 3

@@ -1,0 +1,88 @@
+"""Aggregates as rliable reports them: IQM and mean of the final test return, and the probability
+of improvement between rewards, per engine, with the run as the unit.
+
+Each run contributes one number, its final test return (the mean over the Table I staircases of its
+last test round); intervals are 95% percentile bootstraps over runs (:mod:`analysis.stats`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from analysis.claims import final_test  # noqa: E402
+from analysis.stats import iqm_ci, mean_ci, probability_of_improvement  # noqa: E402
+from benchmark.conditions import PAPER_CONDITIONS  # noqa: E402
+
+REWARDS = ("default", "nesm", "sp")
+
+
+def aggregates(df: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for backend in sorted(df.backend.unique()):
+        sub = df[df.backend == backend]
+        for cond in PAPER_CONDITIONS:
+            values = final_test(sub, cond.reward, cond.noise, "return")
+            if not len(values):
+                continue
+            row = {"backend": backend, "condition": cond.name, "runs": len(values)}
+            row["IQM"], row["IQM_lo"], row["IQM_hi"] = iqm_ci(values)
+            row["mean"], row["mean_lo"], row["mean_hi"] = mean_ci(values)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def improvements(df: pd.DataFrame) -> pd.DataFrame:
+    """P(a run of reward X ends with a higher final test return than a run of reward Y), no noise."""
+    rows = []
+    for backend in sorted(df.backend.unique()):
+        sub = df[df.backend == backend]
+        for x in REWARDS:
+            for y in REWARDS:
+                if x == y:
+                    continue
+                a, b = final_test(sub, x, "none", "return"), final_test(sub, y, "none", "return")
+                if len(a) and len(b):
+                    p, lo, hi = probability_of_improvement(a, b)
+                    rows.append({"backend": backend, "X": x, "Y": y, "runs": f"{len(a)} vs {len(b)}",
+                                 "P(X > Y)": p, "lo": lo, "hi": hi})
+    return pd.DataFrame(rows)
+
+
+def interval_figure(table: pd.DataFrame, path: Path) -> None:
+    """rliable's interval plot: per engine, IQM and mean of each condition with their intervals."""
+    backends = sorted(table.backend.unique())
+    fig, axes = plt.subplots(len(backends), 2, figsize=(9, 0.45 * len(PAPER_CONDITIONS) * len(backends) + 1.2),
+                             squeeze=False)
+    for r, backend in enumerate(backends):
+        sub = table[table.backend == backend].reset_index(drop=True)
+        for c, stat in enumerate(("IQM", "mean")):
+            ax = axes[r, c]
+            for i, row in sub.iterrows():
+                ax.barh(i, row[f"{stat}_hi"] - row[f"{stat}_lo"], left=row[f"{stat}_lo"], height=0.6,
+                        color=f"C{i}", alpha=0.5)
+                ax.plot([row[stat]] * 2, [i - 0.3, i + 0.3], color="k", lw=1.5)
+            ax.set_yticks(range(len(sub)), [f"{n} ({k})" for n, k in zip(sub.condition, sub.runs)], fontsize=8)
+            ax.set_xlim(-0.02, 1.02)
+            ax.set_title(f"{backend}: {stat} of final test return", fontsize=9)
+            ax.invert_yaxis()
+    fig.suptitle("Final test return per run (Table I mean): point and 95% bootstrap interval over runs", fontsize=9)
+    fig.tight_layout()
+    for ext in ("png", "pdf"):
+        fig.savefig(path.with_suffix(f".{ext}"), dpi=120)
+    plt.close(fig)
+
+
+def write_aggregates(df: pd.DataFrame, tables: Path, figures: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    table, poi = aggregates(df), improvements(df)
+    table.to_csv(tables / "aggregates.csv", index=False)
+    poi.to_csv(tables / "improvement.csv", index=False)
+    (tables / "aggregates.md").write_text(table.to_markdown(index=False, floatfmt=".3f") + "\n\n"
+                                          + poi.to_markdown(index=False, floatfmt=".3f") + "\n")
+    interval_figure(table, figures / "aggregates.png")
+    return table, poi

@@ -1,0 +1,108 @@
+"""The verdict logic on synthetic runs: the run is the unit, and three words say what runs can show."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis.claims import (c_nesm_not_safer, c_sp_most_traction, directional, evaluate_claims, slightly,
+                             within)
+from analysis.stats import iqm, probability_of_improvement, stratified_diff_ci
+
+COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep", "metric", "value"]
+
+
+def learning_rows(reward: str, metric: str, run_means: list[float], episodes: int, jitter: float = 1e-4):
+    """Tidy learning rows: run ``k`` has ``episodes`` episodes scattered tightly around run_means[k]."""
+    rng = np.random.default_rng(len(run_means) * 1000 + episodes)
+    rows = []
+    for seed, mean in enumerate(run_means):
+        for e, v in enumerate(mean + jitter * rng.standard_normal(episodes)):
+            rows.append(("mujoco", reward, "none", seed, "learn", "random", e, 0, e, metric, float(v)))
+    return rows
+
+
+def frame(*groups) -> pd.DataFrame:
+    return pd.DataFrame([r for g in groups for r in g], columns=COLUMNS)
+
+
+@pytest.mark.parametrize("episodes", [20, 2000])
+def test_runs_that_disagree_in_sign_are_inconclusive_however_many_episodes(episodes):
+    """Pooling 2000 episodes per run would make any difference look certain; per run it is not."""
+    base = [0.90, 0.90, 0.90, 0.90, 0.90]
+    sp = [0.95, 0.86, 0.94, 0.87, 0.93]  # per-run differences +0.05, -0.04, +0.04, -0.03, +0.03
+    df = frame(learning_rows("sp", "projection", sp, episodes),
+               *(learning_rows(r, "projection", base, episodes) for r in ("default", "nesm")))
+    value, lo, hi, verdict, _, _ = c_sp_most_traction(df)
+    assert verdict == "inconclusive"
+    assert lo < 0 < hi
+    pooled_lo = np.percentile(np.random.default_rng(0).choice(
+        np.repeat(np.array(sp) - 0.9, episodes), (2000, len(sp) * episodes)).mean(1), 2.5)
+    if episodes == 2000:
+        assert pooled_lo > 0  # what pooled episodes would have claimed
+
+
+def test_consistently_separated_runs_hold_and_the_reverse_contradicts():
+    base = [0.90, 0.91, 0.89, 0.90]
+    higher = [0.97, 0.98, 0.96, 0.97]
+    lower = [0.80, 0.81, 0.79, 0.80]
+    for sp, expected in ((higher, "holds"), (lower, "contradicted")):
+        df = frame(learning_rows("sp", "projection", sp, 30),
+                   *(learning_rows(r, "projection", base, 30) for r in ("default", "nesm")))
+        assert c_sp_most_traction(df)[3] == expected
+
+
+def test_an_equivalence_inside_its_margin_holds_and_a_wide_one_is_inconclusive():
+    default = [0.004, 0.005, 0.006, 0.005, 0.004, 0.006]
+    close = [0.005, 0.006, 0.005, 0.004, 0.005, 0.006]  # differences within 1 mm; margin 5 mm
+    spread = [0.000, 0.014, 0.001, 0.013, 0.000, 0.012]  # mean difference small, runs all over
+    df = frame(learning_rows("default", "instability", default, 30), learning_rows("nesm", "instability", close, 30))
+    assert c_nesm_not_safer(df)[3] == "holds"
+    df = frame(learning_rows("default", "instability", default, 30), learning_rows("nesm", "instability", spread, 30))
+    assert c_nesm_not_safer(df)[3] == "inconclusive"
+    far = [0.020, 0.021, 0.019, 0.020, 0.022, 0.020]
+    df = frame(learning_rows("default", "instability", default, 30), learning_rows("nesm", "instability", far, 30))
+    assert c_nesm_not_safer(df)[3] == "contradicted"
+
+
+def test_verdict_rules():
+    assert directional(0.1, 0.3, +1) == "holds" and directional(0.1, 0.3, -1) == "contradicted"
+    assert directional(-0.1, 0.3, +1) == "inconclusive"
+    assert within(-0.01, 0.02, -0.05, 0.05) == "holds" and within(0.06, 0.1, -0.05, 0.05) == "contradicted"
+    assert within(0.01, 0.08, -0.05, 0.05) == "inconclusive"
+    # "slightly lower": a difference of 0.85 on a 0-1 scale is not slight
+    assert slightly(0.80, 0.90, +1, 0.1) == "contradicted" and slightly(0.02, 0.06, +1, 0.1) == "holds"
+    assert slightly(-0.05, 0.05, +1, 0.1) == "inconclusive"
+
+
+def test_stratified_bootstrap_resamples_within_strata():
+    # two strata whose means differ a lot: a pooled resample would mix them, a stratified one cannot
+    a = [np.array([1.0, 1.1, 0.9]), np.array([10.0, 10.1, 9.9])]
+    b = [np.array([0.0, 0.1, -0.1])]
+    value, lo, hi = stratified_diff_ci(a, b)
+    assert value == pytest.approx(5.5)
+    assert 5.3 < lo < value < hi < 5.7
+
+
+def test_iqm_and_probability_of_improvement():
+    assert iqm(np.array([0.0, 1.0, 2.0, 3.0, 100.0, 4.0, 5.0, 6.0])) == pytest.approx(3.5)
+    p, lo, hi = probability_of_improvement([1.0, 1.0, 1.0], [0.0, 0.0, 0.0])
+    assert (p, lo, hi) == (1.0, 1.0, 1.0)
+    p, _, _ = probability_of_improvement([1.0, 0.0], [1.0, 0.0])
+    assert p == pytest.approx(0.5)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the synthetic grid lacks the noise conditions
+def test_every_verdict_is_one_of_three_words_and_seeds_can_be_cut():
+    df = frame(*(learning_rows(r, m, [0.5, 0.6, 0.7], 120) for r in ("default", "nesm", "sp")
+                 for m in ("return", "instability", "projection")))
+    claims = evaluate_claims(df)
+    assert set(claims.verdict) <= {"holds", "contradicted", "inconclusive"}
+    assert set(evaluate_claims(df, seeds=2).runs) == {2}
+
+
+def test_one_run_per_condition_decides_nothing():
+    df = frame(learning_rows("sp", "projection", [0.99], 30),
+               *(learning_rows(r, "projection", [0.5], 30) for r in ("default", "nesm")))
+    claims = evaluate_claims(df).set_index("claim")
+    assert claims.loc["sp-highest-projection", "value"] > 0.4
+    assert claims.loc["sp-highest-projection", "verdict"] == "inconclusive"
