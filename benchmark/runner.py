@@ -211,11 +211,12 @@ def read_manifest(run_dir: Path) -> dict | None:
 
 
 def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
-    run_dir = out_root / spec.relpath
-    manifest = read_manifest(run_dir)
-    return (manifest is not None and manifest.get("status") == "completed"
-            and manifest.get("config_hash") == config_hash(run_config(spec, config))
-            and (run_dir / "metrics.csv").exists())
+    """Completed with this config and its files intact: a damaged run is run again, not skipped."""
+    try:
+        manifest = verify_run(out_root / spec.relpath)
+    except DamagedRun:
+        return False
+    return manifest.get("status") == "completed" and manifest.get("config_hash") == config_hash(run_config(spec, config))
 
 
 # ---- executors ----------------------------------------------------------------------------------------

@@ -129,3 +129,13 @@ def test_compare_output_is_whole_when_piped_and_json_parses(smoke):
     data = json.loads(stairbench("compare", str(runs), "--baseline", str(runs), "--format", "json").stdout)
     assert data["ok"] is True and data["missing"] == []
     assert {r["condition"] for r in data["rows"]} >= {"mujoco/default-none", "pybullet/sp-none"}
+
+
+def test_a_damaged_run_is_not_taken_as_complete_by_the_next_sweep(copy):
+    from benchmark.runner import is_complete, load_config, load_run
+
+    spec, cfg = load_run(copy / RUN)
+    config = {k: cfg[k] for k in load_config()}
+    assert is_complete(copy, spec, config)
+    truncate(copy / RUN / "evaluation.csv")
+    assert not is_complete(copy, spec, config)
