@@ -100,6 +100,7 @@ def test_every_verdict_is_one_of_three_words_and_seeds_can_be_cut():
     assert set(evaluate_claims(df, seeds=2).runs) == {2}
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the synthetic grid lacks the noise conditions
 def test_one_run_per_condition_decides_nothing():
     df = frame(learning_rows("sp", "projection", [0.99], 30),
                *(learning_rows(r, "projection", [0.5], 30) for r in ("default", "nesm")))
