@@ -81,12 +81,12 @@ def cmd_run(args) -> int:
 
     from benchmark.conditions import grid
     from benchmark.runner import LocalExecutor, RayExecutor, is_complete, load_config, sweep
+    from benchmark.spec import check_held_out_grid
 
     config = load_config(args.config)
     if args.eval_grid is not None:
-        if args.eval_grid < 2:
-            raise ValueError(f"--eval-grid must be >= 2 (a 1 x 1 grid is the medium Table I staircase), got {args.eval_grid}")
         config["evaluation"]["grid"] = args.eval_grid
+    check_held_out_grid(config["evaluation"]["grid"])  # before any training, not in every worker
     specs = grid(args.backend, args.conditions, args.seeds, args.steps)
     out = Path(args.out)
     todo = [s for s in specs if not is_complete(out, s, config)]
@@ -126,10 +126,11 @@ def cmd_calibrate(args) -> int:
     print_table(summary.drop(columns="backend"),
                 f"task difficulty, {args.backend} ({args.episodes} generator staircases, seed {args.seed})")
     out = Path(args.out or f"results/calibration/{args.backend}.csv")
+    summary_path = out.with_name(out.stem + "_summary.csv")
     out.parent.mkdir(parents=True, exist_ok=True)
     rows.to_csv(out, index=False, float_format="%.17g")
-    summary.to_csv(out.with_name(out.stem + "_summary.csv"), index=False, float_format="%.6g")
-    console.print(f"tidy rows in {out.resolve()}, summary in {out.with_name(out.stem + '_summary.csv').resolve()}")
+    summary.to_csv(summary_path, index=False, float_format="%.6g")
+    console.print(f"tidy rows in {out.resolve()}, summary in {summary_path.resolve()}")
     return 0
 
 

@@ -358,11 +358,18 @@ def sample_staircase(rng: np.random.Generator, robot: RobotSpec = DEFAULT_ROBOT)
 HELD_OUT_GRID = 4
 
 
+def check_held_out_grid(grid) -> int:
+    """An even grid size: an odd one has the ranges' midpoint, the medium Table I staircase, as a cell centre."""
+    if not (isinstance(grid, int) and grid >= 2 and grid % 2 == 0):
+        raise ValueError(f"the held-out grid needs an even integer size >= 2 (an odd one contains the medium "
+                         f"Table I staircase), got {grid!r}")
+    return grid
+
+
 def held_out_stairs(grid: int = HELD_OUT_GRID, robot: RobotSpec = DEFAULT_ROBOT) -> list[StairSpec]:
     """The centres of a ``grid`` x ``grid`` partition of the generator's rise and angle ranges: they
     span what training sees without containing any Table I staircase (corners and centre)."""
-    if not (isinstance(grid, int) and grid >= 1):
-        raise ValueError(f"the held-out grid needs an integer size >= 1, got {grid!r}")
+    check_held_out_grid(grid)
     lo, hi = robot.rise_range
     fractions = (np.arange(grid) + 0.5) / grid
     return [StairSpec(rise=float(lo + f * (hi - lo)), angle=float(BETA_RANGE[0] + g * (BETA_RANGE[1] - BETA_RANGE[0])))

@@ -96,3 +96,15 @@ def test_robot_mass_does_not_depend_on_how_finely_the_tracks_are_discretised():
     assert fine.n_axles > coarse.n_axles
     assert fine.total_mass == coarse.total_mass == pytest.approx(23.75)
     assert fine.axle_mass * fine.n_axles == pytest.approx(fine.wheels_mass)
+
+
+def test_the_held_out_grid_contains_no_table_one_staircase_and_odd_sizes_are_refused():
+    from benchmark.spec import TABLE_I, held_out_stairs
+
+    for grid in (2, 4, 6):
+        stairs = held_out_stairs(grid)
+        assert len(stairs) == grid * grid
+        assert not {(s.rise, s.angle) for s in stairs} & {(s.rise, s.angle) for s in TABLE_I.values()}
+    for grid in (1, 3, 5, 0):
+        with pytest.raises(ValueError, match="even"):
+            held_out_stairs(grid)
