@@ -12,7 +12,7 @@ REPORT_DIR ?= results
 BASELINE ?= results/baselines
 EVAL_GRID ?= 4
 
-.PHONY: venv test bench reproduce smoke clean
+.PHONY: venv test test-all bench reproduce smoke clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (pybullet 3.2.7 has wheels only up to CPython 3.11)"; exit 1; }
@@ -23,7 +23,11 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# `make test` leaves out the tests marked slow (DART's calibration); `make test-all` runs them too.
 test: $(STAMP)
+	$(BIN)/python -m pytest -q --benchmark-skip -m "not slow"
+
+test-all: $(STAMP)
 	$(BIN)/python -m pytest -q --benchmark-skip
 
 bench: $(STAMP)

@@ -36,8 +36,12 @@ def seed_of(run: str) -> int:
 
 
 def same_platform(a: Path, b: Path) -> bool:
+    """Same machine and the same version of every package both manifests record.  A package one of
+    them does not record (an engine added to PACKAGES after the baseline was made) is not compared:
+    a run's metrics depend only on the packages that existed when it trained."""
     ma, mb = read_manifest(a), read_manifest(b)
-    return ma.get("platform") == mb.get("platform") and ma.get("versions") == mb.get("versions")
+    va, vb = ma.get("versions", {}), mb.get("versions", {})
+    return ma.get("platform") == mb.get("platform") and all(va[k] == vb[k] for k in set(va) & set(vb))
 
 
 def compare(new_root: Path, base_root: Path) -> tuple[pd.DataFrame, bool, str, list[str]]:

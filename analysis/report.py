@@ -28,8 +28,8 @@ class IncompleteResults(ValueError):
 def inventory(root: Path) -> tuple[dict[str, Path], list[dict], list[str]]:
     """Verified completed runs, their manifests, and one line per run that is missing, failed or damaged.
 
-    The expected grid is the paper's six conditions for every engine found, with as many seeds as
-    the highest seed found.
+    The expected grid is the paper's six conditions for every engine found, each engine with as
+    many seeds as its highest seed found (DART's baselines have 3 seeds, the others 10).
     """
     runs, manifests, problems, flagged = {}, [], [], set()
     for path in sorted(root.rglob("manifest.json")):
@@ -48,11 +48,11 @@ def inventory(root: Path) -> tuple[dict[str, Path], list[dict], list[str]]:
         manifests.append(manifest)
     if not manifests:
         raise FileNotFoundError(f"no completed runs under {root}" + (": " + "; ".join(problems) if problems else ""))
-    backends = sorted({m["config"]["backend"] for m in manifests})
-    seeds = max(m["config"]["seed"] for m in manifests) + 1
-    for spec in grid(backends, ["paper"], seeds, manifests[0]["config"]["steps"]):
-        if spec.relpath not in runs and root / spec.relpath not in flagged:
-            problems.append(f"missing: {root / spec.relpath}")
+    for backend in sorted({m["config"]["backend"] for m in manifests}):
+        seeds = max(m["config"]["seed"] for m in manifests if m["config"]["backend"] == backend) + 1
+        for spec in grid([backend], ["paper"], seeds, manifests[0]["config"]["steps"]):
+            if spec.relpath not in runs and root / spec.relpath not in flagged:
+                problems.append(f"missing: {root / spec.relpath}")
     return runs, manifests, problems
 
 

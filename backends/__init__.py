@@ -5,3 +5,4 @@ from backends import mujoco as _mujoco  # noqa: F401  (registers "mujoco")
 
 __all__ = ["BACKENDS", "Backend", "Contacts", "Pose", "make_backend", "register_backend"]
 from backends import pybullet as _pybullet  # noqa: F401,E402  (registers "pybullet")
+from backends import dart as _dart  # noqa: F401,E402  (registers "dart")

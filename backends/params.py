@@ -3,16 +3,24 @@
 The geometry comes from :mod:`benchmark.spec` for every engine; what is here is how each engine is
 asked to simulate it.  Change an engine's numbers here and nowhere else.
 
-============================  ==================================  ==================================
-quantity                      MuJoCo                              PyBullet
-============================  ==================================  ==================================
-friction combining            max of the two geoms: both get mu   product: robot 1.0, terrain mu
-physics timestep              4 ms, implicit-fast integrator      10 ms, sequential impulse
-solver iterations             Newton, 50 iterations               40 iterations
-track servo                   velocity actuator kv, force cap     VELOCITY_CONTROL, force cap
-flipper servo                 position actuator kp + joint damp.  POSITION_CONTROL gains, force cap
-flipper speed limit           setpoint ramped every 5 substeps    POSITION_CONTROL maxVelocity
-============================  ==================================  ==================================
+==================  ==========================  ===========================  ==========================
+quantity            MuJoCo                      PyBullet                     DART
+==================  ==========================  ===========================  ==========================
+friction combining  max of the pair: both mu    product: robot 1, terrain    min of the pair: both mu
+                                                mu
+collision           built-in, capsule-box       built-in                     ODE detector
+timestep            12 ms, implicit-fast        20 ms                        20 ms
+contact solver      Newton, 50 iterations       sequential impulse, 50       NSGS, Coulomb cone, 30
+                                                iterations, cone friction    sweeps
+track servo         velocity actuator kv,       VELOCITY_CONTROL, force cap  SERVO joint (velocity
+                    force cap                                                constraint), force cap
+flipper servo       position actuator kp,       POSITION_CONTROL gains,      SERVO joint commanded
+                    joint damping               force cap                    gain x error, force cap
+flipper speed       setpoint ramped every       POSITION_CONTROL             the commanded speed
+limit               substep                     maxVelocity                  clipped every substep
+robot motion        3-D (free joint)            3-D (free base)              sagittal plane (planar
+                                                                             joint), see DartParams
+==================  ==========================  ===========================  ==========================
 """
 
 from __future__ import annotations
@@ -46,5 +54,49 @@ class PybulletParams:
     flipper_velocity_gain: float = 1.0
 
 
+@dataclass(frozen=True)
+class DartParams:
+    """DART 6.20 (dartpy); each choice measured on the scripted climbs of Table I and the held-out
+    4 x 4 grid (REPRODUCE.md, "DART", gives the sweep):
+
+    * Contact solver: NSGS with the exact Coulomb cone (``NsgsFrictionSolver``).  DART's default,
+      the Dantzig boxed LCP (with its PGS fallback), is three times as fast but climbs 1 of the 16
+      held-out staircases and fails medium and big: the driven tip wheels spin against a riser
+      face without lifting the front.  The same rule climbs there in MuJoCo, Bullet and with NSGS.  DART's PGS solver has no
+      Python constructor.
+    * ``contact_sweeps``: NSGS's Gauss-Seidel sweeps per step (``contact_tolerance`` would end a
+      step's sweeps earlier; it rarely does).  A wheel's spin inertia is tiny beside the chassis
+      (7e-4 kg m^2 against 18 kg) and the track drives are force-capped velocity constraints, so
+      the problem is ill-conditioned and NSGS does not converge: the climbs change with the sweeps,
+      not monotonically.  40 climb 1 of 16 held-out staircases and fail medium and big; 80 fail big;
+      100 climb Table I in 33/37/46 control steps (MuJoCo: 32/38/45) and all 16; 150 in 28/33/42 and
+      all 16; 200 fail big; 300 climb in 27/30/37 and 15 of 16; at 61, 68, 52-60, 51, 42 and 31
+      control steps/s.  100 is the fewest with which the rule climbs all 19 staircases.  Prescribing
+      the wheel speeds instead (DART's VELOCITY actuators, no force cap) converges at 40 sweeps but
+      makes the task trivial (the untrained policy climbs 60 %, the mid-range posture 30 %), and
+      MuJoCo's rotor inertia (armature) has no DART equivalent: put into the wheel bodies it would
+      add 0.44 kg m^2 to the robot's pitch inertia.
+    * ``timestep``: 20 ms, 15 substeps of the 0.3 s control period, as Bullet; at 15 ms the rule
+      climbs 15 of the 16 held-out staircases, at 25 ms 13 and not big.
+    * Detector: ODE.  FCL replaces capsules with spheres; Bullet's detector climbs the same at 25%
+      less speed; DART's own climbs 14 of 16 held-out staircases at 40% of the speed.
+    * Planar motion: NSGS resolves the statically indeterminate left/right load split unevenly (at
+      rest on flat ground it puts all 233 N on the right wheels), which with a free root steers the
+      symmetric robot sideways: it ends its scripted climbs 0.37 m off the centre line on average
+      (with 40 sweeps 0.69 m, off the 2 m wide staircase on 4 of 16).  MuJoCo and Bullet keep |y|
+      below 1 mm on the same climbs.  The task is symmetric, so DART's robot moves in the x-z plane
+      (a planar root joint: x, z and pitch) and the artefact cannot steer it; contacts stay 3-D.
+    * ``flipper_gain``: the servo's commanded speed is ``flipper_gain * (target - angle)`` clipped to
+      the gear limit, so a flipper turns at the limit until within 0.055 rad and then settles with a
+      0.1 s time constant.
+    """
+
+    timestep: float = 0.02
+    contact_sweeps: int = 100
+    contact_tolerance: float = 1e-4
+    flipper_gain: float = 10.0
+
+
 MUJOCO = MujocoParams()
 PYBULLET = PybulletParams()
+DART = DartParams()

@@ -81,10 +81,12 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     registered backend) that its ``evaluation.csv`` lacks; returns run paths by what was done.
 
     Files are verified first, and each run's new rows are appended and recorded in its manifest
-    before the next run starts, so an interrupted ``evaluate`` resumes where it stopped.
+    before the next run starts, so an interrupted ``evaluate`` resumes where it stopped.  The
+    manifest's ``evaluation.added`` names the backends each later evaluation added, with the commit
+    and package versions that produced their rows (the run's own ``git_commit`` is its training's).
     """
     import backends
-    from benchmark.runner import completed_runs, verify_run, write_files
+    from benchmark.runner import completed_runs, git_state, verify_run, versions, write_files
 
     wanted = list(test_backends or sorted(backends.BACKENDS))
     unknown = [b for b in wanted if b not in backends.BACKENDS]
@@ -104,7 +106,10 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
         text = (run_dir / "evaluation.csv").read_text() if done else ""
         new = to_csv(evaluate_run(run_dir, missing))
         text = text + new.split("\n", 1)[1] if text else new
-        manifest["evaluation"] = {**manifest.get("evaluation", {}), "test_backends": done + missing}
+        previous = manifest.get("evaluation", {})
+        # rows added after training come from the code of now, which the manifest records beside them
+        added = previous.get("added", []) + [{"test_backends": missing, **git_state(), "versions": versions()}]
+        manifest["evaluation"] = {**previous, "test_backends": done + missing, "added": added}
         write_files(run_dir, manifest, {"evaluation.csv": text.encode()})
         summary["evaluated"].append(run)
     return summary

@@ -37,8 +37,8 @@ from tqdm import tqdm
 from benchmark.conditions import Condition, RunSpec
 from benchmark.spec import DEFAULT_ROBOT
 
-PACKAGES = ("stairbench", "numpy", "torch", "stable_baselines3", "gymnasium", "mujoco", "pybullet", "scipy",
-            "pandas")
+PACKAGES = ("stairbench", "numpy", "torch", "stable_baselines3", "gymnasium", "mujoco", "pybullet", "dartpy",
+            "scipy", "pandas")
 
 
 def load_config(path: str | os.PathLike | None = None) -> dict:

@@ -9,14 +9,14 @@ import pytest
 
 from analysis.claims import CLAIMS
 from analysis.curves import ema
-from helpers import rewrite_run_file, stairbench
+from helpers import ALL_BACKENDS, rewrite_run_file, stairbench
 
 
 def test_smoke_writes_every_table_figure_and_the_report(smoke):
     _, report = smoke
     expected = ["REPORT.md", "claims.csv", "generalisation.csv", "tables/table1_staircases.md",
                 "tables/table1_staircases.csv"]
-    for backend in ("mujoco", "pybullet"):
+    for backend in ALL_BACKENDS:
         for t in ("table2_learning", "table3_testing"):
             expected += [f"tables/{t}_{backend}.md", f"tables/{t}_{backend}.csv"]
     expected += ["tables/transfer.csv", "tables/transfer.md", "figures/transfer.png", "figures/transfer.pdf",
@@ -33,7 +33,7 @@ def test_tables_hold_the_expected_rows(smoke):
     t1 = pd.read_csv(report / "tables/table1_staircases.csv")
     assert list(t1["type"]) == ["small", "medium", "big"]
     assert t1["rise [m]"].is_monotonic_increasing
-    for backend in ("mujoco", "pybullet"):
+    for backend in ALL_BACKENDS:
         t2 = pd.read_csv(report / f"tables/table2_learning_{backend}.csv", index_col=0)
         assert list(t2.index) == ["I", "P/P_max"]
         assert list(t2.columns) == ["Without", "Low", "Medium", "High"]
@@ -43,10 +43,10 @@ def test_tables_hold_the_expected_rows(smoke):
 def test_report_lists_every_claim_per_engine_with_intervals(smoke):
     _, report = smoke
     claims = pd.read_csv(report / "claims.csv")
-    assert len(claims) == 2 * len(CLAIMS)
+    assert len(claims) == len(ALL_BACKENDS) * len(CLAIMS)
     assert set(claims.verdict) <= {"holds", "contradicted", "inconclusive"}
     assert set(claims.runs) == {1}
-    assert set(claims.backend) == {"mujoco", "pybullet"}
+    assert set(claims.backend) == set(ALL_BACKENDS)
     text = (report / "REPORT.md").read_text()
     for claim in CLAIMS:
         assert claim.text in text
@@ -60,7 +60,7 @@ def test_generalisation_uses_held_out_staircases_only(smoke):
     g = pd.read_csv(report / "generalisation.csv")
     table_one = {(round(s.rise, 6), round(np.degrees(s.angle), 6)) for s in TABLE_I.values()}
     assert not {(round(r, 6), round(a, 6)) for r, a in zip(g.rise, g.angle_deg)} & table_one
-    assert len(g) == 12 * 4  # 12 runs, each on the 2 x 2 held-out grid in its own engine
+    assert len(g) == 6 * len(ALL_BACKENDS) * 4  # every run, each on the 2 x 2 held-out grid in its own engine
 
 
 def test_compare_passes_against_itself_and_fails_on_altered_values(smoke, tmp_path):
@@ -103,7 +103,7 @@ def test_ema_matches_the_recurrence():
     assert ema(x, 0.8) == pytest.approx(expected)
 
 
-@pytest.mark.parametrize("backend", ["mujoco", "pybullet"])
+@pytest.mark.parametrize("backend", ALL_BACKENDS)
 def test_render_writes_a_gif_of_the_policy_climbing(smoke, tmp_path, backend):
     import imageio.v2 as imageio
 
@@ -120,7 +120,8 @@ def test_render_writes_a_gif_of_the_policy_climbing(smoke, tmp_path, backend):
 def test_transfer_matrix_covers_every_pair_and_its_diagonal_is_the_generalisation(smoke):
     _, report = smoke
     t = pd.read_csv(report / "tables/transfer.csv")
-    assert len(t) == 6 * 2 * 2 * 2  # conditions x train x test x {Table I, held-out}
+    n = len(ALL_BACKENDS)
+    assert len(t) == 6 * n * n * 2  # conditions x train x test x {Table I, held-out}
     g = pd.read_csv(report / "generalisation.csv")
     own = t[(t.train == t.test) & (t.set == "held-out")].set_index(["train", "condition"]).success
     general = g.assign(condition=g.reward + "-" + g.noise).groupby(["backend", "condition"]).success.mean()

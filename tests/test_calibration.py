@@ -16,11 +16,17 @@ from benchmark.calibrate import calibrate, summarise
 from benchmark.cli import main
 from benchmark.env import StairClimbEnv
 from benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from helpers import ALL_BACKENDS
 
 EPISODES = 30
 
 
-@pytest.fixture(scope="module", params=["mujoco", "pybullet"])
+# DART's calibration takes about 2.5 minutes (it steps at a third of Bullet's rate): `make test-all`
+SLOW = {"dart"}
+
+
+@pytest.fixture(scope="module",
+                params=[pytest.param(b, marks=pytest.mark.slow) if b in SLOW else b for b in ALL_BACKENDS])
 def calibration(request):
     rows = calibrate(request.param, episodes=EPISODES, progress=False)
     summary = summarise(rows).set_index(["probe", "stair"])

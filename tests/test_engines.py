@@ -1,4 +1,4 @@
-"""The two engines agree on the task, and a third backend is one class and one registration."""
+"""The engines agree on the task, and a new backend is one class and one registration."""
 
 import dataclasses
 
@@ -11,7 +11,7 @@ from backends.params import MUJOCO
 from benchmark.conditions import grid
 from benchmark.env import StairClimbEnv
 from benchmark.spec import TABLE_I
-from helpers import run_episode, scripted
+from helpers import ALL_BACKENDS, run_episode, scripted
 
 
 def climb(backend: str, stair: str) -> dict:
@@ -20,36 +20,39 @@ def climb(backend: str, stair: str) -> dict:
     return infos[-1]["episode_stats"]
 
 
+@pytest.mark.parametrize("other", ["pybullet", "dart"])
 @pytest.mark.parametrize("stair", sorted(TABLE_I))
-def test_engines_agree_on_the_scripted_climb(stair):
-    """Both engines must tell the same story about one controller on one staircase.
+def test_engines_agree_on_the_scripted_climb(stair, other):
+    """Every engine must tell MuJoCo's story about one controller on one staircase.
 
     Tolerances: both succeed (progress 1 exactly).  Episode lengths within 15%: the engines' contact
-    models differ (soft convex contacts against Bullet's impulses), which shifts when a wheel slips
-    on a nosing by a control step or two per step climbed; measured 0-3% apart (35/40/48 control
-    steps in MuJoCo, 35/39/47 in PyBullet; with PyBullet's solver at 20 iterations, 23-50%).
+    models differ (soft convex contacts against Bullet's and DART's hard impulses), which shifts
+    when a wheel slips on a nosing by a control step or two per step climbed; measured 0-3% apart
+    (32/38/45 control steps in MuJoCo, 32/37/45 in PyBullet, 32/38/46 in DART; with PyBullet's
+    solver at 20 iterations 23-50%, with DART's at 20 sweeps 9-24%).
     Mean instability within 1 cm: I is millimetres to a couple of centimetres here (the paper:
-    0.017 m), and 1 cm is a third of a wheel radius.  Mean P/P_max within 0.02: it is dominated by how long the robot lies
-    flat on the nosings, measured within 0.005 between the engines (I within 0.003 m).
+    0.017 m), and 1 cm is a third of a wheel radius.  Mean P/P_max within 0.02: it is dominated by
+    how long the robot lies flat on the nosings, measured within 0.005 of MuJoCo's in both other
+    engines (I within 0.003 m).
     """
-    mj, pb = climb("mujoco", stair), climb("pybullet", stair)
-    assert mj["success"] and pb["success"]
-    assert mj["progress"] == pb["progress"] == 1.0
-    assert abs(mj["length"] - pb["length"]) <= 0.15 * mj["length"]
-    assert abs(mj["instability"] - pb["instability"]) < 0.01
-    assert abs(mj["projection"] - pb["projection"]) < 0.02
+    mj, ot = climb("mujoco", stair), climb(other, stair)
+    assert mj["success"] and ot["success"]
+    assert mj["progress"] == ot["progress"] == 1.0
+    assert abs(mj["length"] - ot["length"]) <= 0.15 * mj["length"]
+    assert abs(mj["instability"] - ot["instability"]) < 0.01
+    assert abs(mj["projection"] - ot["projection"]) < 0.02
 
 
 def test_engines_expose_identical_spaces_and_info_keys():
-    envs = [StairClimbEnv(backend=b, stair=TABLE_I["small"]) for b in ("mujoco", "pybullet")]
-    assert envs[0].observation_space == envs[1].observation_space
-    assert envs[0].action_space == envs[1].action_space
+    envs = [StairClimbEnv(backend=b, stair=TABLE_I["small"]) for b in ALL_BACKENDS]
     keys = []
     for env in envs:
+        assert env.observation_space == envs[0].observation_space
+        assert env.action_space == envs[0].action_space
         _, reset_info = env.reset(seed=0)
         _, _, _, _, info = env.step(env.action_space.sample())
         keys.append((set(reset_info), set(info)))
-    assert keys[0] == keys[1]
+    assert all(k == keys[0] for k in keys)
 
 
 @pytest.fixture
@@ -71,4 +74,4 @@ def test_a_registered_backend_is_picked_up_by_the_registry_env_and_grid(fine_muj
     assert env.unwrapped.backend.n_substeps == 150
     _, rewards, infos = run_episode(env.unwrapped, scripted(env.unwrapped))
     assert infos[-1]["success"]
-    assert {r.backend for r in grid(seeds=1)} == {"mujoco", "mujoco-2ms", "pybullet"}
+    assert {r.backend for r in grid(seeds=1)} == set(ALL_BACKENDS) | {"mujoco-2ms"}

@@ -1,5 +1,7 @@
 """The Gymnasium task, run against every registered backend."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -122,6 +124,8 @@ def poison(env: StairClimbEnv) -> None:
         from backends.pybullet.quiet import pybullet as p
 
         p.resetBaseVelocity(b._robot, [np.nan] * 3, [0, 0, 0], physicsClientId=b.client)
+    elif b.name == "dart":
+        b._robot.setVelocities(np.full(b._robot.getNumDofs(), np.nan))
     else:
         pytest.skip(f"no way to poison backend {b.name!r}")
 
@@ -153,6 +157,8 @@ def test_a_tip_over_terminates_with_a_flag(backend_name):
 
         p.resetBasePositionAndOrientation(b._robot, [b.chassis_pose().pos[0], 0, 0.3], [1, 0, 0, 0],
                                           physicsClientId=b.client)
+    elif b.name == "dart":
+        b._robot.getRootJoint().setPositions([0.3, b.chassis_pose().pos[0], math.pi])  # z, x, pitch: upside down
     else:
         pytest.skip(f"no way to flip backend {b.name!r}")
     _, _, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))

@@ -15,7 +15,7 @@ from backends.mujoco import MujocoBackend
 from backends.params import MUJOCO
 from benchmark.evaluation import fill_in
 from benchmark.runner import DamagedRun, read_manifest, verify_run
-from helpers import stairbench
+from helpers import ALL_BACKENDS, stairbench
 
 RUN = "mujoco/default-none/seed0"
 
@@ -98,8 +98,8 @@ def test_evaluate_fills_in_a_backend_registered_later_and_resumes(copy):
 
     try:
         before = (copy / RUN / "evaluation.csv").read_text()
-        done = fill_in(copy, ["mujoco", "pybullet"], progress=False)
-        assert done["evaluated"] == [] and len(done["up to date"]) == 12
+        done = fill_in(copy, ALL_BACKENDS, progress=False)
+        assert done["evaluated"] == [] and len(done["up to date"]) == 6 * len(ALL_BACKENDS)
         one = copy / "mujoco/default-none"
         done = fill_in(one, ["mujoco-2ms"], progress=False)
         assert done["evaluated"] == [RUN]
@@ -107,7 +107,9 @@ def test_evaluate_fills_in_a_backend_registered_later_and_resumes(copy):
         assert after.startswith(before)
         assert "mujoco-2ms" in after and "mujoco-2ms" not in before
         manifest = verify_run(copy / RUN)
-        assert manifest["evaluation"]["test_backends"] == ["mujoco", "pybullet", "mujoco-2ms"]
+        assert manifest["evaluation"]["test_backends"] == ALL_BACKENDS + ["mujoco-2ms"]
+        added = manifest["evaluation"]["added"]
+        assert [a["test_backends"] for a in added] == [["mujoco-2ms"]] and len(added[0]["git_commit"]) == 40
         stamp = (copy / RUN / "evaluation.csv").stat().st_mtime_ns
         assert fill_in(one, ["mujoco-2ms"], progress=False)["up to date"] == [RUN]
         assert (copy / RUN / "evaluation.csv").stat().st_mtime_ns == stamp

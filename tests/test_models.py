@@ -115,3 +115,49 @@ def test_pybullet_positive_flipper_angle_raises_both_tips(pb):
     for pose in (front, rear):
         tip = pose.pos + pose.rot[:, 0] * ROBOT.flipper_length
         assert tip[2] > g[2] + 0.1
+
+
+@pytest.fixture(scope="module")
+def dt():
+    b = make_backend("dart", ROBOT, 0.2)
+    b.build(TABLE_I["big"])
+    b.reset(-1.0, (0.0, 0.0))
+    return b
+
+
+def test_dart_flipper_joints_match_the_spec(dt):
+    for joint in dt._flipper_joints:
+        assert joint.getPositionLowerLimit(0) == pytest.approx(ROBOT.phi_min)
+        assert joint.getPositionUpperLimit(0) == pytest.approx(ROBOT.phi_max)
+        assert joint.areLimitsEnforced()
+        assert joint.getForceUpperLimit(0) == pytest.approx(ROBOT.flipper_torque_max)
+        world_axis = np.asarray(joint.getChildBodyNode().getWorldTransform().rotation()) @ joint.getAxis()
+        tip_dir = np.asarray(joint.getChildBodyNode().getWorldTransform().rotation())[:, 0]
+        assert np.cross(world_axis, tip_dir)[2] > 0.99  # a positive angle raises the tip
+
+
+def test_dart_wheels_have_spec_radii_masses_and_roll_forward_about_world_y(dt):
+    import dartpy
+
+    for joint, w in zip(dt._wheel_joints, geometry.wheels(ROBOT)):
+        body = joint.getChildBodyNode()
+        assert body.getMass() == pytest.approx(ROBOT.axle_mass)
+        capsules = [n for n in body.getShapeNodes() if n.hasCollisionAspect()]
+        assert len(capsules) == 2
+        for node in capsules:
+            shape = node.getShape()
+            assert shape.getType() == dartpy.dynamics.CapsuleShape.getStaticType()
+            assert shape.getRadius() == pytest.approx(w.radius)
+            assert abs(np.asarray(node.getWorldTransform().rotation())[:, 2] @ [0, 1, 0]) == pytest.approx(1.0)
+        world_axis = np.asarray(body.getWorldTransform().rotation()) @ joint.getAxis()
+        assert world_axis == pytest.approx([0, 1, 0], abs=1e-9)
+        assert joint.getCommand(0) == pytest.approx(ROBOT.track_speed / w.radius)
+    assert dt._robot.getMass() == pytest.approx(ROBOT.total_mass)
+
+
+def test_dart_positive_flipper_angle_raises_both_tips(dt):
+    dt.reset(-1.0, (0.5, 0.5))
+    g = dt.chassis_pose().pos
+    for pose in dt.flipper_poses():
+        tip = pose.pos + pose.rot[:, 0] * ROBOT.flipper_length
+        assert tip[2] > g[2] + 0.1

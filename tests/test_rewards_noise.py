@@ -6,7 +6,7 @@ import pytest
 
 from benchmark.env import StairClimbEnv
 from benchmark.noise import NOISE_LEVELS, noise_xi, register_noise
-from benchmark.spec import TABLE_I
+from benchmark.spec import TABLE_I, held_out_stairs
 from helpers import run_episode, scripted
 from rewards import REWARDS, StepMeasures, register_reward
 
@@ -26,8 +26,9 @@ def test_reward_formulas():
 
 @pytest.mark.parametrize("reward", ["nesm", "sp"])
 def test_penalised_rewards_sum_their_terms_over_a_climb(backend_name, reward):
-    # small: the scripted climb of big rides flat on the nosings throughout, so its I is exactly 0
-    env = StairClimbEnv(backend=backend_name, reward=reward, stair=TABLE_I["small"])
+    # low rise, steep angle (the held-out grid's corner): the scripted climb lifts the centroid off
+    # the nosing line there in every engine; on Table I it rides flat, I = 0 in DART
+    env = StairClimbEnv(backend=backend_name, reward=reward, stair=held_out_stairs(4)[3])
     _, rewards, infos = run_episode(env, scripted(env))
     steps = infos[1:]
     progress = sum(i["reward_progress"] for i in steps)

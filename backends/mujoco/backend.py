@@ -16,7 +16,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless CPU rendering (Mesa); must
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from backends import geometry  # noqa: E402
+from backends import geometry, look  # noqa: E402
 from backends.base import Backend, Contacts, Pose, register_backend  # noqa: E402
 from backends.params import MUJOCO, MujocoParams  # noqa: E402
 from benchmark.spec import RobotSpec, StairSpec  # noqa: E402
@@ -29,7 +29,7 @@ NO_COLLISION = 'contype="0" conaffinity="0"'
 def _wheel_body(w: geometry.Wheel, p: MujocoParams) -> str:
     geoms = "".join(
         f'<geom name="{w.name}_{side}" type="capsule" size="{w.radius}" {ROBOT} mass="{w.mass / 2}" '
-        f'fromto="0 {y - w.half_width} 0 0 {y + w.half_width} 0" rgba=".15 .15 .15 1"/>'
+        f'fromto="0 {y - w.half_width} 0 0 {y + w.half_width} 0" rgba="{look.rgba("wheel")}"/>'
         for side, y in (("l", w.track_y), ("r", -w.track_y))
     )
     return (
@@ -43,7 +43,7 @@ def _flipper_body(f: geometry.Flipper, robot: RobotSpec, wheels: list[geometry.W
                   p: MujocoParams) -> str:
     plates = "".join(
         f'<geom type="box" {NO_COLLISION} size="{f.length / 2} {f.plate_half_width} 0.02" '
-        f'pos="{f.length / 2} {y} 0" mass="{f.mass / 2}" rgba=".8 .4 .1 1"/>'
+        f'pos="{f.length / 2} {y} 0" mass="{f.mass / 2}" rgba="{look.rgba("flipper")}"/>'
         for y in (f.plate_y, -f.plate_y)
     )
     own = "".join(_wheel_body(w, p) for w in wheels if w.parent == f.name)
@@ -62,7 +62,7 @@ def robot_mjcf(robot: RobotSpec, p: MujocoParams = MUJOCO) -> str:
     return (
         f'<body name="chassis" pos="0 0 {robot.wheel_radius}"><freejoint name="root"/>'
         f'<geom name="chassis" type="box" {ROBOT} size="{hx} {hy} {hz}" pos="0 0 {hull.offset_z}" '
-        f'mass="{hull.mass}" rgba=".3 .5 .8 1"/>'
+        f'mass="{hull.mass}" rgba="{look.rgba("chassis")}"/>'
         + "".join(_wheel_body(w, p) for w in wheels if w.parent == "chassis")
         + "".join(_flipper_body(f, robot, wheels, p) for f in geometry.flippers(robot))
         + "</body>"
@@ -85,7 +85,7 @@ def _actuators(robot: RobotSpec, p: MujocoParams) -> str:
 def world_mjcf(robot: RobotSpec, stair: StairSpec, p: MujocoParams = MUJOCO) -> str:
     boxes = "".join(
         f'<geom name="step{k}" type="box" {TERRAIN} pos="{c[0]} {c[1]} {c[2]}" '
-        f'size="{h[0]} {h[1]} {h[2]}" rgba=".7 .7 .65 1"/>'
+        f'size="{h[0]} {h[1]} {h[2]}" rgba="{look.rgba("stair")}"/>'
         for k, (c, h) in enumerate(stair.boxes(), start=1)
     )
     return f"""<mujoco model="stairbench">
@@ -94,12 +94,12 @@ def world_mjcf(robot: RobotSpec, stair: StairSpec, p: MujocoParams = MUJOCO) -> 
   <option timestep="{p.timestep}" integrator="implicitfast" iterations="{p.iterations}">
     <flag autoreset="disable"/>
   </option>
-  <visual><global offwidth="640" offheight="480"/><headlight ambient=".5 .5 .5" diffuse=".6 .6 .6"/></visual>
+  <visual><global offwidth="640" offheight="480" fovy="{look.CAMERA_FOV}"/><headlight ambient=".5 .5 .5" diffuse=".6 .6 .6"/></visual>
   <!-- MuJoCo combines friction by taking the larger coefficient, so every geom gets the pair's mu -->
   <default><geom friction="{stair.friction} 0.005 0.0001"/></default>
   <worldbody>
     <light pos="0 -2 4" dir="0 0.5 -1" castshadow="false"/>
-    <geom name="ground" type="plane" size="30 {stair.width} 0.1" {TERRAIN} rgba=".5 .55 .5 1"/>
+    <geom name="ground" type="plane" size="30 {stair.width} 0.1" {TERRAIN} rgba="{look.rgba("ground")}"/>
     {boxes}
     {robot_mjcf(robot, p)}
   </worldbody>
@@ -206,7 +206,8 @@ class MujocoBackend(Backend):
             self._renderer = mujoco.Renderer(self.model, height, width)
         cam = mujoco.MjvCamera()
         cam.lookat[:] = self.data.xpos[self._chassis]
-        cam.distance, cam.azimuth, cam.elevation = 3.0, 90.0, -15.0
+        # MuJoCo's azimuth 90 puts the camera on the -y side looking along +y
+        cam.distance, cam.azimuth, cam.elevation = look.CAMERA_DISTANCE, 90.0, -look.CAMERA_ELEVATION
         self._renderer.update_scene(self.data, cam)
         return self._renderer.render()
 

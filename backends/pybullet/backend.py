@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from backends import geometry
+from backends import geometry, look
 from backends.base import Backend, Contacts, Pose, register_backend
 from backends.params import PYBULLET, PybulletParams
 from backends.pybullet.quiet import pybullet as p
@@ -55,6 +55,7 @@ class PybulletBackend(Backend):
         for body in self._terrain:
             p.changeDynamics(body, -1, lateralFriction=stair.friction, physicsClientId=c)
         self._robot = self._create_robot(x)
+        self._paint()
         for j, phi in zip(self._flipper_joint, flipper_angles):
             p.resetJointState(self._robot, j, phi, physicsClientId=c)
         self.set_flippers(*flipper_angles)
@@ -111,6 +112,15 @@ class PybulletBackend(Backend):
             p.changeDynamics(body, link, lateralFriction=self.params.robot_friction, physicsClientId=c)
         return body
 
+    def _paint(self) -> None:
+        """The shared colours (:mod:`backends.look`); Bullet draws the collision shapes themselves."""
+        c = self.client
+        parts = [(self._terrain[0], -1, "ground")] + [(b, -1, "stair") for b in self._terrain[1:]]
+        parts += [(self._robot, -1, "chassis")] + [(self._robot, j, "flipper") for j in self._flipper_joint]
+        parts += [(self._robot, j, "wheel") for j in self._wheel_joint]
+        for body, link, part in parts:
+            p.changeVisualShape(body, link, rgbaColor=look.RGBA[part], textureUniqueId=-1, physicsClientId=c)
+
     # ---- Backend API ----------------------------------------------------------------------------
     def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
         self._build_world(x, flipper_angles)
@@ -162,10 +172,12 @@ class PybulletBackend(Backend):
         return Contacts(np.array(points).reshape(-1, 3), np.array(forces))
 
     def render(self, width: int = 640, height: int = 480) -> np.ndarray:
-        """An RGB frame from a camera beside the staircase (CPU tiny renderer)."""
+        """An RGB frame from the shared camera (:mod:`backends.look`), CPU tiny renderer; Bullet's
+        yaw 0 puts the camera on the -y side looking along +y."""
         target = self.chassis_pose().pos.tolist()
-        view = p.computeViewMatrixFromYawPitchRoll(target, 3.0, 180.0, -15.0, 0.0, 2, physicsClientId=self.client)
-        proj = p.computeProjectionMatrixFOV(45.0, width / height, 0.05, 20.0, physicsClientId=self.client)
+        view = p.computeViewMatrixFromYawPitchRoll(target, look.CAMERA_DISTANCE, 0.0, -look.CAMERA_ELEVATION, 0.0, 2,
+                                                   physicsClientId=self.client)
+        proj = p.computeProjectionMatrixFOV(look.CAMERA_FOV, width / height, 0.05, 20.0, physicsClientId=self.client)
         img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER,
                                physicsClientId=self.client)
         return np.reshape(img[2], (height, width, 4))[:, :, :3].astype(np.uint8)

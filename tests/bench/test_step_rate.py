@@ -9,8 +9,8 @@ random     PPO's initial policy (actions ~ N(0, 1), clipped) on 8 generator stai
 =========  ==========================================================================================
 
 The env benchmark replays the recorded actions through ``env.reset``/``env.step``; the raw benchmark
-replays the same flipper targets straight into the engine (``mj_step`` / ``stepSimulation`` for the
-same substeps, with the same flipper speed limit) after the engine's own rebuild, so both simulate
+replays the same flipper targets straight into the engine (``mj_step`` / ``stepSimulation`` /
+``World.step`` for the same substeps, with the same flipper speed limit) after the engine's own rebuild, so both simulate
 the same contacts and the difference is the task's own cost.  Each round is one control step.
 """
 
@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from backends.dart.backend import servo_steps
 from backends.mujoco.backend import ramped_steps
 from backends.pybullet.quiet import pybullet as p
 from benchmark.calibrate import untrained
@@ -92,6 +93,13 @@ def raw_stepper(env: StairClimbEnv):
             b.set_flippers(*env.action_to_angles(np.asarray(action)))  # the motor command itself
             for _ in range(b.n_substeps):
                 p.stepSimulation(physicsClientId=b.client)
+
+        return step
+    if b.name == "dart":
+        def step(action):
+            psi = tuple(env.action_to_angles(np.asarray(action)))
+            servo_steps(b.world, b._flipper_joints, psi, b.n_substeps, b.params.flipper_gain,
+                        env.robot.flipper_speed_max)
 
         return step
     pytest.skip(f"no raw stepping loop written for backend {b.name!r}")
