@@ -76,6 +76,17 @@ def cmd_list(args) -> int:
     return 0
 
 
+def eval_backends(names: list[str] | None, specs) -> list[str]:
+    """The engines every final policy is tested in: those named, or else the engines trained."""
+    import backends
+
+    chosen = sorted(names) if names else sorted({s.backend for s in specs})
+    unknown = [b for b in chosen if b not in backends.BACKENDS]
+    if unknown:
+        raise ValueError(f"unknown --eval-backends {unknown}; valid backends: {sorted(backends.BACKENDS)}")
+    return chosen
+
+
 def cmd_run(args) -> int:
     from pathlib import Path
 
@@ -88,6 +99,7 @@ def cmd_run(args) -> int:
         config["evaluation"]["grid"] = args.eval_grid
     check_held_out_grid(config["evaluation"]["grid"])  # before any training, not in every worker
     specs = grid(args.backend, args.conditions, args.seeds, args.steps)
+    config["evaluation"]["backends"] = eval_backends(args.eval_backends, specs)
     out = Path(args.out)
     todo = [s for s in specs if not is_complete(out, s, config)]
     console.print(f"{len(specs)} runs in the grid, {len(specs) - len(todo)} already completed, {len(todo)} to run "
@@ -233,6 +245,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--config", default=None, help="a PPO config YAML instead of the package's ppo.yaml")
     run.add_argument("--eval-grid", type=int, default=None,
                      help="side of the held-out evaluation grid (default: the config's, 4)")
+    run.add_argument("--eval-backends", nargs="+", default=None,
+                     help="engines each final policy is evaluated in (default: the engines trained)")
     run.add_argument("--dry-run", action="store_true")
     run.set_defaults(func=cmd_run)
 

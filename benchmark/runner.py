@@ -48,10 +48,14 @@ def load_config(path: str | os.PathLike | None = None) -> dict:
 
 
 def run_config(spec: RunSpec, config: dict) -> dict:
-    """Everything that decides a run's numbers."""
+    """Everything that decides a run's numbers.  The engines its final policy is evaluated in
+    (``evaluation.backends``) are not among them: they decide which rows ``evaluation.csv`` holds,
+    the manifest records them, and ``stairbench evaluate`` adds more later."""
+    evaluation = {k: v for k, v in config.get("evaluation", {}).items() if k != "backends"}
     return {
         "backend": spec.backend, "reward": spec.condition.reward, "noise": spec.condition.noise,
         "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT), **config,
+        "evaluation": evaluation,
     }
 
 
@@ -100,8 +104,8 @@ def manifest_header(spec: RunSpec, config: dict) -> dict:
 
 
 def execute(spec: RunSpec, config: dict) -> dict:
-    """Train one run, evaluate its final policy in every backend, and return the products; any
-    exception becomes a ``failed`` result."""
+    """Train one run, evaluate its final policy in the config's ``evaluation.backends`` (default:
+    every registered backend), and return the products; any exception becomes a ``failed`` result."""
     import backends
     from benchmark.evaluation import evaluate_policy
     from benchmark.evaluation import to_csv as evaluation_csv
@@ -111,7 +115,7 @@ def execute(spec: RunSpec, config: dict) -> dict:
     try:
         out = train(spec, config)
         started = time.perf_counter()
-        test_backends = sorted(backends.BACKENDS)
+        test_backends = config["evaluation"].get("backends") or sorted(backends.BACKENDS)
         rows = evaluate_policy(policy_from_bytes(out["policy"]), spec, config, test_backends)
         evaluation = {"test_backends": test_backends, "seconds": time.perf_counter() - started}
     except Exception:

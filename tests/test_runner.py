@@ -20,9 +20,11 @@ BROKEN = RunSpec("mujoco", Condition("no-such-reward", "none"), 0, STEPS)
 
 @pytest.fixture(scope="module")
 def config():
-    """The package config with a 2 x 2 held-out grid, so each run's evaluation stays short."""
+    """The package config with a 2 x 2 held-out grid, evaluated in MuJoCo only, so each run's
+    evaluation stays short."""
     cfg = load_config()
     cfg["evaluation"]["grid"] = 2
+    cfg["evaluation"]["backends"] = ["mujoco"]
     return cfg
 
 
@@ -68,6 +70,9 @@ def test_a_run_writes_a_tidy_file_a_manifest_and_a_policy(swept):
     assert set(manifest["files"]) == {"metrics.csv", "policy.zip", "evaluation.csv"}
     assert manifest["files"]["policy.zip"]["bytes"] == (run_dir / "policy.zip").stat().st_size
     assert manifest["config"]["ppo"]["n_steps"] == 144 and manifest["versions"]["torch"] == "2.13.0+cpu"
+    # the engines evaluated in are recorded, and are not part of the config that decides the numbers
+    assert manifest["evaluation"]["test_backends"] == ["mujoco"]
+    assert "backends" not in manifest["config"]["evaluation"]
     assert (run_dir / "policy.zip").stat().st_size > 1000
 
 
@@ -155,6 +160,16 @@ def test_ctrl_c_during_a_sweep_keeps_finished_runs_whole(swept, config, tmp_path
     files = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file())
     assert files == [f"{GOOD[0].relpath}/{name}"
                      for name in ("evaluation.csv", "manifest.json", "metrics.csv", "policy.zip")]
+
+
+def test_run_evaluates_in_the_engines_it_trains_unless_told():
+    from benchmark.cli import eval_backends
+
+    specs = grid(["mujoco"], ["default"], 1, 300)
+    assert eval_backends(None, specs) == ["mujoco"]
+    assert eval_backends(["pybullet", "mujoco"], specs) == ["mujoco", "pybullet"]
+    with pytest.raises(ValueError, match="valid backends"):
+        eval_backends(["gazebo"], specs)
 
 
 def test_cli_list_and_dry_run(capsys, tmp_path):
