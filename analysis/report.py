@@ -85,12 +85,14 @@ def verdict_counts(claims: pd.DataFrame, paper_protocol: pd.DataFrame | None) ->
     return "\n".join(lines)
 
 
-def side_by_side(few: pd.DataFrame, many: pd.DataFrame, seeds: int) -> pd.DataFrame:
+def side_by_side(few: pd.DataFrame, many: pd.DataFrame, seeds_per_engine: dict[str, int]) -> pd.DataFrame:
+    """Each claim's verdict at the paper's seeds beside the one at all of its engine's seeds."""
     keys = ["backend", "claim"]
     both = few.set_index(keys)[["text", "verdict"]].join(many.set_index(keys)[["verdict"]], rsuffix="_many")
-    both = both.reset_index().rename(columns={"verdict": f"{PAPER_SEEDS} seeds", "verdict_many": f"{seeds} seeds"})
-    both["changed"] = (both[f"{PAPER_SEEDS} seeds"] != both[f"{seeds} seeds"]).map({True: "yes", False: ""})
-    return both[["backend", "text", f"{PAPER_SEEDS} seeds", f"{seeds} seeds", "changed"]]
+    both = both.reset_index().rename(columns={"verdict": f"{PAPER_SEEDS} seeds", "verdict_many": "all seeds"})
+    both["seeds"] = both.backend.map(seeds_per_engine)
+    both["changed"] = (both[f"{PAPER_SEEDS} seeds"] != both["all seeds"]).map({True: "yes", False: ""})
+    return both[["backend", "text", f"{PAPER_SEEDS} seeds", "seeds", "all seeds", "changed"]]
 
 
 def transfer_lines(lost: pd.DataFrame) -> str:
@@ -179,8 +181,9 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False) -> Path:
               "", md(claims[["backend", "text", "where", "runs", "value", "ci_low", "ci_high", "verdict", "detail"]],
                      index=False), "", verdict_counts(claims, paper_protocol)]
     if paper_protocol is not None:
-        lines += ["", f"### The claims at the paper's {PAPER_SEEDS} seeds and at {seeds}", "",
-                  md(side_by_side(paper_protocol, claims, seeds), index=False)]
+        per_engine = (df.groupby("backend").seed.max() + 1).to_dict()
+        lines += ["", f"### The claims at the paper's {PAPER_SEEDS} seeds and at all of each engine's seeds", "",
+                  md(side_by_side(paper_protocol, claims, per_engine), index=False)]
     lines += ["", "## Aggregates (rliable): final test return per run", "",
               "IQM and mean over runs with 95% bootstrap intervals; probability that a run of reward X ends "
               "with a higher final test return than a run of reward Y (`tables/aggregates.md`, "

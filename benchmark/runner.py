@@ -51,12 +51,13 @@ def run_config(spec: RunSpec, config: dict) -> dict:
     """Everything that decides a run's numbers.  The engines its final policy is evaluated in
     (``evaluation.backends``) are not among them: they decide which rows ``evaluation.csv`` holds,
     the manifest records them, and ``stairbench evaluate`` adds more later."""
-    evaluation = {k: v for k, v in config.get("evaluation", {}).items() if k != "backends"}
-    return {
+    cfg = {
         "backend": spec.backend, "reward": spec.condition.reward, "noise": spec.condition.noise,
         "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT), **config,
-        "evaluation": evaluation,
     }
+    if "evaluation" in config:
+        cfg["evaluation"] = {k: v for k, v in config["evaluation"].items() if k != "backends"}
+    return cfg
 
 
 def config_hash(cfg: dict) -> str:
