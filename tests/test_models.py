@@ -13,19 +13,22 @@ from benchmark.spec import DEFAULT_ROBOT, TABLE_I
 ROBOT = DEFAULT_ROBOT
 
 
-@pytest.fixture(scope="module")
-def mj():
-    b = make_backend("mujoco", ROBOT, 0.2)
+def built(name: str):
+    """Backend ``name`` with the robot at rest before the big staircase, flippers flat."""
+    b = make_backend(name, ROBOT, 0.2)
     b.build(TABLE_I["big"])
     b.reset(-1.0, (0.0, 0.0))
     return b
 
 
 @pytest.fixture(scope="module")
+def mj():
+    return built("mujoco")
+
+
+@pytest.fixture(scope="module")
 def pb():
-    b = make_backend("pybullet", ROBOT, 0.2)
-    b.build(TABLE_I["big"])
-    b.reset(-1.0, (0.0, 0.0))
+    b = built("pybullet")
     yield b
     b.close()
 
@@ -81,9 +84,7 @@ def test_pybullet_joints_match_the_spec(pb):
 @pytest.mark.parametrize("target,limit", [(3.0, ROBOT.phi_max), (-3.0, ROBOT.phi_min)])
 def test_pybullet_flipper_joint_limits_hold_against_the_servo(target, limit):
     """Bullet's getJointInfo does not report limits set with changeDynamics, so push against them."""
-    b = make_backend("pybullet", ROBOT, 0.2)
-    b.build(TABLE_I["big"])
-    b.reset(-1.0, (0.0, 0.0))
+    b = built("pybullet")
     for j in b._flipper_joint:
         p.setJointMotorControl2(b._robot, j, p.POSITION_CONTROL, targetPosition=target,
                                 force=ROBOT.flipper_torque_max, maxVelocity=ROBOT.flipper_speed_max,
@@ -119,10 +120,7 @@ def test_pybullet_positive_flipper_angle_raises_both_tips(pb):
 
 @pytest.fixture(scope="module")
 def dt():
-    b = make_backend("dart", ROBOT, 0.2)
-    b.build(TABLE_I["big"])
-    b.reset(-1.0, (0.0, 0.0))
-    return b
+    return built("dart")
 
 
 def test_dart_flipper_joints_match_the_spec(dt):

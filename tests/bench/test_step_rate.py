@@ -10,8 +10,9 @@ random     PPO's initial policy (actions ~ N(0, 1), clipped) on 8 generator stai
 
 The env benchmark replays the recorded actions through ``env.reset``/``env.step``; the raw benchmark
 replays the same flipper targets straight into the engine (``mj_step`` / ``stepSimulation`` /
-``World.step`` for the same substeps, with the same flipper speed limit) after the engine's own rebuild, so both simulate
-the same contacts and the difference is the task's own cost.  Each round is one control step.
+``World.step`` for the same substeps, with the same flipper speed limit) after the engine's own
+rebuild, so both simulate the same contacts and the difference is the task's own cost.  Each round
+is one control step.
 """
 
 from dataclasses import dataclass
