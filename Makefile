@@ -24,11 +24,15 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 # `make test` leaves out the tests marked slow (DART's calibration); `make test-all` runs them too.
+# Both run on two pytest-xdist workers, a module's tests on one worker (tests/conftest.py says why).
+TEST_WORKERS ?= 2
+PYTEST := $(BIN)/python -m pytest -q --benchmark-skip -n $(TEST_WORKERS) --dist loadgroup
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q --benchmark-skip -m "not slow"
+	$(PYTEST) -m "not slow"
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q --benchmark-skip
+	$(PYTEST)
 
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q --benchmark-only --benchmark-columns=min,mean,median,ops,rounds tests/bench
@@ -43,7 +47,7 @@ reproduce: $(STAMP)
 # The same pipeline at a tiny scale; it compares its runs with themselves (exact mode).
 smoke: $(STAMP)
 	$(MAKE) reproduce OUT=results/smoke/runs REPORT_DIR=results/smoke BASELINE=results/smoke/runs \
-		SEEDS=1 STEPS=300 EVAL_GRID=2 BACKENDS="$(BACKENDS)"
+		SEEDS=1 STEPS=144 EVAL_GRID=2 BACKENDS="$(BACKENDS)"
 
 clean:
 	rm -rf $(VENV) results/smoke .pytest_cache

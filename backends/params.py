@@ -10,7 +10,7 @@ friction combining  max of the pair: both mu    product: robot 1, terrain    min
                                                 mu
 collision           built-in, capsule-box       built-in                     ODE detector
 timestep            12 ms, implicit-fast        20 ms                        20 ms
-contact solver      Newton, 50 iterations       sequential impulse, 50       NSGS, Coulomb cone, 30
+contact solver      Newton, 50 iterations       sequential impulse, 50       NSGS, Coulomb cone, 100
                                                 iterations, cone friction    sweeps
 track servo         velocity actuator kv,       VELOCITY_CONTROL, force cap  SERVO joint (velocity
                     force cap                                                constraint), force cap
@@ -71,11 +71,14 @@ class DartParams:
       not monotonically.  40 climb 1 of 16 held-out staircases and fail medium and big; 80 fail big;
       100 climb Table I in 33/37/46 control steps (MuJoCo: 32/38/45) and all 16; 150 in 28/33/42 and
       all 16; 200 fail big; 300 climb in 27/30/37 and 15 of 16; at 61, 68, 52-60, 51, 42 and 31
-      control steps/s.  100 is the fewest with which the rule climbs all 19 staircases.  Prescribing
-      the wheel speeds instead (DART's VELOCITY actuators, no force cap) converges at 40 sweeps but
-      makes the task trivial (the untrained policy climbs 60 %, the mid-range posture 30 %), and
-      MuJoCo's rotor inertia (armature) has no DART equivalent: put into the wheel bodies it would
-      add 0.44 kg m^2 to the robot's pitch inertia.
+      control steps/s.  100 is the fewest with which the rule climbs all 19 staircases.  Even there
+      a step's solve is mixed: in a scripted climb of big, 125 of 690 solves converged, 478 stopped
+      at the cap (NSGS accepts those) and 87 failed and were solved again by the constraint
+      solver's fallback, PGS (``NsgsFrictionSolver.getStats``).  Prescribing the wheel speeds
+      instead (DART's VELOCITY actuators, no force cap) converges at 40 sweeps but makes the task
+      trivial (the untrained policy climbs 60 %, the mid-range posture 30 %).  MuJoCo's rotor
+      inertia (armature) has no DART joint equivalent; ``wheel_rotor_inertia`` puts a rotor into
+      the wheel bodies, and MuJoCo's 0.02 there would be more pitch inertia than the hull has.
     * ``timestep``: 20 ms, 15 substeps of the 0.3 s control period, as Bullet; at 15 ms the rule
       climbs 15 of the 16 held-out staircases, at 25 ms 13 and not big.
     * Detector: ODE.  FCL replaces capsules with spheres; Bullet's detector climbs the same at 25%
@@ -89,12 +92,24 @@ class DartParams:
     * ``flipper_gain``: the servo's commanded speed is ``flipper_gain * (target - angle)`` clipped to
       the gear limit, so a flipper turns at the limit until within 0.055 rad and then settles with a
       0.1 s time constant.
+    * ``wheel_rotor_inertia``: a rotor on every axle (kg m^2 about its axis), the pitch inertia it
+      carries taken off the hull; 0, none.  0.01 conditions the problem so that NSGS converges (no
+      failed solve, 34 sweeps on average under a cap of 40, 102-133 control steps/s), but the
+      converged task is easier than the calibration anchors allow: Table I in 27/31/42 steps, 15-18%
+      shorter than MuJoCo's on small and medium, and 19% untrained success.  DART's track servo is a
+      hard velocity constraint up to its cap, where MuJoCo's velocity actuator (kv 4 N m s/rad)
+      lets its loaded wheels run at 76-90% of the belt speed on the nosings.  Emulating that damper
+      with DART's implicit joint damping fails: on flat ground the robot needs 1.5 s to reach 0.5
+      m/s, where MuJoCo's reaches the belt speed within one control step (the damping is implicit
+      in DART's forward dynamics but, it seems, not in its contact solve).  REPRODUCE.md ("DART,
+      the third engine") has the measurements.
     """
 
     timestep: float = 0.02
     contact_sweeps: int = 100
     contact_tolerance: float = 1e-4
     flipper_gain: float = 10.0
+    wheel_rotor_inertia: float = 0.0
 
 
 MUJOCO = MujocoParams()

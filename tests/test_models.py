@@ -1,5 +1,6 @@
 """The compiled engine models match RobotSpec: read back from each engine, not from our XML."""
 
+import dataclasses
 import math
 
 import mujoco
@@ -159,3 +160,24 @@ def test_dart_positive_flipper_angle_raises_both_tips(dt):
     for pose in dt.flipper_poses():
         tip = pose.pos + pose.rot[:, 0] * ROBOT.flipper_length
         assert tip[2] > g[2] + 0.1
+
+
+def test_dart_rotor_inertia_moves_pitch_inertia_from_the_hull_to_the_axles():
+    """``DartParams.wheel_rotor_inertia`` (MuJoCo's wheel armature, in DART's bodies) adds to every
+    axle's spin inertia and takes the same off the hull: read back from DART's mass matrix, the
+    rigid robot's pitch inertia stays the spec's."""
+    from backends.dart import DartBackend
+    from backends.params import DART
+
+    rotor = 0.01
+    plain = built("dart")
+    heavy = DartBackend(ROBOT, 0.2, dataclasses.replace(DART, wheel_rotor_inertia=rotor))
+    heavy.build(TABLE_I["big"])
+    heavy.reset(-1.0, (0.0, 0.0))
+    m0, m1 = (np.asarray(b._robot.getMassMatrix()) for b in (plain, heavy))
+    pitch = 2  # the planar root's coordinates: z, x, pitch
+    assert m1[pitch, pitch] == pytest.approx(m0[pitch, pitch], rel=1e-12)
+    for joint in plain._wheel_joints:
+        k = joint.getIndexInSkeleton(0)
+        assert m1[k, k] == pytest.approx(m0[k, k] + rotor, rel=1e-9)
+    assert heavy._robot.getMass() == pytest.approx(plain._robot.getMass())

@@ -58,12 +58,14 @@ def _add_shape(body, shape, offset: dart.math.Isometry3, part: str, friction: fl
         node.createDynamicsAspect().setFrictionCoeff(friction)
 
 
-def _set_inertia(body, shape, offset: np.ndarray, mass: float, rotation: np.ndarray = np.eye(3)) -> None:
-    """``body``'s mass and inertia: those of a solid ``shape`` turned by ``rotation``, centred at ``offset``."""
+def _set_inertia(body, shape, offset: np.ndarray, mass: float, rotation: np.ndarray = np.eye(3),
+                 extra: np.ndarray = np.zeros((3, 3))) -> None:
+    """``body``'s mass and inertia: those of a solid ``shape`` turned by ``rotation``, centred at
+    ``offset``, plus the moment ``extra`` (which may be negative)."""
     inertia = dart.dynamics.Inertia()
     inertia.setMass(mass)
     inertia.setLocalCOM(offset)
-    inertia.setMoment(rotation @ shape.computeInertia(mass) @ rotation.T)
+    inertia.setMoment(rotation @ shape.computeInertia(mass) @ rotation.T + extra)
     body.setInertia(inertia)
 
 
@@ -131,7 +133,11 @@ class DartBackend(Backend):
         root.setZXPlane()
         box = dart.dynamics.BoxShape(2 * np.array(hull.half_extents))
         _add_shape(chassis, box, _isometry((0, 0, hull.offset_z)), "chassis", friction)
-        _set_inertia(chassis, box, np.array([0.0, 0.0, hull.offset_z]), hull.mass)
+        # the axles' rotors (below) carry pitch inertia that the hull gives up, as if the hull's mass
+        # sat nearer its centre along x, so that the rigid robot's inertia stays the spec's
+        rotors = len(self._wheels) * self.params.wheel_rotor_inertia
+        _set_inertia(chassis, box, np.array([0.0, 0.0, hull.offset_z]), hull.mass,
+                     extra=-np.diag([0.0, rotors, rotors]))
         bodies = {"chassis": chassis}
         self._flipper_joints = []
         for f, phi in zip(self._flippers, flipper_angles):
@@ -161,7 +167,9 @@ class DartBackend(Backend):
             capsule = dart.dynamics.CapsuleShape(w.radius, 2 * w.half_width)
             for y in (w.track_y, -w.track_y):
                 _add_shape(body, capsule, _isometry((0, y, 0), ALONG_Y), "wheel", friction)
-            _set_inertia(body, dart.dynamics.CylinderShape(w.radius, 2 * w.track_y), np.zeros(3), w.mass, ALONG_Y)
+            rotor = self.params.wheel_rotor_inertia * np.diag([0.5, 1.0, 0.5])  # a thin disc spinning about y
+            _set_inertia(body, dart.dynamics.CylinderShape(w.radius, 2 * w.track_y), np.zeros(3), w.mass, ALONG_Y,
+                         extra=rotor)
             self._wheel_joints.append(joint)
         root.setPositions([robot.wheel_radius + 0.002, x, 0.0])  # the ZX plane's coordinates: z, x, pitch
         return skel
