@@ -58,6 +58,10 @@ class Backend(ABC):
         self.robot = robot
         self.control_period = control_period
 
+    def substeps(self, timestep: float) -> int:
+        """Physics steps of ``timestep`` seconds in one control period (at least one)."""
+        return max(1, round(self.control_period / timestep))
+
     @abstractmethod
     def build(self, stair: StairSpec) -> None: ...
 

@@ -88,7 +88,7 @@ class DartBackend(Backend):
     def __init__(self, robot: RobotSpec, control_period: float, params: DartParams = DART):
         super().__init__(robot, control_period)
         self.params = params
-        self.n_substeps = max(1, round(control_period / params.timestep))
+        self.n_substeps = self.substeps(params.timestep)
         self._stair: StairSpec | None = None
         self._wheels = geometry.wheels(robot)
         self._flippers = geometry.flippers(robot)

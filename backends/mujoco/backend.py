@@ -129,7 +129,7 @@ class MujocoBackend(Backend):
         self.params = params
         self.model: mujoco.MjModel | None = None
         self.data: mujoco.MjData | None = None
-        self.n_substeps = max(1, round(control_period / params.timestep))
+        self.n_substeps = self.substeps(params.timestep)
         self._stair: StairSpec | None = None
         self._renderer = None
 

@@ -30,7 +30,7 @@ class PybulletBackend(Backend):
     def __init__(self, robot: RobotSpec, control_period: float, params: PybulletParams = PYBULLET):
         super().__init__(robot, control_period)
         self.params = params
-        self.n_substeps = max(1, round(control_period / params.timestep))
+        self.n_substeps = self.substeps(params.timestep)
         self.client = p.connect(p.DIRECT)
         self._stair: StairSpec | None = None
         self._wheels = geometry.wheels(robot)
