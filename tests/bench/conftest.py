@@ -3,6 +3,7 @@
 import pytest
 
 RATES: dict[tuple[str, str, str], float] = {}
+PAIRED: dict[tuple[str, str], float] = {}
 
 
 @pytest.fixture
@@ -13,13 +14,24 @@ def record_rate():
     return record
 
 
+@pytest.fixture
+def record_overhead():
+    def record(backend: str, workload: str, overhead: float) -> None:
+        PAIRED[(backend, workload)] = overhead
+
+    return record
+
+
 def pytest_terminal_summary(terminalreporter):
-    if not RATES:
+    if not RATES and not PAIRED:
         return
     tr = terminalreporter
-    tr.section("control steps per second (one core, median round)")
-    for backend, workload in sorted({(b, w) for b, w, _ in RATES}):
+    tr.section("control steps per second (one core, median round); env overhead, paired rounds")
+    for backend, workload in sorted({(b, w) for b, w, _ in RATES} | set(PAIRED)):
         env, raw = RATES.get((backend, workload, "env")), RATES.get((backend, workload, "raw"))
+        line = f"{backend:10s} {workload:9s}"
         if env and raw:
-            tr.write_line(f"{backend:10s} {workload:9s} env {env:8.1f}/s   raw engine {raw:8.1f}/s   "
-                          f"env overhead {100 * (raw / env - 1):5.1f}%")
+            line += f" env {env:8.1f}/s   raw engine {raw:8.1f}/s   apart {100 * (raw / env - 1):5.1f}%"
+        if (backend, workload) in PAIRED:
+            line += f"   paired {100 * PAIRED[(backend, workload)]:5.1f}%"
+        tr.write_line(line)

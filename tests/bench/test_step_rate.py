@@ -15,6 +15,7 @@ rebuild, so both simulate the same contacts and the difference is the task's own
 is one control step.
 """
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,16 +107,28 @@ def raw_stepper(env: StairClimbEnv):
     pytest.skip(f"no raw stepping loop written for backend {b.name!r}")
 
 
+def env_reset(env: StairClimbEnv):
+    def reset(stair, seed):
+        env.reset(seed=seed, options={"stair": stair})
+
+    return reset
+
+
+def raw_reset(env: StairClimbEnv):
+    def reset(stair, seed):
+        env.layout = None
+        env.backend.build(stair)
+        env.backend.reset(-(env.robot.d1 + env.robot.d2), (0.0, 0.0))
+
+    return reset
+
+
 @pytest.mark.parametrize("workload", ["scripted", "random"])
 @pytest.mark.parametrize("backend", ALL_BACKENDS)
 def test_env_control_steps(benchmark, record_rate, backend, workload):
     env = StairClimbEnv(backend=backend)
     recording = record(env, workload)
-
-    def reset(stair, seed):
-        env.reset(seed=seed, options={"stair": stair})
-
-    benchmark.pedantic(cycling(recording, reset, env.step), rounds=ROUNDS, iterations=1, warmup_rounds=50)
+    benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1, warmup_rounds=50)
     record_rate(backend, workload, "env", benchmark)
 
 
@@ -124,12 +137,29 @@ def test_env_control_steps(benchmark, record_rate, backend, workload):
 def test_raw_engine_control_steps(benchmark, record_rate, backend, workload):
     env = StairClimbEnv(backend=backend)
     recording = record(env, workload)
-    step = raw_stepper(env)
-
-    def reset(stair, seed):
-        env.layout = None
-        env.backend.build(stair)
-        env.backend.reset(-(env.robot.d1 + env.robot.d2), (0.0, 0.0))
-
-    benchmark.pedantic(cycling(recording, reset, step), rounds=ROUNDS, iterations=1, warmup_rounds=50)
+    benchmark.pedantic(cycling(recording, raw_reset(env), raw_stepper(env)), rounds=ROUNDS, iterations=1,
+                       warmup_rounds=50)
     record_rate(backend, workload, "raw", benchmark)
+
+
+@pytest.mark.parametrize("workload", ["scripted", "random"])
+@pytest.mark.parametrize("backend", ALL_BACKENDS)
+def test_env_overhead_paired(benchmark, record_overhead, backend, workload):
+    """The env's overhead with the machine's drift cancelled: every round times one control step
+    through the env and then the same step through the bare loop of a second copy of the engine.
+    The two tests above run minutes apart, and on this VM their rates drift by 10-20 %."""
+    env, bare = StairClimbEnv(backend=backend), StairClimbEnv(backend=backend)
+    recording = record(env, workload)
+    steps = {"env": cycling(recording, env_reset(env), env.step),
+             "raw": cycling(recording, raw_reset(bare), raw_stepper(bare))}
+    seconds = {"env": [], "raw": []}
+
+    def one_round():
+        for kind, step in steps.items():
+            started = time.perf_counter()
+            step()
+            seconds[kind].append(time.perf_counter() - started)
+
+    warmup = 50
+    benchmark.pedantic(one_round, rounds=ROUNDS, iterations=1, warmup_rounds=warmup)
+    record_overhead(backend, workload, sum(seconds["env"][warmup:]) / sum(seconds["raw"][warmup:]) - 1)
