@@ -122,7 +122,8 @@ class StairClimbEnv(gym.Env):
 
         chassis = self.backend.chassis_pose()
         front, rear = self.backend.flipper_poses()
-        if not np.isfinite(sum(float(p.pos.sum() + p.rot.sum()) for p in (chassis, front, rear))):
+        if not np.isfinite(np.concatenate([chassis.pos, chassis.rot.ravel(), front.pos, front.rot.ravel(),
+                                           rear.pos, rear.rot.ravel()])).all():
             flags = {"physics_blowup": True}
             info = self._info(chassis, {}, instab=0.0, proj=0.0, flags=flags)
             return self._obs_lo.astype(np.float32), 0.0, True, False, self._finish(info)

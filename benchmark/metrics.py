@@ -73,8 +73,8 @@ def convex_hull_area(points: list[tuple[float, float]]) -> float:
 
 def projected_area(points: np.ndarray, tangent: np.ndarray) -> float:
     """Area of the convex hull of world points projected on the plane spanned by tangent and y."""
-    u = points[:, 0] * tangent[0] + points[:, 2] * tangent[1]
-    return convex_hull_area(list(zip(u.tolist(), points[:, 1].tolist())))
+    cos, sin = float(tangent[0]), float(tangent[1])
+    return convex_hull_area([(x * cos + z * sin, y) for x, y, z in points.tolist()])
 
 
 def projection_ratio(layout: Layout, chassis: Pose, front: Pose, rear: Pose) -> float:
