@@ -12,7 +12,8 @@ The env benchmark replays the recorded actions through ``env.reset``/``env.step`
 replays the same flipper targets straight into the engine (``mj_step`` / ``stepSimulation`` /
 ``World.step`` for the same substeps, with the same flipper speed limit) after the engine's own
 rebuild, so both simulate the same contacts and the difference is the task's own cost.  Each round
-is one control step.
+is one control step.  The two run minutes apart, so a third benchmark times both in alternating rounds (paired), and
+the overhead it reports is free of the machine's drift.
 """
 
 import time
@@ -30,6 +31,7 @@ from benchmark.spec import TABLE_I, sample_staircase
 from helpers import ALL_BACKENDS, run_episode, scripted
 
 ROUNDS = 600
+WARMUP = 50
 RANDOM_EPISODES = 8
 
 
@@ -128,7 +130,8 @@ def raw_reset(env: StairClimbEnv):
 def test_env_control_steps(benchmark, record_rate, backend, workload):
     env = StairClimbEnv(backend=backend)
     recording = record(env, workload)
-    benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1, warmup_rounds=50)
+    benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1,
+                       warmup_rounds=WARMUP)
     record_rate(backend, workload, "env", benchmark)
 
 
@@ -138,7 +141,7 @@ def test_raw_engine_control_steps(benchmark, record_rate, backend, workload):
     env = StairClimbEnv(backend=backend)
     recording = record(env, workload)
     benchmark.pedantic(cycling(recording, raw_reset(env), raw_stepper(env)), rounds=ROUNDS, iterations=1,
-                       warmup_rounds=50)
+                       warmup_rounds=WARMUP)
     record_rate(backend, workload, "raw", benchmark)
 
 
@@ -160,6 +163,5 @@ def test_env_overhead_paired(benchmark, record_overhead, backend, workload):
             step()
             seconds[kind].append(time.perf_counter() - started)
 
-    warmup = 50
-    benchmark.pedantic(one_round, rounds=ROUNDS, iterations=1, warmup_rounds=warmup)
-    record_overhead(backend, workload, sum(seconds["env"][warmup:]) / sum(seconds["raw"][warmup:]) - 1)
+    benchmark.pedantic(one_round, rounds=ROUNDS, iterations=1, warmup_rounds=WARMUP)
+    record_overhead(backend, workload, sum(seconds["env"][WARMUP:]) / sum(seconds["raw"][WARMUP:]) - 1)
