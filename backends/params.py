@@ -10,10 +10,12 @@ friction combining  max of the pair: both mu    product: robot 1, terrain    min
                                                 mu
 collision           built-in, capsule-box       built-in                     ODE detector
 timestep            12 ms, implicit-fast        20 ms                        20 ms
-contact solver      Newton, 50 iterations       sequential impulse, 50       NSGS, Coulomb cone, 100
+contact solver      Newton, 50 iterations       sequential impulse, 50       NSGS, Coulomb cone, 60
                                                 iterations, cone friction    sweeps
 track servo         velocity actuator kv,       VELOCITY_CONTROL, force cap  SERVO joint (velocity
-                    force cap                                                constraint), force cap
+                    force cap                                                constraint), force cap,
+                                                                             commanded MuJoCo's kv
+                                                                             droop; axle rotors
 flipper servo       position actuator kp,       POSITION_CONTROL gains,      SERVO joint commanded
                     joint damping               force cap                    gain x error, force cap
 flipper speed       setpoint ramped every       POSITION_CONTROL             the commanded speed
@@ -62,25 +64,42 @@ class DartParams:
     * Contact solver: NSGS with the exact Coulomb cone (``NsgsFrictionSolver``).  DART's default,
       the Dantzig boxed LCP (with its PGS fallback), is three times as fast but climbs 1 of the 16
       held-out staircases and fails medium and big: the driven tip wheels spin against a riser
-      face without lifting the front.  The same rule climbs there in MuJoCo, Bullet and with NSGS.  DART's PGS solver has no
-      Python constructor.
-    * ``contact_sweeps``: NSGS's Gauss-Seidel sweeps per step (``contact_tolerance`` would end a
-      step's sweeps earlier; it rarely does).  A wheel's spin inertia is tiny beside the chassis
-      (7e-4 kg m^2 against 18 kg) and the track drives are force-capped velocity constraints, so
-      the problem is ill-conditioned and NSGS does not converge: the climbs change with the sweeps,
-      not monotonically.  40 climb 1 of 16 held-out staircases and fail medium and big; 80 fail big;
-      100 climb Table I in 33/37/46 control steps (MuJoCo: 32/38/45) and all 16; 150 in 28/33/42 and
-      all 16; 200 fail big; 300 climb in 27/30/37 and 15 of 16; at 61, 68, 52-60, 51, 42 and 31
-      control steps/s.  100 is the fewest with which the rule climbs all 19 staircases.  Even there
-      a step's solve is mixed: in a scripted climb of big, 125 of 690 solves converged, 478 stopped
-      at the cap (NSGS accepts those) and 87 failed and were solved again by the constraint
-      solver's fallback, PGS (``NsgsFrictionSolver.getStats``).  Prescribing the wheel speeds
-      instead (DART's VELOCITY actuators, no force cap) converges at 40 sweeps but makes the task
-      trivial (the untrained policy climbs 60 %, the mid-range posture 30 %).  MuJoCo's rotor
-      inertia (armature) has no DART joint equivalent; ``wheel_rotor_inertia`` puts a rotor into
-      the wheel bodies, and MuJoCo's 0.02 there would be more pitch inertia than the hull has.
-    * ``timestep``: 20 ms, 15 substeps of the 0.3 s control period, as Bullet; at 15 ms the rule
-      climbs 15 of the 16 held-out staircases, at 25 ms 13 and not big.
+      face without lifting the front.  The same rule climbs there in MuJoCo, Bullet and with NSGS.
+      DART's PGS solver has no Python constructor.
+    * The track servo, ``wheel_kv``: a DART servo joint meets its commanded speed exactly (up to its
+      force cap), where MuJoCo's velocity actuator is a proportional speed controller (kv 4 N m
+      s/rad) whose loaded wheels run at 76-90% of the belt speed on the nosings.  Each substep a
+      wheel is commanded ``belt speed / r - torque / wheel_kv`` with the torque its servo applied
+      in the substep before: MuJoCo's law, one substep late.  With it DART's robot covers
+      0.149 m in its first 0.3 s from rest (MuJoCo 0.150 m, the exact servo 0.158 m).  On flat
+      ground its wheels then push against each other by up to 4 N m (hard contacts leave the load
+      split open) and it cruises at 0.565 m/s, 94% of the belt speed (MuJoCo and Bullet 0.600).
+      One command per track instead (the belt couples its wheels) climbs Table I in 27/32/41
+      steps, 15% faster than MuJoCo on small, as the exact servo does.  DART's implicit joint
+      damping as the controller fails: the robot needs 1.5 s to reach 0.5 m/s.  None: the exact
+      servo.
+    * ``wheel_rotor_inertia``: a rotor on every axle (kg m^2 about its axis, a gear motor's
+      reflected inertia, MuJoCo's armature), the pitch inertia it carries taken off the hull so
+      that the rigid robot's is the spec's.  Without it a wheel's spin inertia is tiny beside the
+      chassis (7e-4 kg m^2 against 18 kg), the track constraints are ill-conditioned, and NSGS
+      does not converge: in a scripted climb of big with 100 sweeps, 125 of 690 solves converged,
+      478 stopped at the cap and 87 failed and were solved again by PGS, the fallback.  With 0.003
+      and 60 sweeps, 347 converged, 358 stopped at the cap and none failed (48 sweeps on average).
+      MuJoCo's 0.02 here would be more pitch inertia than the hull has.
+    * ``contact_sweeps``: NSGS's Gauss-Seidel sweeps per step (``contact_tolerance`` ends a solve
+      early).  With rotor 0.003 and the droop law: 60 sweeps climb Table I in 32/36/47 control
+      steps (MuJoCo 32/38/45) and all 16 held-out staircases at about 120 control steps/s; 50 (and
+      rotor 0.004) in 33/36/44 and 16; 40 (rotor 0.005) in 33/37/46 but 15 of 16.  With the exact
+      servo, no rotor, the stored model until this one: 40 sweeps climbed 1 of 16 and failed
+      medium and big, 100 climbed 33/37/46 and all 16 at about 85 control steps/s, 150-300 changed
+      the climbs non-monotonically.  A rotor of 0.01 with 40 sweeps converges at 133 control
+      steps/s but is an easier task: with the exact servo Table I in 27/31/42 and 19% untrained
+      success; with the droop law one fixed posture climbs big, which no posture does in MuJoCo or
+      Bullet (0.005 and 0.003 climb none).  Prescribing the wheel speeds (DART's VELOCITY
+      actuators, no force cap) makes the task trivial (the untrained policy climbs 60%).
+    * ``timestep``: 20 ms, 15 substeps of the 0.3 s control period, as Bullet; with the exact servo
+      and 100 sweeps, at 15 ms the rule climbs 15 of the 16 held-out staircases, at 25 ms 13 and
+      not big.
     * Detector: ODE.  FCL replaces capsules with spheres; Bullet's detector climbs the same at 25%
       less speed; DART's own climbs 14 of 16 held-out staircases at 40% of the speed.
     * Planar motion: NSGS resolves the statically indeterminate left/right load split unevenly (at
@@ -92,24 +111,14 @@ class DartParams:
     * ``flipper_gain``: the servo's commanded speed is ``flipper_gain * (target - angle)`` clipped to
       the gear limit, so a flipper turns at the limit until within 0.055 rad and then settles with a
       0.1 s time constant.
-    * ``wheel_rotor_inertia``: a rotor on every axle (kg m^2 about its axis), the pitch inertia it
-      carries taken off the hull; 0, none.  0.01 conditions the problem so that NSGS converges (no
-      failed solve, 34 sweeps on average under a cap of 40, 102-133 control steps/s), but the
-      converged task is easier than the calibration anchors allow: Table I in 27/31/42 steps, 15-18%
-      shorter than MuJoCo's on small and medium, and 19% untrained success.  DART's track servo is a
-      hard velocity constraint up to its cap, where MuJoCo's velocity actuator (kv 4 N m s/rad)
-      lets its loaded wheels run at 76-90% of the belt speed on the nosings.  Emulating that damper
-      with DART's implicit joint damping fails: on flat ground the robot needs 1.5 s to reach 0.5
-      m/s, where MuJoCo's reaches the belt speed within one control step (the damping is implicit
-      in DART's forward dynamics but, it seems, not in its contact solve).  REPRODUCE.md ("DART,
-      the third engine") has the measurements.
     """
 
     timestep: float = 0.02
-    contact_sweeps: int = 100
+    contact_sweeps: int = 60
     contact_tolerance: float = 1e-4
     flipper_gain: float = 10.0
-    wheel_rotor_inertia: float = 0.0
+    wheel_rotor_inertia: float = 0.003
+    wheel_kv: float | None = 4.0
 
 
 MUJOCO = MujocoParams()

@@ -151,7 +151,7 @@ def cmd_evaluate(args) -> int:
 
     from benchmark.evaluation import fill_in
 
-    summary = fill_in(Path(args.runs), args.backend)
+    summary = fill_in(Path(args.runs), args.backend, replace=args.replace)
     console.print(f"evaluated {len(summary['evaluated'])} runs, {len(summary['up to date'])} already up to date; "
                   f"evaluation.csv files are in {Path(args.runs).resolve()}")
     return 0
@@ -260,6 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("evaluate", help="evaluate stored policies in every backend they lack (resumable)")
     ev.add_argument("runs", help="a directory written by 'stairbench run'")
     ev.add_argument("--backend", nargs="+", default=None, help="test backends (default: every registered one)")
+    ev.add_argument("--replace", action="store_true",
+                    help="evaluate again in --backend and replace its rows (after its model changed)")
     ev.set_defaults(func=cmd_evaluate)
 
     ana = sub.add_parser("analyze", help="tables, figures, claims and REPORT.md from a results directory")

@@ -4,7 +4,8 @@ Each trained policy runs deterministically on the three Table I staircases and o
 grid (:func:`benchmark.spec.held_out_stairs`) in every registered backend, its own included.  The
 runner does it inside the worker right after training, so the cost runs in parallel with the other
 runs and ``stairbench analyze`` only reads; ``stairbench evaluate RUNS`` fills in what is missing
-(runs made before this stage, or a backend registered after them) without retraining anything.
+(runs made before this stage, or a backend registered after them) without retraining anything, and
+``--replace`` evaluates again in a backend whose model changed.
 
 Rows are tidy, one per episode and metric, and carry the engine the policy was trained in
 (``backend``) and the one it is tested in (``test_backend``).
@@ -76,18 +77,27 @@ def evaluate_run(run_dir: Path, test_backends: list[str]) -> list[tuple]:
     return evaluate_policy(load_policy(run_dir), spec, cfg, test_backends)
 
 
-def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool = True) -> dict[str, list[str]]:
+def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool = True,
+            replace: bool = False) -> dict[str, list[str]]:
     """Evaluate every completed run under ``root`` in each of ``test_backends`` (default: every
     registered backend) that its ``evaluation.csv`` lacks; returns run paths by what was done.
 
+    With ``replace``, the rows of ``test_backends`` are evaluated again and replace those the file
+    holds: for a backend whose model changed after the runs were made.  A run whose rows of a
+    backend came from the committed code of now already counts as replaced, so an interrupted
+    replacement resumes too.
+
     Files are verified first, and each run's new rows are appended and recorded in its manifest
     before the next run starts, so an interrupted ``evaluate`` resumes where it stopped.  The
-    manifest's ``evaluation.added`` names the backends each later evaluation added, with the commit
-    and package versions that produced their rows (the run's own ``git_commit`` is its training's).
+    manifest's ``evaluation.added`` names the backends each later evaluation added (and, under
+    ``replaced``, those whose rows it replaced), with the commit and package versions that produced
+    their rows (the run's own ``git_commit`` is its training's).
     """
     import backends
     from benchmark.runner import completed_runs, git_state, verify_run, versions, write_files
 
+    if replace and not test_backends:
+        raise ValueError("replacing evaluations needs the backends whose rows to replace, e.g. --backend dart")
     wanted = list(test_backends or sorted(backends.BACKENDS))
     unknown = [b for b in wanted if b not in backends.BACKENDS]
     if unknown:
@@ -95,24 +105,48 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     runs = completed_runs(root)
     if not runs:
         raise FileNotFoundError(f"no completed runs under {root}")
+    state = git_state()
     summary: dict[str, list[str]] = {"evaluated": [], "up to date": []}
     for run, run_dir in tqdm(runs.items(), desc="evaluate", unit="run", disable=not progress):
         manifest = verify_run(run_dir)
         done = evaluated_in(manifest)
-        missing = [b for b in wanted if b not in done]
-        if not missing:
+        if replace:
+            todo = [b for b in wanted if not evaluated_by(manifest, b, state)]
+        else:
+            todo = [b for b in wanted if b not in done]
+        if not todo:
             summary["up to date"].append(run)
             continue
-        text = (run_dir / "evaluation.csv").read_text() if done else ""
-        new = to_csv(evaluate_run(run_dir, missing))
+        text = without_rows_of((run_dir / "evaluation.csv").read_text(), todo) if done else ""
+        new = to_csv(evaluate_run(run_dir, todo))
         text = text + new.split("\n", 1)[1] if text else new
         previous = manifest.get("evaluation", {})
         # rows added after training come from the code of now, which the manifest records beside them
-        added = previous.get("added", []) + [{"test_backends": missing, **git_state(), "versions": versions()}]
-        manifest["evaluation"] = {**previous, "test_backends": done + missing, "added": added}
+        record = {"test_backends": todo, **({"replaced": [b for b in todo if b in done]} if replace else {})}
+        added = previous.get("added", []) + [{**record, **state, "versions": versions()}]
+        manifest["evaluation"] = {**previous, "test_backends": done + [b for b in todo if b not in done],
+                                  "added": added}
         write_files(run_dir, manifest, {"evaluation.csv": text.encode()})
         summary["evaluated"].append(run)
     return summary
+
+
+def evaluated_by(manifest: dict, backend: str, state: dict) -> bool:
+    """Whether the run's latest rows of ``backend`` came from the committed code ``state`` names:
+    those of the last evaluation that added them, or else the training's own."""
+    if backend not in evaluated_in(manifest):
+        return False
+    later = [a for a in manifest["evaluation"].get("added", []) if backend in a["test_backends"]]
+    source = later[-1] if later else manifest
+    return source["git_commit"] == state["git_commit"] and source["git_dirty"] is False
+
+
+def without_rows_of(text: str, test_backends: list[str]) -> str:
+    """``evaluation.csv``'s text without the rows tested in ``test_backends``; the other rows are
+    kept byte for byte."""
+    header, *lines = text.splitlines(keepends=True)
+    column = header.rstrip("\n").split(",").index("test_backend")
+    return header + "".join(line for line in lines if line.split(",")[column] not in test_backends)
 
 
 def load_evaluations(root: Path, runs: dict[str, Path]) -> pd.DataFrame:

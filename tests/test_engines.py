@@ -10,7 +10,7 @@ from backends.mujoco import MujocoBackend
 from backends.params import MUJOCO
 from benchmark.conditions import grid
 from benchmark.env import StairClimbEnv
-from benchmark.spec import TABLE_I
+from benchmark.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import ALL_BACKENDS, run_episode, scripted
 
 
@@ -41,6 +41,30 @@ def test_engines_agree_on_the_scripted_climb(stair, other):
     assert abs(mj["length"] - ot["length"]) <= 0.15 * mj["length"]
     assert abs(mj["instability"] - ot["instability"]) < 0.01
     assert abs(mj["projection"] - ot["projection"]) < 0.02
+
+
+def first_step_advance(backend) -> float:
+    """How far the chassis moves in its first control step from rest on flat ground, flippers flat."""
+    backend.build(TABLE_I["small"])
+    backend.reset(-3.0, (0.0, 0.0))
+    x0 = backend.chassis_pose().pos[0]
+    backend.step()
+    return backend.chassis_pose().pos[0] - x0
+
+
+def test_dart_track_servo_accelerates_the_robot_as_mujocos_velocity_actuators_do():
+    """DART's servo joint meets its commanded wheel speed exactly; MuJoCo's velocity actuator is a
+    proportional speed controller whose loaded wheels turn slower than commanded.  With the droop
+    law (``DartParams.wheel_kv``) DART's robot gains what MuJoCo's gains in its first 0.3 s from
+    rest, 0.149 m against 0.150 m; with the exact servo it gains 0.158 m, 5% more."""
+    from backends.dart import DartBackend
+    from backends.params import DART
+
+    mujoco = first_step_advance(MujocoBackend(DEFAULT_ROBOT, 0.3))
+    drooping = first_step_advance(DartBackend(DEFAULT_ROBOT, 0.3))
+    exact = first_step_advance(DartBackend(DEFAULT_ROBOT, 0.3, dataclasses.replace(DART, wheel_kv=None)))
+    assert drooping == pytest.approx(mujoco, rel=0.02)
+    assert exact > 1.04 * mujoco
 
 
 def test_engines_expose_identical_spaces_and_info_keys():

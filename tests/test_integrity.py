@@ -117,6 +117,39 @@ def test_evaluate_fills_in_a_backend_registered_later_and_resumes(copy):
         backends.BACKENDS.pop("mujoco-2ms")
 
 
+def mujoco_at(timestep: float):
+    class Fine(MujocoBackend):
+        def __init__(self, robot, control_period):
+            super().__init__(robot, control_period, dataclasses.replace(MUJOCO, timestep=timestep))
+
+    return Fine
+
+
+def test_evaluate_replace_swaps_the_rows_of_a_backend_whose_model_changed_and_resumes(copy, monkeypatch):
+    import benchmark.runner
+
+    one = copy / "mujoco/default-none"
+    monkeypatch.setitem(backends.BACKENDS, "mujoco-fine", mujoco_at(0.004))
+    fill_in(one, ["mujoco-fine"], progress=False)
+    before = (copy / RUN / "evaluation.csv").read_text()
+    monkeypatch.setitem(backends.BACKENDS, "mujoco-fine", mujoco_at(0.002))
+    monkeypatch.setattr(benchmark.runner, "git_state", lambda: {"git_commit": "f" * 40, "git_dirty": False})
+    assert fill_in(one, ["mujoco-fine"], progress=False, replace=True)["evaluated"] == [RUN]
+    after = (copy / RUN / "evaluation.csv").read_text()
+
+    def rows(text, fine):
+        return [line for line in text.splitlines()[1:] if (",mujoco-fine," in line) == fine]
+
+    assert rows(after, False) == rows(before, False)  # every other engine's rows, byte for byte
+    assert len(rows(after, True)) == len(rows(before, True)) and rows(after, True) != rows(before, True)
+    manifest = verify_run(copy / RUN)
+    assert manifest["evaluation"]["test_backends"] == ALL_BACKENDS + ["mujoco-fine"]
+    assert manifest["evaluation"]["added"][-1]["replaced"] == ["mujoco-fine"]
+    assert fill_in(one, ["mujoco-fine"], progress=False, replace=True)["up to date"] == [RUN]
+    with pytest.raises(ValueError, match="--backend"):
+        fill_in(one, None, progress=False, replace=True)
+
+
 def test_the_manifest_records_the_commit_and_every_file(smoke):
     runs, _ = smoke
     manifest = read_manifest(runs / RUN)

@@ -164,20 +164,35 @@ def test_dart_positive_flipper_angle_raises_both_tips(dt):
 
 def test_dart_rotor_inertia_moves_pitch_inertia_from_the_hull_to_the_axles():
     """``DartParams.wheel_rotor_inertia`` (MuJoCo's wheel armature, in DART's bodies) adds to every
-    axle's spin inertia and takes the same off the hull: read back from DART's mass matrix, the
-    rigid robot's pitch inertia stays the spec's."""
+    axle's spin inertia and takes the same off the hull: read back from DART's mass matrix against
+    a robot without rotors, the rigid robot's pitch inertia stays the spec's."""
     from backends.dart import DartBackend
     from backends.params import DART
 
-    rotor = 0.01
-    plain = built("dart")
-    heavy = DartBackend(ROBOT, 0.2, dataclasses.replace(DART, wheel_rotor_inertia=rotor))
-    heavy.build(TABLE_I["big"])
-    heavy.reset(-1.0, (0.0, 0.0))
-    m0, m1 = (np.asarray(b._robot.getMassMatrix()) for b in (plain, heavy))
+    rotor = DART.wheel_rotor_inertia
+    assert rotor > 0
+    stored = built("dart")
+    bare = DartBackend(ROBOT, 0.2, dataclasses.replace(DART, wheel_rotor_inertia=0.0))
+    bare.build(TABLE_I["big"])
+    bare.reset(-1.0, (0.0, 0.0))
+    m0, m1 = (np.asarray(b._robot.getMassMatrix()) for b in (bare, stored))
     pitch = 2  # the planar root's coordinates: z, x, pitch
     assert m1[pitch, pitch] == pytest.approx(m0[pitch, pitch], rel=1e-12)
-    for joint in plain._wheel_joints:
+    for joint in bare._wheel_joints:
         k = joint.getIndexInSkeleton(0)
         assert m1[k, k] == pytest.approx(m0[k, k] + rotor, rel=1e-9)
-    assert heavy._robot.getMass() == pytest.approx(plain._robot.getMass())
+    assert stored._robot.getMass() == pytest.approx(bare._robot.getMass())
+
+
+def test_dart_world_uses_the_chosen_timestep_and_contact_solver(dt):
+    import dartpy
+
+    from backends.params import DART
+
+    assert dt.world.getTimeStep() == DART.timestep
+    assert dt.n_substeps * DART.timestep == pytest.approx(0.2)
+    solver = dt.world.getConstraintSolver()
+    assert solver.getCollisionDetector().getType() == dartpy.collision.OdeCollisionDetector().getType()
+    lcp = solver.getBoxedLcpSolver()
+    assert lcp.getType() == dartpy.constraint.NsgsFrictionSolver.getStaticType()
+    assert lcp.getOptions().maxSweeps == DART.contact_sweeps

@@ -4,8 +4,9 @@ The same parts as the other engines (:mod:`backends.geometry`): a box hull, one 
 a left and a right capsule wheel, and two flipper bodies hinged on the main track's end axles.
 DART's skeletons do not self-collide unless asked to, so wheels touch only the terrain.  Tracks
 and flippers are DART *servo* joints: a velocity command that the constraint solver meets within
-the joint's force limits, solved implicitly with the contacts.  The flipper's command is a
-gear-limited speed towards the target, recomputed every physics step.  The chassis hangs from a
+the joint's force limits, solved implicitly with the contacts.  Both commands are recomputed every
+physics step: the flipper's is a gear-limited speed towards the target, the track wheel's the belt
+speed less the droop of a proportional speed controller under its last torque.  The chassis hangs from a
 planar root joint (x, z, pitch), because DART's contact solver would otherwise steer the symmetric
 robot sideways (:class:`backends.params.DartParams` has the measurements).  The world is rebuilt
 on every reset (about 10 ms) so that a seeded episode does not depend on what ran before.
@@ -69,18 +70,6 @@ def _set_inertia(body, shape, offset: np.ndarray, mass: float, rotation: np.ndar
     body.setInertia(inertia)
 
 
-def servo_steps(world, flipper_joints, targets: tuple[float, float], n_substeps: int, gain: float,
-                limit: float) -> None:
-    """Step ``n_substeps``, commanding each flipper servo ``gain * (target - angle)`` clipped to the
-    gear limit before every step: a DART servo joint meets a commanded speed, not a position."""
-    for _ in range(n_substeps):
-        for joint, target in zip(flipper_joints, targets):
-            speed = gain * (target - joint.getPosition(0))
-            joint.setCommand(0, max(-limit, min(limit, speed)))
-        # step(False): a plain step() would clear the servo commands before they are used
-        world.step(False)
-
-
 @register_backend("dart")
 class DartBackend(Backend):
     """DART implementation of :class:`backends.base.Backend`."""
@@ -114,6 +103,8 @@ class DartBackend(Backend):
         self.world = world
         self._flipper_target = (float(flipper_angles[0]), float(flipper_angles[1]))
         self._diverged = False
+        self._flipper_dofs = [j.getIndexInSkeleton(0) for j in self._flipper_joints]
+        self._wheel_dofs = [j.getIndexInSkeleton(0) for j in self._wheel_joints]
         self.set_track_drive(True)
 
     def _terrain_skeleton(self, stair: StairSpec):
@@ -183,14 +174,35 @@ class DartBackend(Backend):
 
     def set_track_drive(self, on: bool) -> None:
         tau = self.robot.wheel_torque_max if on else 0.0
-        for joint, w in zip(self._wheel_joints, self._wheels):
+        self._wheel_speeds = np.array([self.robot.track_speed / w.radius if on else 0.0 for w in self._wheels])
+        for joint, speed in zip(self._wheel_joints, self._wheel_speeds):
             joint.setForceLowerLimit(0, -tau)
             joint.setForceUpperLimit(0, tau)
-            joint.setCommand(0, self.robot.track_speed / w.radius if on else 0.0)
+            joint.setCommand(0, speed)
+
+    def servo_steps(self, targets: tuple[float, float]) -> None:
+        """Step ``n_substeps``, recomputing the servo commands before each, since a DART servo joint
+        meets a commanded speed, not a position or a torque law.  A flipper is commanded
+        ``flipper_gain * (target - angle)`` clipped to its gear limit.  With ``wheel_kv``, a track
+        wheel is commanded the speed at which a proportional speed controller of that gain (MuJoCo's
+        velocity actuator, one per wheel) is in balance with the torque its servo applied in the
+        last substep: ``belt speed / r - torque / kv``."""
+        prm, skel = self.params, self._robot
+        commands = np.asarray(skel.getCommands(), dtype=float)
+        targets = np.asarray(targets, dtype=float)
+        limit = self.robot.flipper_speed_max
+        for _ in range(self.n_substeps):
+            angles = np.asarray(skel.getPositions())[self._flipper_dofs]
+            commands[self._flipper_dofs] = np.clip(prm.flipper_gain * (targets - angles), -limit, limit)
+            if prm.wheel_kv is not None:
+                torque = np.asarray(skel.getJointConstraintImpulses())[self._wheel_dofs] / prm.timestep
+                commands[self._wheel_dofs] = self._wheel_speeds - torque / prm.wheel_kv
+            skel.setCommands(commands)
+            # step(False): a plain step() would clear the servo commands before they are used
+            self.world.step(False)
 
     def step(self) -> None:
-        servo_steps(self.world, self._flipper_joints, self._flipper_target, self.n_substeps,
-                    self.params.flipper_gain, self.robot.flipper_speed_max)
+        self.servo_steps(self._flipper_target)
         state = np.concatenate([self._robot.getPositions(), self._robot.getVelocities()])
         self._diverged = not np.isfinite(state).all()
 

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from backends.dart.backend import servo_steps
 from backends.mujoco.backend import ramped_steps
 from backends.pybullet.quiet import pybullet as p
 from benchmark.calibrate import untrained
@@ -101,9 +100,7 @@ def raw_stepper(env: StairClimbEnv):
         return step
     if b.name == "dart":
         def step(action):
-            psi = tuple(env.action_to_angles(np.asarray(action)))
-            servo_steps(b.world, b._flipper_joints, psi, b.n_substeps, b.params.flipper_gain,
-                        env.robot.flipper_speed_max)
+            b.servo_steps(tuple(env.action_to_angles(np.asarray(action))))
 
         return step
     pytest.skip(f"no raw stepping loop written for backend {b.name!r}")
