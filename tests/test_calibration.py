@@ -21,7 +21,7 @@ from helpers import ALL_BACKENDS
 EPISODES = 30
 
 
-# DART's calibration takes about 2.5 minutes (it steps at a third of Bullet's rate): `make test-all`
+# DART's calibration takes about 1¾ minutes (it steps at about half of Bullet's rate): `make test-all`
 SLOW = {"dart"}
 
 

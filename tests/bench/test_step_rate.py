@@ -79,6 +79,12 @@ def cycling(recording: Recording, reset, step):
     return one_control_step
 
 
+def flipper_targets(env: StairClimbEnv, action) -> tuple[float, float]:
+    """The targets the env sets for ``action``, computed in float64 as the env does: the recorded
+    actions are float32, and float32 targets send a replayed DART climb down another trajectory."""
+    return tuple(float(v) for v in env.action_to_angles(np.asarray(action, dtype=np.float64)))
+
+
 def raw_stepper(env: StairClimbEnv):
     """The engine's bare loop for one control step, from a normalised action to its flipper targets."""
     b = env.backend
@@ -87,20 +93,20 @@ def raw_stepper(env: StairClimbEnv):
         max_move = env.robot.flipper_speed_max * b.params.timestep
 
         def step(action):
-            psi = tuple(env.action_to_angles(np.asarray(action)))
+            psi = flipper_targets(env, action)
             ramped_steps(b.model, b.data, b._flipper_act, psi, b.n_substeps, b.params.ramp_substeps, max_move)
 
         return step
     if b.name == "pybullet":
         def step(action):
-            b.set_flippers(*env.action_to_angles(np.asarray(action)))  # the motor command itself
+            b.set_flippers(*flipper_targets(env, action))  # the motor command itself
             for _ in range(b.n_substeps):
                 p.stepSimulation(physicsClientId=b.client)
 
         return step
     if b.name == "dart":
         def step(action):
-            b.servo_steps(tuple(env.action_to_angles(np.asarray(action))))
+            b.servo_steps(flipper_targets(env, action))
 
         return step
     pytest.skip(f"no raw stepping loop written for backend {b.name!r}")
