@@ -27,9 +27,9 @@ def test_engines_agree_on_the_scripted_climb(stair, other):
 
     Tolerances: both succeed (progress 1 exactly).  Episode lengths within 15%: the engines' contact
     models differ (soft convex contacts against Bullet's and DART's hard impulses), which shifts
-    when a wheel slips on a nosing by a control step or two per step climbed; measured 0-3% apart
-    (32/38/45 control steps in MuJoCo, 32/37/45 in PyBullet, 32/38/46 in DART; with PyBullet's
-    solver at 20 iterations 23-50%, with DART's at 20 sweeps 9-24%).
+    when a wheel slips on a nosing by a control step or two per step climbed; measured 0-5% apart
+    (32/38/45 control steps in MuJoCo, 32/37/45 in PyBullet, 32/36/47 in DART; with PyBullet's
+    solver at 20 iterations 23-50%, with DART's first model at 20 sweeps 9-24%).
     Mean instability within 1 cm: I is millimetres to a couple of centimetres here (the paper:
     0.017 m), and 1 cm is a third of a wheel radius.  Mean P/P_max within 0.02: it is dominated by
     how long the robot lies flat on the nosings, measured within 0.005 of MuJoCo's in both other
