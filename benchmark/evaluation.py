@@ -122,7 +122,9 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
         text = text + new.split("\n", 1)[1] if text else new
         previous = manifest.get("evaluation", {})
         # rows added after training come from the code of now, which the manifest records beside them
-        record = {"test_backends": todo, **({"replaced": [b for b in todo if b in done]} if replace else {})}
+        record = {"test_backends": todo}
+        if replace:
+            record["replaced"] = [b for b in todo if b in done]
         added = previous.get("added", []) + [{**record, **state, "versions": versions()}]
         manifest["evaluation"] = {**previous, "test_backends": done + [b for b in todo if b not in done],
                                   "added": added}

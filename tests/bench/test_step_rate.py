@@ -26,7 +26,7 @@ from backends.mujoco.backend import ramped_steps
 from backends.pybullet.quiet import pybullet as p
 from benchmark.calibrate import untrained
 from benchmark.env import StairClimbEnv
-from benchmark.spec import TABLE_I, sample_staircase
+from benchmark.spec import TABLE_I, Layout, sample_staircase
 from helpers import ALL_BACKENDS, run_episode, scripted
 
 ROUNDS = 600
@@ -123,7 +123,7 @@ def raw_reset(env: StairClimbEnv):
     def reset(stair, seed):
         env.layout = None
         env.backend.build(stair)
-        env.backend.reset(-(env.robot.d1 + env.robot.d2), (0.0, 0.0))
+        env.backend.reset(Layout(env.robot, stair).start_x, (0.0, 0.0))
 
     return reset
 
