@@ -28,6 +28,7 @@ state terminates with a flag in ``info``; truncation at ``max_steps``.
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from collections import deque
@@ -36,7 +37,7 @@ import gymnasium as gym
 import numpy as np
 
 from backends import Pose, make_backend
-from benchmark.metrics import instability, projection_ratio
+from benchmark.metrics import footprint_points, footprint_ratio, instability
 from benchmark.noise import noise_xi
 from benchmark.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
 from rewards import StepMeasures, make_reward
@@ -122,8 +123,9 @@ class StairClimbEnv(gym.Env):
 
         chassis = self.backend.chassis_pose()
         front, rear = self.backend.flipper_poses()
-        if not np.isfinite(np.concatenate([chassis.pos, chassis.rot.ravel(), front.pos, front.rot.ravel(),
-                                           rear.pos, rear.rot.ravel()])).all():
+        footprint = footprint_points(self.robot, chassis, front, rear)
+        # every component of the three poses enters the footprint (0 * nan is nan), so one check covers them
+        if not np.isfinite(footprint).all():
             flags = {"physics_blowup": True}
             info = self._info(chassis, {}, instab=0.0, proj=0.0, flags=flags)
             return self._obs_lo.astype(np.float32), 0.0, True, False, self._finish(info)
@@ -131,7 +133,7 @@ class StairClimbEnv(gym.Env):
         x, z = float(chassis.pos[0]), float(chassis.pos[2])
         progress = self._advance(x)
         instab = instability(self.layout, chassis.pos)
-        proj = projection_ratio(self.layout, chassis, front, rear)
+        proj = footprint_ratio(self.layout, footprint, x)
         on_incline = self.layout.on_incline(x)
         terms = self.reward_fn(StepMeasures(progress, instab, proj, on_incline))
         reward = float(sum(terms.values()))
@@ -174,10 +176,11 @@ class StairClimbEnv(gym.Env):
     def true_observation(self, chassis: Pose | None = None) -> np.ndarray:
         """The noiseless observation (p_x, p_y, phi_front, phi_rear) as float64."""
         g = (chassis or self.backend.chassis_pose()).pos
-        nosings = self.layout.stair.nosings
-        k = min(int(np.searchsorted(nosings[:, 0], g[0], side="right")), len(nosings) - 1)
-        phi = self.backend.flipper_angles()
-        return np.array([nosings[k, 0] - g[0], nosings[k, 1] - g[2], phi[0], phi[1]])
+        x, z = float(g[0]), float(g[2])
+        nosing_x, nosing_z = self.layout.nosings_xz
+        k = min(bisect.bisect_right(nosing_x, x), len(nosing_x) - 1)
+        front, rear = self.backend.flipper_angles()
+        return np.array([nosing_x[k] - x, nosing_z[k] - z, front, rear])
 
     def _observe(self, chassis: Pose) -> np.ndarray:
         obs = self.true_observation(chassis)

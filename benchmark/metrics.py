@@ -61,8 +61,11 @@ def convex_hull_area(points: list[tuple[float, float]]) -> float:
     def half(seq):
         chain: list[tuple[float, float]] = []
         for q in seq:
-            while len(chain) >= 2 and ((chain[-1][0] - chain[-2][0]) * (q[1] - chain[-2][1])
-                                       - (chain[-1][1] - chain[-2][1]) * (q[0] - chain[-2][0])) <= 0:
+            qx, qy = q
+            while len(chain) >= 2:
+                (ax, ay), (bx, by) = chain[-2], chain[-1]
+                if (bx - ax) * (qy - ay) - (by - ay) * (qx - ax) > 0:  # a left turn: b stays
+                    break
                 chain.pop()
             chain.append(q)
         return chain[:-1]
@@ -78,8 +81,13 @@ def projected_area(points: np.ndarray, tangent: np.ndarray) -> float:
 
 
 def projection_ratio(layout: Layout, chassis: Pose, front: Pose, rear: Pose) -> float:
-    points = footprint_points(layout.robot, chassis, front, rear)
-    return projected_area(points, surface_tangent(layout, chassis.pos[0])) / layout.robot.p_max
+    return footprint_ratio(layout, footprint_points(layout.robot, chassis, front, rear), float(chassis.pos[0]))
+
+
+def footprint_ratio(layout: Layout, points: np.ndarray, x: float) -> float:
+    """P / P_max from the world footprint (``footprint_points``) with G at x; the env computes the
+    footprint once a step and checks it for a blow-up too."""
+    return projected_area(points, surface_tangent(layout, x)) / layout.robot.p_max
 
 
 def instability(layout: Layout, centroid: np.ndarray) -> float:

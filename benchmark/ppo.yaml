@@ -22,7 +22,7 @@ ppo:
   vf_coef: 0.5           # SB3 default
   max_grad_norm: 0.5     # SB3 default
 env:
-  control_period: 0.3    # s of physics per action; the scripted Table I climbs take 35-48 actions (paper: ~40 steps per episode)
+  control_period: 0.3    # s of physics per action; the scripted Table I climbs take 32-45 actions (paper: ~40 steps per episode)
   max_steps: 100         # paper IV: an episode ends after at most 100 time steps
 test:
   first_update: 1        # paper IV: test after the first policy update ...

@@ -325,6 +325,11 @@ class Layout:
         b = self.stair.angle
         return np.array([-math.sin(b), math.cos(b)])
 
+    @cached_property
+    def nosings_xz(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The nosings' x and z as plain floats, for the observation's lookup every step."""
+        return tuple(self.stair.nosings[:, 0].tolist()), tuple(self.stair.nosings[:, 1].tolist())
+
     def on_incline(self, x: float) -> bool:
         """Whether G's projection lies between the first and the last nosing."""
         return 0.0 <= x <= self.stair.last_nosing_x

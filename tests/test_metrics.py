@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from backends.base import Pose
-from benchmark.metrics import instability, projection_ratio
+from benchmark.metrics import footprint_points, instability, projection_ratio
 from benchmark.spec import DEFAULT_ROBOT, TABLE_I, Layout
 
 
@@ -58,3 +58,25 @@ def test_instability_counts_only_over_the_incline():
     lay = Layout(DEFAULT_ROBOT, TABLE_I["big"])
     assert instability(lay, np.array([-0.3, 0.0, 1.0])) == 0.0
     assert instability(lay, np.array([lay.stair.last_nosing_x + 0.1, 0.0, 3.0])) == 0.0
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_the_footprint_is_not_finite_when_any_pose_component_is_not(bad):
+    """The env's blow-up check looks at the footprint alone, so every one of the 36 pose components
+    must reach it, including rotation entries multiplied by a zero corner coordinate."""
+    lay = Layout(DEFAULT_ROBOT, TABLE_I["medium"])
+    poses = robot_on_incline(lay, along=0.6)
+    assert np.isfinite(footprint_points(DEFAULT_ROBOT, *poses)).all()
+    missed = []
+    for k, pose in enumerate(poses):
+        for field in ("pos", "rot"):
+            for index in np.ndindex(getattr(pose, field).shape):
+                value = getattr(pose, field).copy()
+                value[index] = bad
+                poisoned = list(poses)
+                poisoned[k] = Pose(**{**vars(pose), field: value})
+                with np.errstate(invalid="ignore"):  # inf * 0 is nan, as intended
+                    finite = np.isfinite(footprint_points(DEFAULT_ROBOT, *poisoned)).all()
+                if finite:
+                    missed.append((k, field, index))
+    assert not missed

@@ -10,6 +10,7 @@ through the general convex solver, which is slower and noisier.
 from __future__ import annotations
 
 import os
+from functools import lru_cache
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless CPU rendering (Mesa); must precede the import
 
@@ -54,6 +55,7 @@ def _flipper_body(f: geometry.Flipper, robot: RobotSpec, wheels: list[geometry.W
     )
 
 
+@lru_cache(maxsize=8)  # the robot's part of the world is the same for every staircase
 def robot_mjcf(robot: RobotSpec, p: MujocoParams = MUJOCO) -> str:
     """The robot's <body> tree; the chassis frame is the centroid G on the main axle line."""
     hull = geometry.chassis(robot)
@@ -69,6 +71,7 @@ def robot_mjcf(robot: RobotSpec, p: MujocoParams = MUJOCO) -> str:
     )
 
 
+@lru_cache(maxsize=8)
 def _actuators(robot: RobotSpec, p: MujocoParams) -> str:
     tau, flip = robot.wheel_torque_max, robot.flipper_torque_max
     out = "".join(
@@ -132,6 +135,7 @@ class MujocoBackend(Backend):
         self.n_substeps = self.substeps(params.timestep)
         self._stair: StairSpec | None = None
         self._renderer = None
+        self._wheels = geometry.wheels(robot)
 
     def build(self, stair: StairSpec) -> None:
         if self.model is not None and stair == self._stair:
@@ -140,15 +144,17 @@ class MujocoBackend(Backend):
         self.model = m = mujoco.MjModel.from_xml_string(world_mjcf(self.robot, stair, self.params))
         self.data = mujoco.MjData(m)
         self._stair = stair
-        wheels = geometry.wheels(self.robot)
         self._chassis = m.body("chassis").id
         self._flippers = tuple(m.body(f.name).id for f in geometry.flippers(self.robot))
         self._flipper_qpos = tuple(m.jnt_qposadr[m.joint(f.name).id] for f in geometry.flippers(self.robot))
         self._flipper_act = tuple(m.actuator(f.name).id for f in geometry.flippers(self.robot))
-        self._wheel_act = np.array([m.actuator(w.name).id for w in wheels])
-        self._wheel_speed = np.array([self.robot.track_speed / w.radius for w in wheels])
+        self._wheel_act = np.array([m.actuator(w.name).id for w in self._wheels])
+        self._wheel_speed = np.array([self.robot.track_speed / w.radius for w in self._wheels])
         self._kv = m.actuator_gainprm[self._wheel_act, 0].copy()
         self._terrain = {m.geom(n).id for n in ["ground"] + [f"step{k}" for k in range(1, stair.n_steps + 1)]}
+        # views into MjData, made once: each ``data.xpos`` access builds a new array object, and the
+        # env reads three poses every control step
+        self._xpos, self._xmat, self._qpos = self.data.xpos, self.data.xmat.reshape(-1, 3, 3), self.data.qpos
 
     def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
         m, d = self.model, self.data
@@ -176,7 +182,7 @@ class MujocoBackend(Backend):
                      self.params.ramp_substeps, self.robot.flipper_speed_max * self.params.timestep)
 
     def _pose(self, body: int) -> Pose:
-        return Pose(self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy())
+        return Pose(self._xpos[body].copy(), self._xmat[body].copy())
 
     def chassis_pose(self) -> Pose:
         return self._pose(self._chassis)
@@ -185,7 +191,7 @@ class MujocoBackend(Backend):
         return self._pose(self._flippers[0]), self._pose(self._flippers[1])
 
     def flipper_angles(self) -> tuple[float, float]:
-        return float(self.data.qpos[self._flipper_qpos[0]]), float(self.data.qpos[self._flipper_qpos[1]])
+        return float(self._qpos[self._flipper_qpos[0]]), float(self._qpos[self._flipper_qpos[1]])
 
     def contacts(self) -> Contacts:
         m, d = self.model, self.data
