@@ -67,11 +67,10 @@ def evaluated_in(manifest: dict) -> list[str]:
 
 def evaluate_run(run_dir: Path, test_backends: list[str]) -> list[tuple]:
     """Rows of a stored policy in ``test_backends``, with the config it was trained with."""
-    import torch
-
     from benchmark.runner import load_policy, load_run
+    from benchmark.training import configure_torch
 
-    torch.set_num_threads(1)
+    configure_torch()
     spec, cfg = load_run(run_dir)
     cfg = {**cfg, "evaluation": cfg.get("evaluation", {"grid": HELD_OUT_GRID})}
     return evaluate_policy(load_policy(run_dir), spec, cfg, test_backends)

@@ -136,9 +136,17 @@ class PaperMetrics(BaseCallback):
         return sum(e.physics_seconds for e in self.test_envs.values())
 
 
+def configure_torch() -> None:
+    """Torch for one run in one worker: one thread (the runs are the parallelism), and no argument
+    checks in torch.distributions, which validate every step's Gaussian and change no number (a
+    NaN in the policy still fails its run, with the env's error for a non-finite action)."""
+    torch.set_num_threads(1)
+    torch.distributions.Distribution.set_default_validate_args(False)
+
+
 def train(spec: RunSpec, config: dict) -> dict:
     """Run PPO for ``spec.steps`` steps; return rows, the policy as zip bytes and timings."""
-    torch.set_num_threads(1)
+    configure_torch()
     started = time.perf_counter()
     env = make_env(spec, config)
     model = make_model(spec, env, config)

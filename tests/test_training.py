@@ -10,7 +10,7 @@ from stable_baselines3 import PPO
 
 from benchmark.conditions import Condition, RunSpec
 from benchmark.runner import load_config
-from benchmark.training import BoundsScaler, make_env, make_model
+from benchmark.training import BoundsScaler, configure_torch, make_env, make_model
 
 SPEC = RunSpec("mujoco", Condition("default", "none"), 0, 300)
 
@@ -46,3 +46,16 @@ def test_raw_observations_are_a_config_switch(config):
     cfg["policy"]["scale_observations"] = False
     model = make_model(SPEC, make_env(SPEC, cfg), cfg)
     assert not isinstance(model.policy.features_extractor, BoundsScaler)
+
+
+def test_without_torchs_argument_checks_a_nan_policy_still_fails_its_run_with_a_clear_error(config):
+    """``configure_torch`` turns off torch.distributions' validation for speed; the env's own check
+    of the action must then be what stops a diverged policy."""
+    configure_torch()
+    env = make_env(SPEC, config)
+    model = make_model(SPEC, env, config)
+    with torch.no_grad():
+        for parameter in model.policy.parameters():
+            parameter.fill_(float("nan"))
+    with pytest.raises(ValueError, match="action must be finite"):
+        model.learn(total_timesteps=SPEC.steps)
