@@ -13,7 +13,6 @@
 
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 
 import numpy as np
@@ -43,12 +42,12 @@ def footprint_points(robot: RobotSpec, chassis: Pose, front: Pose, rear: Pose) -
                            for pose, local in zip((chassis, front, rear), footprint_corners(robot))])
 
 
+HORIZONTAL = np.array([1.0, 0.0])
+
+
 def surface_tangent(layout: Layout, x: float) -> np.ndarray:
     """Unit (x, z) direction of the surface the robot is measured against at x."""
-    if layout.on_incline(x):
-        b = layout.stair.angle
-        return np.array([math.cos(b), math.sin(b)])
-    return np.array([1.0, 0.0])
+    return layout.incline_tangent if layout.on_incline(x) else HORIZONTAL
 
 
 def convex_hull_area(points: list[tuple[float, float]]) -> float:

@@ -320,6 +320,12 @@ class Layout:
         return self.goal_x - self.reward_start_x
 
     @cached_property
+    def incline_tangent(self) -> np.ndarray:
+        """Unit (x, z) direction of the plane A' through the nosings, up the stairs."""
+        b = self.stair.angle
+        return np.array([math.cos(b), math.sin(b)])
+
+    @cached_property
     def incline_normal(self) -> np.ndarray:
         """Unit normal (x, z) of the plane A' through the nosings, pointing up and back."""
         b = self.stair.angle
