@@ -17,7 +17,7 @@ import cost_probes  # noqa: E402
 
 def test_the_timestep_probe_given_the_stored_params_simulates_the_stored_climb():
     stored = StairClimbEnv("mujoco", stair=TABLE_I["small"])
-    probed = cost_probes.make_env("mujoco", TABLE_I["small"], DEFAULT_ROBOT, MUJOCO)
+    probed = cost_probes.probe_env("mujoco", TABLE_I["small"], DEFAULT_ROBOT, MUJOCO)
     stored_obs, stored_rewards, _ = run_episode(stored, scripted(stored))
     probed_obs, probed_rewards, _ = run_episode(probed, scripted(probed))
     np.testing.assert_array_equal(probed_obs, stored_obs)
@@ -25,7 +25,8 @@ def test_the_timestep_probe_given_the_stored_params_simulates_the_stored_climb()
 
 
 def test_the_timestep_probe_steps_the_engine_at_the_timestep_it_is_given():
-    env = cost_probes.make_env("mujoco", TABLE_I["small"], DEFAULT_ROBOT, dataclasses.replace(MUJOCO, timestep=0.02))
+    params = dataclasses.replace(MUJOCO, timestep=0.02)
+    env = cost_probes.probe_env("mujoco", TABLE_I["small"], DEFAULT_ROBOT, params)
     env.reset(seed=0)
     assert env.backend.n_substeps == 15
     assert env.backend.model.opt.timestep == 0.02

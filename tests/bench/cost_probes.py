@@ -38,13 +38,15 @@ sys.path[:0] = [str(Path(__file__).resolve().parents[2]), str(Path(__file__).res
 from backends import geometry  # noqa: E402
 from backends.params import MUJOCO  # noqa: E402
 from benchmark.env import StairClimbEnv  # noqa: E402
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, held_out_stairs  # noqa: E402
+from benchmark.runner import load_config  # noqa: E402
+from benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs  # noqa: E402
 from helpers import run_episode, scripted  # noqa: E402
 
-CONTROL_PERIOD = 0.3  # benchmark/ppo.yaml's
+CONTROL_PERIOD = load_config()["env"]["control_period"]
 
 
-def make_env(backend: str, stair, robot: RobotSpec, params=None) -> StairClimbEnv:
+def probe_env(backend: str, stair: StairSpec, robot: RobotSpec, params=None) -> StairClimbEnv:
+    """The env on ``robot``; with ``params``, its backend is rebuilt with those engine settings."""
     env = StairClimbEnv(backend, stair=stair, robot=robot, control_period=CONTROL_PERIOD)
     if params is not None:
         env.backend.close()
@@ -56,7 +58,7 @@ def scripted_climbs(backend: str, stairs, robot: RobotSpec, params=None) -> tupl
     """(control steps, success) of every climb, and control steps per second over all of them."""
     climbs, steps, seconds = [], 0, 0.0
     for stair in stairs:
-        env = make_env(backend, stair, robot, params)
+        env = probe_env(backend, stair, robot, params)
         started = time.perf_counter()
         _, rewards, infos = run_episode(env, scripted(env))
         seconds += time.perf_counter() - started
@@ -111,7 +113,6 @@ def probe_run(backend: str, _values: list[float]) -> None:
 
     from benchmark import training
     from benchmark.conditions import grid
-    from benchmark.runner import load_config
 
     totals: dict[str, float] = {}
     timed(PPO, "train", totals, "PPO's updates")
