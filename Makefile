@@ -47,7 +47,7 @@ reproduce: $(STAMP)
 # The same pipeline at a tiny scale; it compares its runs with themselves (exact mode).
 smoke: $(STAMP)
 	$(MAKE) reproduce OUT=results/smoke/runs REPORT_DIR=results/smoke BASELINE=results/smoke/runs \
-		SEEDS=1 STEPS=144 EVAL_GRID=2 BACKENDS="$(BACKENDS)"
+		SEEDS=1 STEPS=128 EVAL_GRID=2 BACKENDS="$(BACKENDS)"
 
 clean:
 	rm -rf $(VENV) results/smoke .pytest_cache

@@ -44,7 +44,9 @@ class Backend(ABC):
     set_flippers(psi)   flipper position targets (front, rear) in rad, inside [psi_min, psi_max]
     set_track_drive(b)  whether the tracks are driven (force-capped velocity servos) or free
     step()              advance one control period
-    chassis_pose()      Pose of the centroid frame G (x forward along the robot, z up)
+    chassis_pose()      Pose of the chassis frame (origin mid-way along the main axle line, x
+                        forward along the robot, z up)
+    centre_of_mass()    world position (3,) of the whole robot's centre of mass, the centroid G
     flipper_poses()     (front, rear) Poses at the pivots, x along the flipper towards its tip
     flipper_angles()    measured (front, rear) angles in the flipper frames, rad
     contacts()          robot-terrain Contacts
@@ -79,6 +81,9 @@ class Backend(ABC):
 
     @abstractmethod
     def chassis_pose(self) -> Pose: ...
+
+    @abstractmethod
+    def centre_of_mass(self) -> np.ndarray: ...
 
     @abstractmethod
     def flipper_poses(self) -> tuple[Pose, Pose]: ...

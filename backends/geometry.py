@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 from benchmark.spec import RobotSpec
 
@@ -77,3 +78,37 @@ def wheels(robot: RobotSpec) -> list[Wheel]:
             for j, s in enumerate(robot.flipper_wheel_s)
         ]
     return out
+
+
+def _flipper_point(f: Flipper, s: float, phi: float) -> tuple[float, float]:
+    """Chassis-frame (x, z) of the point s along flipper ``f`` raised by ``phi`` (the frame's
+    hinge is about -y, so a positive angle lifts the tip of either flipper)."""
+    direction = 1.0 if f.yaw == 0.0 else -1.0
+    return f.pivot_x + direction * s * math.cos(phi), s * math.sin(phi)
+
+
+def centre_of_mass(robot: RobotSpec, front: float, rear: float) -> tuple[float, float, float]:
+    """The whole robot's centre of mass in the chassis frame, with the flippers at ``front`` and
+    ``rear`` rad: what every backend must report (``Backend.centre_of_mass``) for this posture.
+
+    The parts' masses sit where every engine puts them: the hull's at its box centre, each flipper
+    pair's at its mid-length, each axle's on its axis.  The robot is symmetric about its x-z plane.
+    """
+    hull = chassis(robot)
+    parts = [(hull.mass, 0.0, hull.offset_z)]
+    angles = dict(zip((f.name for f in flippers(robot)), (front, rear)))
+    flips = {f.name: f for f in flippers(robot)}
+    for f in flippers(robot):
+        parts.append((f.mass, *_flipper_point(f, f.length / 2, angles[f.name])))
+    for w in wheels(robot):
+        parts.append((w.mass, w.x, 0.0) if w.parent == "chassis"
+                     else (w.mass, *_flipper_point(flips[w.parent], w.x, angles[w.parent])))
+    total = sum(m for m, _, _ in parts)
+    return (sum(m * x for m, x, _ in parts) / total, 0.0, sum(m * z for m, _, z in parts) / total)
+
+
+@lru_cache(maxsize=8)
+def resting_centroid_height(robot: RobotSpec) -> float:
+    """Height of the centre of mass over a plane on which the robot lies flat, flippers flat: the
+    zero of the instability I."""
+    return robot.wheel_radius + centre_of_mass(robot, 0.0, 0.0)[2]

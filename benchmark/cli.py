@@ -242,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--executor", choices=["local", "ray"], default="local")
     run.add_argument("--address", default=None, help="Ray cluster address (default: start a local one)")
     run.add_argument("--out", default="results/runs")
-    run.add_argument("--config", default=None, help="a PPO config YAML instead of the package's ppo.yaml")
+    run.add_argument("--config", default=None, help="a packaged PPO configuration by name (ppo2, the default; sb3) or a YAML file")
     run.add_argument("--eval-grid", type=int, default=None,
                      help="side of the held-out evaluation grid (default: the config's, 4)")
     run.add_argument("--eval-backends", nargs="+", default=None,

@@ -15,13 +15,15 @@ render_mode             None or "rgb_array" (backends that implement ``render``)
 
 ``reset(options={"stair": StairSpec})`` runs one episode on that staircase whatever ``stair`` says.
 
-Observation ``(p_x, p_y, phi_front, phi_rear)``: the centroid's distances to the next nosing ahead
-(x forward, y up; past the last nosing, the last one) and the measured flipper angles.  Noise, when
+Observation ``(p_x, p_y, phi_front, phi_rear)``: the chassis origin's distances to the next nosing
+ahead (x forward, y up; past the last nosing, the last one) and the measured flipper angles.  The
+robot's position is its chassis origin O, the pose a localisation system reports; the instability I
+is taken at the centroid G, the whole robot's centre of mass (``benchmark.metrics``).  Noise, when
 asked for, corrupts p_x and p_y only.  Action: ``(psi_front, psi_rear)`` normalised to [-1, 1] and
 mapped linearly to [psi_min, psi_max].
 
 Episode rules (paper IV): the robot starts D1 + D2 before the first riser and earns reward once
-within D2; success (terminated) when G is D4 beyond the last nosing on the landing; stuck
+within D2; success (terminated) when O is D4 beyond the last nosing on the landing; stuck
 (terminated) when the std of the last 25 x positions is below 0.01 m; tip-over or a non-finite
 state terminates with a flag in ``info``; truncation at ``max_steps``.
 """
@@ -37,7 +39,7 @@ import gymnasium as gym
 import numpy as np
 
 from backends import Pose, make_backend
-from benchmark.metrics import footprint_points, footprint_ratio, instability
+from benchmark.metrics import chassis_instability, footprint_points, footprint_ratio, instability
 from benchmark.noise import noise_xi
 from benchmark.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
 from rewards import StepMeasures, make_reward
@@ -109,9 +111,10 @@ class StairClimbEnv(gym.Env):
         self._xs: deque[float] = deque(maxlen=STUCK_WINDOW)
         self._return = 0.0
         self._sum_i = self._n_i = 0.0
-        self._sum_p = 0.0
+        self._sum_i_chassis = self._n_i_chassis = 0.0
+        self._sum_p = self._sum_p_incline = 0.0
         chassis = self.backend.chassis_pose()
-        return self._observe(chassis), self._info(chassis, {}, instab=0.0, proj=1.0, flags={})
+        return self._observe(chassis), self._info(chassis, {}, instab=0.0, instab_chassis=0.0, proj=1.0, flags={})
 
     def step(self, action):
         front_action, rear_action = self._validated(action)
@@ -123,18 +126,22 @@ class StairClimbEnv(gym.Env):
 
         chassis = self.backend.chassis_pose()
         front, rear = self.backend.flipper_poses()
+        centroid = self.backend.centre_of_mass()
         footprint = footprint_points(self.robot, chassis, front, rear)
-        # every component of the three poses enters the footprint (0 * nan is nan), so one check covers them
-        if not np.isfinite(footprint).all():
+        # every component of the three poses enters the footprint (0 * nan is nan), so one check
+        # covers them; the centre of mass is a weighted sum of engine positions and gets its own
+        if not (np.isfinite(footprint).all() and np.isfinite(centroid).all()):
             flags = {"physics_blowup": True}
-            info = self._info(chassis, {}, instab=0.0, proj=0.0, flags=flags)
+            info = self._info(chassis, {}, instab=0.0, instab_chassis=0.0, proj=0.0, flags=flags)
             return self._obs_lo.astype(np.float32), 0.0, True, False, self._finish(info)
 
         x, z = float(chassis.pos[0]), float(chassis.pos[2])
+        g_x = float(centroid[0])
         progress = self._advance(x)
-        instab = instability(self.layout, chassis.pos)
-        proj = footprint_ratio(self.layout, footprint, x)
-        on_incline = self.layout.on_incline(x)
+        instab = instability(self.layout, centroid)
+        instab_chassis = chassis_instability(self.layout, chassis.pos)
+        proj = footprint_ratio(self.layout, footprint, g_x)
+        on_incline = self.layout.on_incline(g_x)
         terms = self.reward_fn(StepMeasures(progress, instab, proj, on_incline))
         reward = float(sum(terms.values()))
 
@@ -142,7 +149,11 @@ class StairClimbEnv(gym.Env):
         self._sum_p += proj
         if on_incline:
             self._sum_i += instab
+            self._sum_p_incline += proj
             self._n_i += 1
+        if self.layout.on_incline(x):
+            self._sum_i_chassis += instab_chassis
+            self._n_i_chassis += 1
         self._xs.append(x)
 
         flags = {
@@ -152,7 +163,7 @@ class StairClimbEnv(gym.Env):
         }
         terminated = any(flags.values())
         truncated = not terminated and self._t >= self.max_steps
-        info = self._info(chassis, terms, instab=instab, proj=proj, flags=flags)
+        info = self._info(chassis, terms, instab=instab, instab_chassis=instab_chassis, proj=proj, flags=flags)
         if terminated or truncated:
             info = self._finish(info)
         return self._observe(chassis), reward, terminated, truncated, info
@@ -188,7 +199,8 @@ class StairClimbEnv(gym.Env):
             obs[:2] += self.np_random.normal(0.0, self._sigma)
         return np.clip(obs, self._obs_lo, self._obs_hi).astype(np.float32)
 
-    def _info(self, pose: Pose, terms: dict[str, float], instab: float, proj: float, flags: dict) -> dict:
+    def _info(self, pose: Pose, terms: dict[str, float], instab: float, instab_chassis: float, proj: float,
+              flags: dict) -> dict:
         lay = self.layout
         info = {
             "progress": (self._covered - lay.reward_start_x) / lay.d_max,
@@ -196,6 +208,7 @@ class StairClimbEnv(gym.Env):
             "z": float(pose.pos[2]),
             "pitch": float(math.atan2(pose.rot[2, 0], pose.rot[0, 0])),
             "instability": instab,
+            "instability_chassis": instab_chassis,
             "projection": proj,
             "success": False, "tipped_over": False, "stuck": False, "physics_blowup": False,
             "stair_rise": lay.stair.rise,
@@ -215,7 +228,10 @@ class StairClimbEnv(gym.Env):
             "success": bool(info["success"]),
             "progress": info["progress"],
             "instability": self._sum_i / self._n_i if self._n_i else 0.0,
+            "instability_chassis": self._sum_i_chassis / self._n_i_chassis if self._n_i_chassis else 0.0,
             "projection": self._sum_p / self._t if self._t else 1.0,
+            # over I's window only; an episode that never brings G over the incline has no such mean
+            "projection_incline": self._sum_p_incline / self._n_i if self._n_i else math.nan,
         }
         return info
 

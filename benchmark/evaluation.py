@@ -24,7 +24,8 @@ from benchmark.spec import HELD_OUT_GRID, TABLE_I, held_out_stairs
 
 COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric",
            "value"]
-METRICS = ("return", "success", "length", "progress", "instability", "projection")
+METRICS = ("return", "success", "length", "progress", "instability", "instability_chassis", "projection",
+           "projection_incline")
 
 
 def staircases(grid: int) -> list[tuple[str, str, object]]:

@@ -1,12 +1,16 @@
 """The paper's safety and traction measures, computed from what a backend reports.
 
-* Instability I (paper III-B.2): the height of the centroid G over the plane A' through the nosings,
-  above the height r at which G rides when the robot lies flat on A' (so a flat robot on the
-  incline has I = 0).  It counts only while G's projection lies between the first and last nosing.
+* Instability I (paper III-B.2): the height of the robot centroid G, the whole robot's centre of
+  mass (NESM is an energy margin, so the point is the centre of mass), over the plane A' through
+  the nosings, above the height at which G rides when the robot lies flat on A' with flat flippers
+  (``geometry.resting_centroid_height``; so a flat robot on the incline has I = 0).  It counts only
+  while G's projection lies between the first and last nosing.  ``chassis_instability`` is the
+  same height taken at the chassis frame's origin instead, which does not move with the flippers:
+  a second, named reading beside the paper's.
 * Projection P (paper III-B.3): the area of the robot's support polygon projected on the stair
   surface.  The support polygon is the convex hull of the track footprint: the axle lines of the
   two main tracks and of the four flippers, each widened to its track's outer edge, taken from the
-  simulated body poses.  It is projected orthogonally on A' while G is over the incline and on the
+  simulated body poses.  It is projected orthogonally on A' while G is over the incline (I's window) and on the
   horizontal ground or landing elsewhere.  P_max is the flat robot's footprint, (l + 2d) * width,
   so a flat robot lying on the incline has P / P_max = 1 and raised flippers lower it.
 """
@@ -18,6 +22,7 @@ from functools import lru_cache
 import numpy as np
 
 from backends.base import Pose
+from backends.geometry import resting_centroid_height
 from benchmark.spec import Layout, RobotSpec
 
 
@@ -89,11 +94,20 @@ def footprint_ratio(layout: Layout, points: np.ndarray, x: float) -> float:
     return projected_area(points, surface_tangent(layout, x)) / layout.robot.p_max
 
 
-def instability(layout: Layout, centroid: np.ndarray) -> float:
-    """I in metres; 0 outside the incline window (see the module docstring)."""
-    x, z = float(centroid[0]), float(centroid[2])
+def lift_over_incline(layout: Layout, point: np.ndarray, rest_height: float) -> float:
+    """The height of ``point`` over A' beyond ``rest_height``, clipped at 0; 0 outside the incline window."""
+    x, z = float(point[0]), float(point[2])
     if not layout.on_incline(x):
         return 0.0
-    first = layout.stair.nosings[0]
-    height = float(np.dot(np.array([x, z]) - first, layout.incline_normal))
-    return max(0.0, height - layout.robot.wheel_radius)
+    (first_x, first_z), (nx, nz) = layout.stair.nosings[0], layout.incline_normal
+    return max(0.0, (x - first_x) * nx + (z - first_z) * nz - rest_height)
+
+
+def instability(layout: Layout, centroid: np.ndarray) -> float:
+    """I in metres at the robot's centre of mass G (see the module docstring)."""
+    return lift_over_incline(layout, centroid, resting_centroid_height(layout.robot))
+
+
+def chassis_instability(layout: Layout, origin: np.ndarray) -> float:
+    """The same lift at the chassis frame's origin, which rides at the wheel radius when flat."""
+    return lift_over_incline(layout, origin, layout.robot.wheel_radius)

@@ -41,19 +41,47 @@ PACKAGES = ("stairbench", "numpy", "torch", "stable_baselines3", "gymnasium", "m
             "scipy", "pandas")
 
 
-def load_config(path: str | os.PathLike | None = None) -> dict:
-    """The PPO/env/test config: the package's ``ppo.yaml`` unless another file is given."""
-    text = Path(path).read_text() if path else resources.files("benchmark").joinpath("ppo.yaml").read_text()
-    return yaml.safe_load(text)
+DEFAULT_CONFIG = "ppo2"
+
+
+def packaged_configs() -> list[str]:
+    """Names of the configurations shipped in ``benchmark/configs``."""
+    return sorted(f.name[:-5] for f in resources.files("benchmark").joinpath("configs").iterdir()
+                  if f.name.endswith(".yaml"))
+
+
+def config_name(name_or_path: str | os.PathLike | None = None) -> str:
+    """What a configuration is called in manifests and reports: a packaged name, or a file's stem."""
+    if name_or_path is None:
+        return DEFAULT_CONFIG
+    return str(name_or_path) if str(name_or_path) in packaged_configs() else Path(name_or_path).stem
+
+
+def load_config(name_or_path: str | os.PathLike | None = None) -> dict:
+    """The PPO/env/test config: a packaged one by name (default ``ppo2``) or a YAML file."""
+    name = DEFAULT_CONFIG if name_or_path is None else str(name_or_path)
+    if name in packaged_configs():
+        text = resources.files("benchmark").joinpath("configs", f"{name}.yaml").read_text()
+    elif Path(name).is_file():
+        text = Path(name).read_text()
+    else:
+        raise FileNotFoundError(f"no config {name!r}: neither a packaged configuration ({', '.join(packaged_configs())}) "
+                                "nor a YAML file")
+    config = yaml.safe_load(text)
+    if not isinstance(config, dict) or not {"policy", "ppo", "env", "test"} <= set(config):
+        raise ValueError(f"config {name!r} must be a mapping with the sections policy, ppo, env and test")
+    return {**config, "name": config_name(name_or_path)}
 
 
 def run_config(spec: RunSpec, config: dict) -> dict:
-    """Everything that decides a run's numbers.  The engines its final policy is evaluated in
-    (``evaluation.backends``) are not among them: they decide which rows ``evaluation.csv`` holds,
-    the manifest records them, and ``stairbench evaluate`` adds more later."""
+    """Everything that decides a run's numbers.  The configuration's name is not among them (the
+    manifest records it apart), nor are the engines its final policy is evaluated in
+    (``evaluation.backends``): they decide which rows ``evaluation.csv`` holds, the manifest records
+    them, and ``stairbench evaluate`` adds more later."""
     cfg = {
         "backend": spec.backend, "reward": spec.condition.reward, "noise": spec.condition.noise,
-        "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT), **config,
+        "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT),
+        **{k: v for k, v in config.items() if k != "name"},
     }
     if "evaluation" in config:
         cfg["evaluation"] = {k: v for k, v in config["evaluation"].items() if k != "backends"}
@@ -100,7 +128,8 @@ def platform_record() -> dict:
 # ---- the task function, the same for every executor ------------------------------------------
 def manifest_header(spec: RunSpec, config: dict) -> dict:
     cfg = run_config(spec, config)
-    return {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg), "versions": versions(),
+    return {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg), "config_name": config.get("name"),
+            "versions": versions(),
             "platform": platform_record(), "command": sys.argv, **git_state()}
 
 

@@ -4,7 +4,9 @@ Every physics backend builds its world from these two frozen dataclasses and not
 MuJoCo and PyBullet worlds cannot drift apart.  Frame conventions shared by all backends:
 
 * x points up the staircase, z up, y to the robot's left; the robot drives along +x.
-* The robot *centroid* G is the midpoint of the main-track axle line (the chassis frame origin).
+* The robot's position is its chassis frame origin O, the midpoint of the main-track axle line:
+  the observation, the progress and success are measured there.  The robot *centroid* G of the
+  instability I is the whole robot's centre of mass (``backends.geometry.centre_of_mass``).
 * Flipper angle phi is measured in the flipper's own frame: 0 = collinear with the main track,
   positive = tip raised above the track plane, for the front and the rear flipper alike.
 * The first riser stands at x = 0; the nosing of step k (k = 1..n_steps) is at
@@ -179,7 +181,7 @@ class RobotSpec:
 
     @property
     def d4(self) -> float:
-        """D4 = d + l/2: success once the centroid is this far beyond the last nosing."""
+        """D4 = d + l/2: success once O is this far beyond the last nosing."""
         return self.d2
 
     @property
@@ -207,7 +209,8 @@ class RobotSpec:
         The paper's printed formula subtracts l*d (m^2) from lengths, so we use its stated meaning:
         G's height over A' when the robot pivots on its lower foothold, the rear flipper tip, with
         phi_rear = phi_min.  G can rise at most the tip-to-G distance above that foothold; cos(beta)
-        keeps the paper's incline factor, and the resting height r is subtracted as I subtracts it.
+        keeps the paper's incline factor, and the resting height r is subtracted as the chassis
+        reading of I subtracts it (``metrics.chassis_instability``).
         """
         tip_x = -self.track_length / 2 - self.flipper_length * math.cos(self.phi_min)
         tip_z = self.flipper_length * math.sin(self.phi_min)
@@ -303,7 +306,7 @@ class Layout:
 
     @cached_property
     def start_x(self) -> float:
-        """G starts D1 + D2 before the first riser."""
+        """O starts D1 + D2 before the first riser."""
         return -(self.robot.d1 + self.robot.d2)
 
     @cached_property

@@ -21,7 +21,8 @@ from benchmark.spec import TABLE_I
 
 COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep",
            "metric", "value"]
-EPISODE_METRICS = ("return", "instability", "projection", "success", "length", "progress")
+EPISODE_METRICS = ("return", "instability", "instability_chassis", "projection", "projection_incline", "success",
+                   "length", "progress")
 
 
 def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = None) -> StairClimbEnv:

@@ -24,12 +24,12 @@ def backend_name(request):
 @pytest.fixture(scope="session")
 def smoke(tmp_path_factory):
     """The pipeline of `make smoke` for every engine: the paper's six conditions, one seed, one PPO
-    update (144 steps), each policy evaluated on Table I and a 2 x 2 held-out grid in every engine."""
+    update (128 steps), each policy evaluated on Table I and a 2 x 2 held-out grid in every engine."""
     from helpers import stairbench
 
     root = tmp_path_factory.mktemp("smoke")
     runs, report = root / "runs", root / "report"
-    stairbench("run", "--seeds", "1", "--steps", "144", "--workers", "2", "--eval-grid", "2", "--out", str(runs))
+    stairbench("run", "--seeds", "1", "--steps", "128", "--workers", "2", "--eval-grid", "2", "--out", str(runs))
     out = stairbench("analyze", str(runs), "--out", str(report))
     assert str(report / "REPORT.md") in out.stdout.replace("\n", "")
     return runs, report

@@ -170,7 +170,7 @@ def test_a_damaged_run_is_not_taken_as_complete_by_the_next_sweep(copy):
     from benchmark.runner import is_complete, load_config, load_run
 
     spec, cfg = load_run(copy / RUN)
-    config = {k: cfg[k] for k in load_config()}
+    config = {k: cfg[k] for k in load_config() if k != "name"}
     assert is_complete(copy, spec, config)
     truncate(copy / RUN / "evaluation.csv")
     assert not is_complete(copy, spec, config)

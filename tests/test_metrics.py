@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from backends.base import Pose
-from benchmark.metrics import footprint_points, instability, projection_ratio
+from benchmark.metrics import chassis_instability, footprint_points, instability, projection_ratio
 from benchmark.spec import DEFAULT_ROBOT, TABLE_I, Layout
 
 
@@ -50,8 +50,12 @@ def test_raised_flippers_shrink_the_projection_by_their_cosine():
 def test_instability_is_the_lift_of_g_above_the_flat_riding_height():
     lay = Layout(DEFAULT_ROBOT, TABLE_I["big"])
     chassis, _, _ = robot_on_incline(lay, along=0.6)
+    from backends.geometry import centre_of_mass
+
     normal = np.array([-math.sin(lay.stair.angle), 0.0, math.cos(lay.stair.angle)])
-    assert instability(lay, chassis.pos + 0.05 * normal) == pytest.approx(0.05, abs=1e-9)
+    resting = chassis.pos + chassis.rot @ np.array(centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0))
+    assert instability(lay, resting + 0.05 * normal) == pytest.approx(0.05, abs=1e-9)
+    assert chassis_instability(lay, chassis.pos + 0.05 * normal) == pytest.approx(0.05, abs=1e-9)
 
 
 def test_instability_counts_only_over_the_incline():
@@ -80,3 +84,29 @@ def test_the_footprint_is_not_finite_when_any_pose_component_is_not(bad):
                 if finite:
                     missed.append((k, field, index))
     assert not missed
+
+
+def test_the_centroid_rides_above_the_chassis_origin_by_the_spec_offset():
+    from backends.geometry import centre_of_mass, resting_centroid_height
+
+    assert resting_centroid_height(DEFAULT_ROBOT) == pytest.approx(
+        DEFAULT_ROBOT.wheel_radius + centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0)[2])
+    lay = Layout(DEFAULT_ROBOT, TABLE_I["medium"])
+    chassis, _, _ = robot_on_incline(lay, along=0.6)
+    offset = chassis.rot @ np.array(centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0))
+    assert instability(lay, chassis.pos + offset) == pytest.approx(0.0, abs=1e-9)
+    # the chassis reading of the same flat robot is 0 too; at the chassis origin the centroid's rest offset is lost
+    assert chassis_instability(lay, chassis.pos) == pytest.approx(0.0, abs=1e-9)
+    assert instability(lay, chassis.pos) == 0.0
+
+
+def test_raising_the_flippers_lifts_the_centroid_but_not_the_chassis_origin():
+    from backends.geometry import centre_of_mass
+
+    lay = Layout(DEFAULT_ROBOT, TABLE_I["medium"])
+    chassis, _, _ = robot_on_incline(lay, along=0.6)
+    flat, raised = (chassis.pos + chassis.rot @ np.array(centre_of_mass(DEFAULT_ROBOT, a, a)) for a in (0.0, 0.8))
+    assert instability(lay, raised) == pytest.approx(
+        centre_of_mass(DEFAULT_ROBOT, 0.8, 0.8)[2] - centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0)[2], abs=1e-9)
+    assert instability(lay, raised) > 0.02 > instability(lay, flat)
+    assert chassis_instability(lay, chassis.pos) == pytest.approx(0.0, abs=1e-9)

@@ -196,3 +196,80 @@ def test_dart_world_uses_the_chosen_timestep_and_contact_solver(dt):
     lcp = solver.getBoxedLcpSolver()
     assert lcp.getType() == dartpy.constraint.NsgsFrictionSolver.getStaticType()
     assert lcp.getOptions().maxSweeps == DART.contact_sweeps
+
+
+POSTURES = [(0.0, 0.0), (0.4, 0.4), (0.8, -0.6), (-0.6, 1.2)]
+
+
+@pytest.mark.parametrize("name", ["mujoco", "pybullet", "dart"])
+def test_each_engine_reports_the_spec_centre_of_mass_in_known_poses(name):
+    """The engine's own centre of mass (MuJoCo's subtree_com, Bullet's mass-weighted link centres,
+    DART's skeleton COM) against the spec's masses placed by hand (geometry.centre_of_mass), to 1 mm;
+    it must move with the flippers as the parts do: +7.6 mm over the chassis origin flat, +19.4 mm
+    with both raised 0.4 rad."""
+    b = built(name)
+    try:
+        for front, rear in POSTURES:
+            b.reset(-1.0, (front, rear))
+            chassis = b.chassis_pose()
+            expected = chassis.pos + chassis.rot @ np.array(geometry.centre_of_mass(ROBOT, front, rear))
+            assert np.abs(b.centre_of_mass() - expected).max() < 1e-3, (front, rear)
+    finally:
+        b.close()
+    assert geometry.centre_of_mass(ROBOT, 0.0, 0.0)[2] == pytest.approx(0.0076, abs=1e-4)
+    assert geometry.centre_of_mass(ROBOT, 0.4, 0.4)[2] == pytest.approx(0.0194, abs=1e-4)
+
+
+def test_pybullet_places_the_hull_and_flipper_masses_where_the_other_engines_do(pb):
+    """Bullet puts a link's mass at its inertial frame; the hull's belongs at its box centre and a
+    flipper pair's at mid-length, not at the link frames (chassis origin, pivot)."""
+    assert p.getDynamicsInfo(pb._robot, -1, physicsClientId=pb.client)[3] == pytest.approx(
+        (0.0, 0.0, geometry.chassis(ROBOT).offset_z))
+    for j in pb._flipper_joint:
+        assert p.getDynamicsInfo(pb._robot, j, physicsClientId=pb.client)[3] == pytest.approx(
+            (ROBOT.flipper_length / 2, 0.0, 0.0))
+    pb.reset(-1.0, (0.0, 0.0))
+    assert pb.chassis_pose().pos == pytest.approx([-1.0, 0.0, ROBOT.wheel_radius + 0.002], abs=1e-6)
+
+
+def place_flat_on_incline(b, along: float) -> None:
+    """Pose the robot by hand, flippers flat, lying on A' ``along`` metres up from the first nosing
+    (no stepping: a kinematic placement through each engine's own state)."""
+    stair, beta = b._stair, b._stair.angle
+    first = stair.nosings[0]
+    origin = np.array([first[0] + along * math.cos(beta) - ROBOT.wheel_radius * math.sin(beta), 0.0,
+                       first[1] + along * math.sin(beta) + ROBOT.wheel_radius * math.cos(beta)])
+    if b.name == "mujoco":
+        b.data.qpos[0:3] = origin
+        b.data.qpos[3:7] = (math.cos(beta / 2), 0.0, -math.sin(beta / 2), 0.0)  # nose up: about -y
+        mujoco.mj_forward(b.model, b.data)
+    elif b.name == "pybullet":
+        rot = np.array([[math.cos(beta), 0, -math.sin(beta)], [0, 1, 0], [math.sin(beta), 0, math.cos(beta)]])
+        centre = origin + rot @ b._hull_centre  # Bullet places the base by its centre of mass
+        p.resetBasePositionAndOrientation(b._robot, centre.tolist(), p.getQuaternionFromEuler((0, -beta, 0)),
+                                          physicsClientId=b.client)
+    else:
+        b._robot.getJoint(0).setPositions([origin[2], origin[0], -beta])  # the ZX plane: z, x, pitch
+
+
+@pytest.mark.parametrize("name", ["mujoco", "pybullet", "dart"])
+def test_a_flat_robot_lying_on_the_incline_has_zero_instability_in_every_engine(name):
+    from benchmark.metrics import chassis_instability, instability
+    from benchmark.spec import Layout
+
+    b = built(name)
+    try:
+        lay = Layout(ROBOT, TABLE_I["big"])
+        place_flat_on_incline(b, along=0.6)
+        chassis = b.chassis_pose()
+        assert chassis.rot[:, 0] == pytest.approx(np.append(lay.incline_tangent, 0.0)[[0, 2, 1]], abs=1e-9)
+        assert instability(lay, b.centre_of_mass()) == pytest.approx(0.0, abs=1e-6)
+        assert chassis_instability(lay, chassis.pos) == pytest.approx(0.0, abs=1e-6)
+        b.set_flippers(0.8, 0.8)
+        b.reset(-1.0, (0.8, 0.8))
+        place_flat_on_incline(b, along=0.6)  # the same hull pose, both flipper pairs raised 0.8 rad
+        lift = geometry.centre_of_mass(ROBOT, 0.8, 0.8)[2] - geometry.centre_of_mass(ROBOT, 0.0, 0.0)[2]
+        assert instability(lay, b.centre_of_mass()) == pytest.approx(lift, abs=1e-4)
+        assert chassis_instability(lay, b.chassis_pose().pos) == pytest.approx(0.0, abs=1e-6)
+    finally:
+        b.close()

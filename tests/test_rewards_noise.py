@@ -78,3 +78,55 @@ def test_noise_levels_can_be_added_and_bad_ones_are_refused():
         register_noise("test-negative", -0.1)
     with pytest.raises(ValueError, match="valid noise levels"):
         noise_xi("absent")
+
+
+def test_the_nesm_reward_reads_the_centroids_instability_not_the_chassis_origins():
+    """A posed robot: a kinematic backend that holds the robot flat on the big staircase's incline
+    with both flipper pairs raised 0.8 rad; the centroid is lifted by the flippers, the chassis
+    origin is not, and the NESM term must be minus the centroid's I."""
+    import math
+
+    from backends.base import BACKENDS, Backend, Contacts, Pose, register_backend
+    from backends.geometry import centre_of_mass
+    from benchmark.metrics import chassis_instability, instability
+    from benchmark.spec import DEFAULT_ROBOT, Layout
+
+    stair, raised = TABLE_I["big"], 0.8
+    beta, r = stair.angle, DEFAULT_ROBOT
+
+    def rot(pitch):
+        c, s = math.cos(pitch), math.sin(pitch)
+        return np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])
+
+    tangent, normal = np.array([math.cos(beta), 0, math.sin(beta)]), np.array([-math.sin(beta), 0, math.cos(beta)])
+    origin = np.array([stair.nosings[0][0], 0, stair.nosings[0][1]]) + 0.6 * tangent + r.wheel_radius * normal
+
+    class Posed(Backend):
+        def build(self, stair): pass
+        def reset(self, x, flipper_angles): pass
+        def set_flippers(self, front, rear): pass
+        def set_track_drive(self, on): pass
+        def step(self): pass
+        def chassis_pose(self): return Pose(origin.copy(), rot(beta))
+        def centre_of_mass(self): return origin + rot(beta) @ np.array(centre_of_mass(r, raised, raised))
+        def flipper_angles(self): return raised, raised
+        def contacts(self): return Contacts(np.zeros((0, 3)), np.zeros(0))
+
+        def flipper_poses(self):
+            front = Pose(origin + r.track_length / 2 * tangent, rot(beta + raised))
+            rear = Pose(origin - r.track_length / 2 * tangent, rot(beta) @ np.diag([-1.0, -1.0, 1.0]) @ rot(raised))
+            return front, rear
+
+    register_backend("test-posed")(Posed)
+    try:
+        env = StairClimbEnv(backend="test-posed", reward="nesm", stair=stair)
+        env.reset(seed=0)
+        _, reward, _, _, info = env.step(np.zeros(2))
+        lay = Layout(r, stair)
+        expected = instability(lay, env.backend.centre_of_mass())
+        assert expected > 0.02
+        assert info["instability"] == pytest.approx(expected)
+        assert info["reward_nesm"] == pytest.approx(-expected)
+        assert info["instability_chassis"] == pytest.approx(chassis_instability(lay, origin)) == pytest.approx(0.0)
+    finally:
+        del BACKENDS["test-posed"]

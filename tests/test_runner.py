@@ -2,6 +2,7 @@
 
 import json
 import os
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -69,7 +70,7 @@ def test_a_run_writes_a_tidy_file_a_manifest_and_a_policy(swept):
     assert len(manifest["git_commit"]) == 40
     assert set(manifest["files"]) == {"metrics.csv", "policy.zip", "evaluation.csv"}
     assert manifest["files"]["policy.zip"]["bytes"] == (run_dir / "policy.zip").stat().st_size
-    assert manifest["config"]["ppo"]["n_steps"] == 144 and manifest["versions"]["torch"] == "2.13.0+cpu"
+    assert manifest["config"]["ppo"]["n_steps"] == 128 and manifest["config_name"] == "ppo2" and manifest["versions"]["torch"] == "2.13.0+cpu"
     # the engines evaluated in are recorded, and are not part of the config that decides the numbers
     assert manifest["evaluation"]["test_backends"] == ["mujoco"]
     assert "backends" not in manifest["config"]["evaluation"]
@@ -181,3 +182,25 @@ def test_cli_list_and_dry_run(capsys, tmp_path):
     assert "would run mujoco/sp-low/seed0" in text and "seed1" in text
     assert main(["run", "--conditions", "speed", "--dry-run"]) == 2
     assert "valid rewards" in capsys.readouterr().out
+
+
+def test_the_sb3_configuration_is_the_one_its_stored_runs_were_made_with():
+    """``--config sb3`` names the configuration of results/variants/ppo-sb3 exactly (the same config
+    hash), and the default is the PPO2 mapping, a different one."""
+    from benchmark.runner import config_hash, load_run, run_config
+
+    stored = Path(__file__).parents[1] / "results" / "variants" / "ppo-sb3" / "mujoco" / "default-none" / "seed0"
+    spec, _ = load_run(stored)
+    recorded = json.loads((stored / "manifest.json").read_text())["config_hash"]
+    assert config_hash(run_config(spec, load_config("sb3"))) == recorded
+    assert config_hash(run_config(spec, load_config())) != recorded
+    assert load_config()["name"] == "ppo2" and load_config("sb3")["ppo"]["n_epochs"] == 10
+
+
+def test_an_unknown_configuration_is_named_with_the_valid_ones(tmp_path):
+    with pytest.raises(FileNotFoundError, match="ppo2, sb3"):
+        load_config("ppo3")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ppo: {n_steps: 128}\n")
+    with pytest.raises(ValueError, match="policy, ppo, env and test"):
+        load_config(bad)

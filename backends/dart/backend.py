@@ -217,6 +217,11 @@ class DartBackend(Backend):
     def chassis_pose(self) -> Pose:
         return self._pose(self._robot.getBodyNode(0))
 
+    def centre_of_mass(self) -> np.ndarray:
+        if self._diverged:
+            return np.full(3, np.nan)
+        return np.array(self._robot.getCOM())
+
     def flipper_poses(self) -> tuple[Pose, Pose]:
         return tuple(self._pose(j.getChildBodyNode()) for j in self._flipper_joints)
 

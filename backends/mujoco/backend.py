@@ -155,6 +155,7 @@ class MujocoBackend(Backend):
         # views into MjData, made once: each ``data.xpos`` access builds a new array object, and the
         # env reads three poses every control step
         self._xpos, self._xmat, self._qpos = self.data.xpos, self.data.xmat.reshape(-1, 3, 3), self.data.qpos
+        self._subtree_com = self.data.subtree_com
 
     def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
         m, d = self.model, self.data
@@ -186,6 +187,10 @@ class MujocoBackend(Backend):
 
     def chassis_pose(self) -> Pose:
         return self._pose(self._chassis)
+
+    def centre_of_mass(self) -> np.ndarray:
+        # the chassis is the root of the robot's body tree, so its subtree is the whole robot
+        return self._subtree_com[self._chassis].copy()
 
     def flipper_poses(self) -> tuple[Pose, Pose]:
         return self._pose(self._flippers[0]), self._pose(self._flippers[1])

@@ -75,13 +75,13 @@ class PybulletBackend(Backend):
         # Bullet stores links depth-first whatever order they are given in, so list them that way:
         # the chassis' own axles, then each flipper followed by its axles.
         link_index = {"chassis": 0}
-        links = []  # (mass, shape, pos, orn, parent, axis)
+        links = []  # (mass, shape, pos, orn, parent, axis, centre of mass in the link frame)
 
         def add_wheels(parent: str) -> None:
             for w in self._wheels:
                 if w.parent == parent:
                     links.append((w.mass, self._wheel_shape(w), [w.x, 0, 0], [0, 0, 0, 1],
-                                  link_index[parent], [0, w.axis_y, 0]))
+                                  link_index[parent], [0, w.axis_y, 0], [0, 0, 0]))
                     link_index[w.name] = len(links)
 
         add_wheels("chassis")
@@ -89,20 +89,26 @@ class PybulletBackend(Backend):
             plate = p.createCollisionShape(p.GEOM_BOX, halfExtents=[f.length / 2, f.plate_y, 0.02],
                                            collisionFramePosition=[f.length / 2, 0, 0], physicsClientId=c)
             links.append((f.mass, plate, [f.pivot_x, 0, 0], p.getQuaternionFromEuler((0, 0, f.yaw)),
-                          0, [0, -1, 0]))
+                          0, [0, -1, 0], [f.length / 2, 0, 0]))
             link_index[f.name] = len(links)
             add_wheels(f.name)
-        mass, shapes, pos, orn, parents, axes = (list(col) for col in zip(*links))
+        mass, shapes, pos, orn, parents, axes, centres = (list(col) for col in zip(*links))
         n = len(links)
+        # Bullet puts a link's mass at its inertial frame, which defaults to the link frame: the
+        # hull's mass belongs at its box centre and a flipper's at its mid-length, as in the other
+        # engines (geometry.centre_of_mass)
+        self._hull_centre = np.array([0.0, 0.0, hull.offset_z])
         body = p.createMultiBody(
             baseMass=hull.mass, baseCollisionShapeIndex=base,
-            basePosition=[x, 0, robot.wheel_radius + 0.002],
+            basePosition=[x, 0, robot.wheel_radius + 0.002], baseInertialFramePosition=self._hull_centre.tolist(),
             linkMasses=mass, linkCollisionShapeIndices=shapes, linkVisualShapeIndices=[-1] * n,
             linkPositions=pos, linkOrientations=orn,
-            linkInertialFramePositions=[[0, 0, 0]] * n, linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
+            linkInertialFramePositions=centres, linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
             linkParentIndices=parents, linkJointTypes=[p.JOINT_REVOLUTE] * n, linkJointAxis=axes,
             physicsClientId=c)
         self._flipper_joint = [link_index[f.name] - 1 for f in self._flippers]
+        self._links = list(range(n))
+        self._masses = np.array([hull.mass, *mass])
         self._wheel_joint = [link_index[w.name] - 1 for w in self._wheels]
         for j in self._flipper_joint:
             p.setCollisionFilterGroupMask(body, j, 0, 0, physicsClientId=c)
@@ -145,16 +151,21 @@ class PybulletBackend(Backend):
             p.stepSimulation(physicsClientId=self.client)
 
     def _link_pose(self, link: int) -> Pose:
-        if link < 0:
-            pos, orn = p.getBasePositionAndOrientation(self._robot, physicsClientId=self.client)
-        else:
-            state = p.getLinkState(self._robot, link, computeForwardKinematics=1, physicsClientId=self.client)
-            pos, orn = state[4], state[5]
-        rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        return Pose(np.array(pos), rot)
+        state = p.getLinkState(self._robot, link, computeForwardKinematics=1, physicsClientId=self.client)
+        return Pose(np.array(state[4]), np.array(p.getMatrixFromQuaternion(state[5])).reshape(3, 3))
 
     def chassis_pose(self) -> Pose:
-        return self._link_pose(-1)
+        # Bullet reports the base at its centre of mass; the chassis frame is the hull's centre less its offset
+        centre, orn = p.getBasePositionAndOrientation(self._robot, physicsClientId=self.client)
+        rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return Pose(np.array(centre) - rot @ self._hull_centre, rot)
+
+    def centre_of_mass(self) -> np.ndarray:
+        """The mass-weighted mean of the base's and every link's centre of mass, as Bullet places them."""
+        centre, _ = p.getBasePositionAndOrientation(self._robot, physicsClientId=self.client)
+        states = p.getLinkStates(self._robot, self._links, computeForwardKinematics=1, physicsClientId=self.client)
+        centres = np.array([centre, *(s[0] for s in states)])
+        return self._masses @ centres / self._masses.sum()
 
     def flipper_poses(self) -> tuple[Pose, Pose]:
         return self._link_pose(self._flipper_joint[0]), self._link_pose(self._flipper_joint[1])

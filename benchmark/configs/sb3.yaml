@@ -1,6 +1,7 @@
-# PPO hyperparameters for every run (stable-baselines3).  The paper fixes the policy network and
-# the budget; "remaining parameters were chosen in accordance with [26]", which we read as the
-# library defaults of the time.  Each value below is that default unless its reason says otherwise.
+# The alternative PPO configuration ``sb3`` (``stairbench run --config sb3``): stable-baselines3's
+# defaults where the paper is silent.  The package's default is ``ppo2.yaml``, the PPO of the
+# paper's time; the results of this one are stored in results/variants/ppo-sb3/.  Each value is
+# SB3's default unless its reason says otherwise.
 
 policy:
   net_arch: [32, 32]     # paper IV: two layers of 32 neurons ...
