@@ -1,8 +1,8 @@
 """Aggregates as rliable reports them: IQM and mean of the final test return, and the probability
 of improvement between rewards, per engine, with the run as the unit.
 
-Each run contributes one number, its final test return (the mean over the Table I staircases of its
-last test round); intervals are 95% percentile bootstraps over runs (:mod:`analysis.stats`).
+Each run contributes one number, its final test return R(tau) of Eq. 4 (the distance return, on
+the same 0-1 scale for every reward; the mean over the Table I staircases of its last test round); intervals are 95% percentile bootstraps over runs (:mod:`analysis.stats`).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis.claims import final_test  # noqa: E402
+from analysis.claims import RETURN, final_test  # noqa: E402
 from analysis.stats import iqm_ci, mean_ci, probability_of_improvement  # noqa: E402
 from benchmark.conditions import PAPER_CONDITIONS  # noqa: E402
 
@@ -27,7 +27,7 @@ def aggregates(df: pd.DataFrame) -> pd.DataFrame:
     for backend in sorted(df.backend.unique()):
         sub = df[df.backend == backend]
         for cond in PAPER_CONDITIONS:
-            values = final_test(sub, cond.reward, cond.noise, "return")
+            values = final_test(sub, cond.reward, cond.noise, RETURN)
             if not len(values):
                 continue
             row = {"backend": backend, "condition": cond.name, "runs": len(values)}
@@ -46,7 +46,7 @@ def improvements(df: pd.DataFrame) -> pd.DataFrame:
             for y in REWARDS:
                 if x == y:
                     continue
-                a, b = final_test(sub, x, "none", "return"), final_test(sub, y, "none", "return")
+                a, b = final_test(sub, x, "none", RETURN), final_test(sub, y, "none", RETURN)
                 if len(a) and len(b):
                     p, lo, hi = probability_of_improvement(a, b)
                     rows.append({"backend": backend, "X": x, "Y": y, "runs": f"{len(a)} vs {len(b)}",
@@ -69,9 +69,9 @@ def interval_figure(table: pd.DataFrame, path: Path) -> None:
                 ax.plot([row[stat]] * 2, [i - 0.3, i + 0.3], color="k", lw=1.5)
             ax.set_yticks(range(len(sub)), [f"{n} ({k})" for n, k in zip(sub.condition, sub.runs)], fontsize=8)
             ax.set_xlim(-0.02, 1.02)
-            ax.set_title(f"{backend}: {stat} of final test return", fontsize=9)
+            ax.set_title(f"{backend}: {stat} of final test R(tau)", fontsize=9)
             ax.invert_yaxis()
-    fig.suptitle("Final test return per run (Table I mean): point and 95% bootstrap interval over runs", fontsize=9)
+    fig.suptitle("Final test R(tau) of Eq. 4 per run (Table I mean): point and 95% bootstrap interval over runs", fontsize=9)
     fig.tight_layout()
     for ext in ("png", "pdf"):
         fig.savefig(path.with_suffix(f".{ext}"), dpi=120)

@@ -13,6 +13,15 @@ three words:
   three runs can show.
 
 Margins and bands are declared next to their claims, each with its reason.
+
+Readings.  The paper plots "cumulative reward R(tau)" and defines R(tau) as the distance return
+(Eq. 4, the ``progress`` metric, 0 to 1 for every reward), so every claim about returns reads
+``progress``; the shaped return (``return``: progress plus the reward's penalty terms) has one claim
+of its own beside it.  What the paper reads off its smoothed curves (the start and end of Fig. 5a,
+its convergence, its max bands) is judged on the same smoothing: each run's curve smoothed with
+the package's ``ema`` at 0.95, the coefficient of the paper's learning curves.  I is the robot
+centroid's (``instability``); every claim about I is also evaluated on the chassis origin's height
+(``instability_chassis``), as a second, named reading.  Each row names its reading.
 """
 
 from __future__ import annotations
@@ -24,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.curves import EMA_LEARN, ema, per_seed
-from analysis.stats import stratified_diff_ci, stratified_mean_ci
+from analysis.stats import stratified_diff_ci, stratified_mean_ci, stratified_statistic_ci
 
 WINDOW = 20
 INF = float("inf")
@@ -77,53 +86,93 @@ def combined(*verdicts: str) -> str:
 
 
 # ---- per-run statistics ------------------------------------------------------------------------
+RETURN = "progress"  # R(tau) of Eq. 4, the distance return
+CENTROID_I, CHASSIS_I = "instability", "instability_chassis"
+PAPER_STEPS_PER_EPISODE = 40  # "10000 time steps that compares with 250 episodes"
+PAPER_CONVERGENCE = 175  # episodes, "around 175 episodes"
+
+
 def rows_of(df: pd.DataFrame, reward: str, noise: str) -> pd.DataFrame:
     return df[(df.reward == reward) & (df.noise == noise)]
 
 
+def runs_of(df, reward, noise, metric) -> list[pd.Series]:
+    """Each run's learning series of ``metric``; an error naming what is missing if there is none."""
+    series = list(per_seed(rows_of(df, reward, noise), "learn", metric).values())
+    if not series:
+        raise ValueError(f"no {reward}-{noise} learning rows of {metric!r}")
+    return series
+
+
 def learn_window(df, reward, noise, metric, which="last") -> np.ndarray:
-    """Per run: the mean of its last (or first) WINDOW learning episodes."""
-    series = per_seed(rows_of(df, reward, noise), "learn", metric).values()
-    return np.array([(s.values[-WINDOW:] if which == "last" else s.values[:WINDOW]).mean() for s in series])
+    """Per run: the mean of its last (or first) WINDOW learning episodes, unsmoothed."""
+    return np.array([(s.values[-WINDOW:] if which == "last" else s.values[:WINDOW]).mean()
+                     for s in runs_of(df, reward, noise, metric)])
+
+
+def smoothed(df, reward, noise, metric=RETURN) -> list[np.ndarray]:
+    """Per run: its learning curve smoothed as the paper's Fig. 5a (EMA 0.95)."""
+    return [ema(s.values, EMA_LEARN) for s in runs_of(df, reward, noise, metric)]
+
+
+def smoothed_start(df, reward, noise) -> np.ndarray:
+    """Per run: the mean of its smoothed R(tau) over the first WINDOW episodes, the left end of Fig. 5a."""
+    return np.array([c[:WINDOW].mean() for c in smoothed(df, reward, noise)])
+
+
+def smoothed_end(df, reward, noise) -> np.ndarray:
+    """Per run: its smoothed R(tau) at its last episode, the right end of Fig. 5a."""
+    return np.array([c[-1] for c in smoothed(df, reward, noise)])
+
+
+def convergence(df, reward, noise, unit="episodes") -> np.ndarray:
+    """Per run: the episode from which its smoothed R(tau) stays at or above 95% of the smoothed
+    curve's final value (a lucky early success does not count), or with ``unit="steps"`` the time
+    step at which that episode ended."""
+    rows = rows_of(df, reward, noise)
+    rows = rows[(rows.phase == "learn") & (rows.metric == RETURN)]
+    out = []
+    for _, g in rows.groupby("seed"):
+        g = g.sort_values("episode")
+        curve = ema(g.value.values, EMA_LEARN)
+        below = np.flatnonzero(curve < 0.95 * curve[-1])
+        k = min(int(below[-1]) + 1 if len(below) else 0, len(g) - 1)
+        out.append(k if unit == "episodes" else int(g.timestep.values[k]))
+    if not out:
+        raise ValueError(f"no {reward}-{noise} learning rows of {RETURN!r}")
+    return np.array(out, dtype=float)
+
+
+def test_round_gain(df, reward, noise) -> np.ndarray:
+    """Per run: its last test round's mean R(tau) minus its first round's."""
+    rows = rows_of(df, reward, noise)
+    rows = rows[(rows.phase == "test") & (rows.metric == RETURN)]
+    by_round = rows.groupby(["seed", "episode"]).value.mean()
+    return np.array([g.iloc[-1] - g.iloc[0] for _, g in by_round.groupby(level="seed")])
 
 
 def final_test(df, reward, noise, metric) -> np.ndarray:
     """Per run: the mean over the Table I staircases of its last test round."""
     rows = rows_of(df, reward, noise)
     rows = rows[(rows.phase == "test") & (rows.metric == metric)]
+    if rows.empty:
+        raise ValueError(f"no {reward}-{noise} test rows of {metric!r}")
     last = rows[rows.episode == rows.groupby("seed").episode.transform("max")]
     return last.groupby("seed").value.mean().values
 
 
-def test_gain(df, reward, noise) -> np.ndarray:
-    """Per run: its last test round's mean return minus its first round's."""
-    rows = rows_of(df, reward, noise)
-    rows = rows[(rows.phase == "test") & (rows.metric == "return")]
-    by_round = rows.groupby(["seed", "episode"]).value.mean()
-    return np.array([g.iloc[-1] - g.iloc[0] for _, g in by_round.groupby(level="seed")])
-
-
-def convergence(df, reward, noise) -> np.ndarray:
-    """Per run: the episode from which its EMA-smoothed return stays at or above 95% of its final
-    level (the mean of its last WINDOW episodes); a lucky first success does not count."""
-    out = []
-    for s in per_seed(rows_of(df, reward, noise), "learn", "return").values():
-        smooth = ema(s.values, EMA_LEARN)
-        below = np.flatnonzero(smooth < 0.95 * np.mean(s.values[-WINDOW:]))
-        out.append(int(below[-1]) + 1 if len(below) else 0)
-    return np.array(out, dtype=float)
-
-
-def instability_rise(df, reward, noise) -> np.ndarray:
+def instability_rise(df, reward, noise, metric=CENTROID_I) -> np.ndarray:
     """Per run: its mean I after learning episode 100 minus its mean I before."""
-    series = per_seed(rows_of(df, reward, noise), "learn", "instability").values()
-    return np.array([s.values[100:].mean() - s.values[:100].mean() for s in series if len(s) > 100])
+    return np.array([s.values[100:].mean() - s.values[:100].mean()
+                     for s in runs_of(df, reward, noise, metric) if len(s) > 100])
 
 
 def run_mean(df, reward, noise, phase, metric) -> np.ndarray:
-    """Per run: the mean of a metric over all its episodes of one phase (Tables II and III)."""
+    """Per run: the mean of a metric over all its episodes of one phase (Tables II and III, every episode)."""
     rows = rows_of(df, reward, noise)
     rows = rows[(rows.phase == phase) & (rows.metric == metric)]
+    if rows.empty:
+        raise ValueError(f"no {reward}-{noise} {phase} rows of {metric!r}")
     return rows.groupby("seed").value.mean().values
 
 
@@ -133,69 +182,119 @@ class Claim:
     key: str
     text: str
     where: str
+    reading: str
     evaluate: Callable[[pd.DataFrame], tuple]  # -> (value, low, high, verdict, detail, (region low, high))
 
 
+CONVERGENCE_BAND = (150, 200)  # episodes: "around 175", and "by 200 episodes ... converge"
+
+
 def c_convergence(df):
-    """Per run: its convergence episode; the mean over the three rewards (strata) must lie in the
-    band 175 +- 25 episodes: the paper says "around 175" and "by 200 episodes ... converge"."""
+    """Per run: its convergence episode on smoothed R(tau); the mean over the three rewards
+    (strata) must lie in the band 175 +- 25 episodes."""
     m, lo, hi = stratified_mean_ci([convergence(df, r, "none") for r in REWARDS])
-    return m, lo, hi, within(lo, hi, 150, 200), "band [150, 200] episodes; paper: ~175 (converged by 200)", (150, 200)
+    return (m, lo, hi, within(lo, hi, *CONVERGENCE_BAND),
+            f"band {list(CONVERGENCE_BAND)} episodes; paper: ~{PAPER_CONVERGENCE} (converged by 200)", CONVERGENCE_BAND)
+
+
+STEPS_BAND = tuple(e * PAPER_STEPS_PER_EPISODE for e in CONVERGENCE_BAND)
+
+
+def c_convergence_steps(df):
+    """Per run: the time step at which its convergence episode ended; the mean over the three
+    rewards must lie in the band of 150-200 episodes at the paper's 40 steps per episode."""
+    m, lo, hi = stratified_mean_ci([convergence(df, r, "none", "steps") for r in REWARDS])
+    return (m, lo, hi, within(lo, hi, *STEPS_BAND),
+            f"band {list(STEPS_BAND)} steps: the paper's {PAPER_CONVERGENCE} episodes x {PAPER_STEPS_PER_EPISODE} "
+            "steps (10,000 steps ~ 250 episodes)", STEPS_BAND)
 
 
 def c_rise(df):
-    """Per run: the mean of its first and of its last 20 learning episodes (default reward).  The
-    first must lie in 0.5 +- 0.1 (the paper's "0.5 at the beginning", read off a smoothed curve),
-    the last at or above 0.9 ("up to 1")."""
-    first = stratified_mean_ci([learn_window(df, "default", "none", "return", "first")])
-    last = stratified_mean_ci([learn_window(df, "default", "none", "return", "last")])
+    """Per run: its smoothed R(tau) averaged over the first 20 episodes, and at its last episode;
+    the three rewards are strata ("the NESM-based and SP policies ... vary from 0.5 at the
+    beginning up to 1 at the end").  The start must lie in 0.5 +- 0.1, the end at or above 0.9."""
+    first = stratified_mean_ci([smoothed_start(df, r, "none") for r in REWARDS])
+    last = stratified_mean_ci([smoothed_end(df, r, "none") for r in REWARDS])
     verdict = combined(within(first[1], first[2], 0.4, 0.6), at_least(last[1], last[2], 0.9))
-    return last[0], last[1], last[2], verdict, (f"last {WINDOW} episodes >= 0.9, and first {WINDOW} "
-                                                f"{first[0]:.2f} [{first[1]:.2f}, {first[2]:.2f}] in [0.4, 0.6]"), (0.9, INF)
+    return last[0], last[1], last[2], verdict, (f"end of the smoothed curve >= 0.9, and its first {WINDOW} "
+                                                f"episodes {first[0]:.2f} [{first[1]:.2f}, {first[2]:.2f}] in "
+                                                "[0.4, 0.6]"), (0.9, INF)
+
+
+MAX_BAND_EPISODE = 100
+
+
+def c_max_band(df):
+    """Per reward: the max band of Fig. 5a at episode 100, i.e. the highest of its runs' smoothed
+    R(tau) there; the lowest of the three rewards' must be at or above 0.9 ("max bands of learning
+    curves reach the maximum return after 100 episodes for all types of reward").  The interval
+    resamples runs within each reward; a maximum's bootstrap interval is short on its upper side."""
+    strata = []
+    for r in REWARDS:
+        curves = smoothed(df, r, "none")
+        if min(len(c) for c in curves) <= MAX_BAND_EPISODE:
+            raise ValueError(f"a {r}-none run has no episode {MAX_BAND_EPISODE}")
+        strata.append(np.array([c[MAX_BAND_EPISODE] for c in curves]))
+    value, lo, hi = stratified_statistic_ci(strata, lambda *xs, axis=-1: np.minimum.reduce(
+        [np.max(x, axis=axis) for x in xs]))
+    return (value, lo, hi, at_least(lo, hi, 0.9),
+            f"lowest over rewards of the max band at episode {MAX_BAND_EPISODE}; paper: all reach ~1", (0.9, INF))
 
 
 SLIGHT_RETURN = 0.1  # "slightly lower": less than a tenth of the distance return's 0-1 scale
 
 
+def safety_costs(df, metric):
+    """Default minus the mean of NESM and SP, per run the mean of the last 20 learning episodes of
+    ``metric``; the detail shows NESM and SP each beside the pooled value."""
+    default = learn_window(df, "default", "none", metric)
+    pooled = stratified_diff_ci([default], [learn_window(df, r, "none", metric) for r in ("nesm", "sp")])
+    each = {r: stratified_diff_ci([default], [learn_window(df, r, "none", metric)]) for r in ("nesm", "sp")}
+    detail = "; ".join(f"default minus {r.upper()} {v:.3f} [{lo:.3f}, {hi:.3f}]" for r, (v, lo, hi) in each.items())
+    return (*pooled, slightly(pooled[1], pooled[2], +1, SLIGHT_RETURN),
+            f"'slightly': in (0, {SLIGHT_RETURN}); {detail}", (0.0, SLIGHT_RETURN))
+
+
 def c_safety_costs_return(df):
-    """Per run: the mean return of its last 20 learning episodes; default minus the mean of NESM
-    and SP must be positive and below SLIGHT_RETURN."""
-    d = stratified_diff_ci([learn_window(df, "default", "none", "return")],
-                           [learn_window(df, r, "none", "return") for r in ("nesm", "sp")])
-    return (*d, slightly(d[1], d[2], +1, SLIGHT_RETURN),
-            f"default minus NESM/SP final learning return; 'slightly': in (0, {SLIGHT_RETURN})", (0.0, SLIGHT_RETURN))
+    """Per run: the mean R(tau) of its last 20 learning episodes; default minus NESM/SP in (0, 0.1)."""
+    return safety_costs(df, RETURN)
+
+
+def c_safety_costs_shaped_return(df):
+    """The same on the shaped return, the sum of every reward term the policy was trained on."""
+    return safety_costs(df, "return")
 
 
 def c_test_improves(df):
-    """Per run: its last minus its first test round's mean return (default reward); positive."""
-    m, lo, hi = stratified_mean_ci([test_gain(df, "default", "none")])
-    return m, lo, hi, directional(lo, hi, +1), "last minus first test return (default); paper: it rises", POSITIVE
+    """Per run: its last minus its first test round's mean R(tau) (default reward); positive."""
+    m, lo, hi = stratified_mean_ci([test_round_gain(df, "default", "none")])
+    return m, lo, hi, directional(lo, hi, +1), "last minus first test R(tau) (default); paper: it rises", POSITIVE
 
 
-def c_instability_rises(df):
+def c_instability_rises(df, metric=CENTROID_I):
     """Per run: its mean I after episode 100 minus before; the mean over the three rewards is positive."""
-    strata = [s for s in (instability_rise(df, r, "none") for r in REWARDS) if len(s)]
+    strata = [s for s in (instability_rise(df, r, "none", metric) for r in REWARDS) if len(s)]
     if not strata:
         raise ValueError("no run has more than 100 learning episodes")
     m, lo, hi = stratified_mean_ci(strata)
     return m, lo, hi, directional(lo, hi, +1), "mean I after minus before episode 100 [m]; paper: it rises", POSITIVE
 
 
-def c_sp_least_stable(df):
+def c_sp_least_stable(df, metric=CENTROID_I):
     """Per run: the mean I of its last 20 learning episodes; SP minus default/NESM is positive."""
-    d = stratified_diff_ci([learn_window(df, "sp", "none", "instability")],
-                           [learn_window(df, r, "none", "instability") for r in ("default", "nesm")])
+    d = stratified_diff_ci([learn_window(df, "sp", "none", metric)],
+                           [learn_window(df, r, "none", metric) for r in ("default", "nesm")])
     return (*d, directional(d[1], d[2], +1), "final I of SP minus default/NESM [m]; paper: SP highest", POSITIVE)
 
 
 SAME_I = 0.005  # m: 30% of the paper's own instability (0.017 m, Table II)
 
 
-def c_nesm_not_safer(df):
+def c_nesm_not_safer(df, metric=CENTROID_I):
     """Per run: the mean I of its last 20 learning episodes; NESM minus default within +-SAME_I (the
     paper: NESM "did not behave significantly differently" from the default)."""
-    d = stratified_diff_ci([learn_window(df, "nesm", "none", "instability")],
-                           [learn_window(df, "default", "none", "instability")])
+    d = stratified_diff_ci([learn_window(df, "nesm", "none", metric)],
+                           [learn_window(df, "default", "none", metric)])
     return (*d, within(d[1], d[2], -SAME_I, SAME_I), f"final I of NESM minus default [m]; margin +-{SAME_I} m",
             (-SAME_I, SAME_I))
 
@@ -224,11 +323,11 @@ SAME_RETURN = 0.05  # "the same cumulative reward": within 5% of the 0-1 return 
 
 
 def c_high_noise_same_final(df):
-    """Per run: the mean return of its last 20 learning episodes; high minus no noise within +-SAME_RETURN."""
-    d = stratified_diff_ci([learn_window(df, "default", "high", "return")],
-                           [learn_window(df, "default", "none", "return")])
+    """Per run: the mean R(tau) of its last 20 learning episodes; high minus no noise within +-SAME_RETURN."""
+    d = stratified_diff_ci([learn_window(df, "default", "high", RETURN)],
+                           [learn_window(df, "default", "none", RETURN)])
     return (*d, within(d[1], d[2], -SAME_RETURN, SAME_RETURN),
-            f"final learning return, high noise minus none; margin +-{SAME_RETURN}", (-SAME_RETURN, SAME_RETURN))
+            f"final learning R(tau), high noise minus none; margin +-{SAME_RETURN}", (-SAME_RETURN, SAME_RETURN))
 
 
 SAME_EPISODES = 25  # "converge as the default": within 25 episodes, a tenth of the 250-episode budget
@@ -244,58 +343,80 @@ def c_low_medium_converge_alike(df):
 
 
 def c_high_noise_hurts_tests(df):
-    """Per run: the mean return over Table I of its last test round; high minus no noise is negative."""
-    d = stratified_diff_ci([final_test(df, "default", "high", "return")],
-                           [final_test(df, "default", "none", "return")])
-    return (*d, directional(d[1], d[2], -1), "final test return, high noise minus none", NEGATIVE)
+    """Per run: the mean R(tau) over Table I of its last test round; high minus no noise is negative."""
+    d = stratified_diff_ci([final_test(df, "default", "high", RETURN)],
+                           [final_test(df, "default", "none", RETURN)])
+    return (*d, directional(d[1], d[2], -1), "final test R(tau), high noise minus none", NEGATIVE)
 
 
-SAFETY_MARGIN = {"instability": 0.005, "projection": 0.02}  # SAME_I; 2% of P_max, below the paper's Table II spreads
+SAFETY_MARGIN = {"I": 0.005, "projection": 0.02}  # SAME_I; 2% of P_max, below the paper's Table II spreads
 
 
-def c_noise_keeps_safety(df):
+def c_noise_keeps_safety(df, metric=CENTROID_I):
     """Per run: its mean I and mean P/P_max over all learning (Table II) or test (Table III) episodes;
     each noise level minus none, in units of its margin (I +-0.005 m, P/P_max +-0.02), within +-1.
     The value is the comparison with the largest shift; the verdict combines all twelve."""
     verdicts, worst, detail = [], (0.0, 0.0, 0.0), []
     for phase in ("learn", "test"):
-        for metric, margin in SAFETY_MARGIN.items():
-            base = run_mean(df, "default", "none", phase, metric)
+        for measure, margin in ((metric, SAFETY_MARGIN["I"]), ("projection", SAFETY_MARGIN["projection"])):
+            base = run_mean(df, "default", "none", phase, measure)
             for noise in ("low", "medium", "high"):
-                d = tuple(v / margin for v in stratified_diff_ci([run_mean(df, "default", noise, phase, metric)],
+                d = tuple(v / margin for v in stratified_diff_ci([run_mean(df, "default", noise, phase, measure)],
                                                                  [base]))
                 verdicts.append(within(d[1], d[2], -1.0, 1.0))
                 if abs(d[0]) >= abs(worst[0]):
                     worst = d
-                detail.append(f"{phase}/{metric}/{noise} {d[0] * margin:+.4f}")
+                detail.append(f"{phase}/{measure}/{noise} {d[0] * margin:+.4f}")
     return (*worst, combined(*verdicts), "largest shift from no noise, in margins; " + ", ".join(detail),
             (-1.0, 1.0))
 
 
+def on_chassis(fn):
+    """The same claim on the chassis origin's I."""
+    return lambda df: fn(df, metric=CHASSIS_I)
+
+
+EQ4, SHAPED, SMOOTHED = "R(tau), Eq. 4", "shaped return", "R(tau), Eq. 4, EMA 0.95"
+G_I, O_I, P = "I at the centroid G", "I at the chassis origin", "P/P_max"
 CLAIMS = [
     Claim("convergence-175", "Policies converge around 175 episodes (default, NESM, SP)", "IV-A, Fig. 5a",
-          c_convergence),
-    Claim("return-0.5-to-1", "Mean learning return rises from about 0.5 to about 1", "IV-A, Fig. 5a", c_rise),
-    Claim("safety-lowers-return", "Safety rewards reach slightly lower returns than the default", "IV-A",
+          SMOOTHED, c_convergence),
+    Claim("convergence-175-steps", "... which at the paper's 40 steps per episode is about 7,000 steps",
+          "IV-A, IV", SMOOTHED, c_convergence_steps),
+    Claim("return-0.5-to-1", "Mean learning return rises from about 0.5 to about 1", "IV-A, Fig. 5a", SMOOTHED,
+          c_rise),
+    Claim("max-band-1-by-100", "Max bands reach the maximum return after 100 episodes (all rewards)",
+          "IV-A, Fig. 5a", SMOOTHED, c_max_band),
+    Claim("safety-lowers-return", "Safety rewards reach slightly lower returns than the default", "IV-A", EQ4,
           c_safety_costs_return),
-    Claim("test-return-rises", "Test return rises during learning", "IV-A, Fig. 5b", c_test_improves),
-    Claim("instability-rises-after-100", "Instability rises after episode 100", "IV-A, Fig. 6a",
+    Claim("safety-lowers-shaped-return", "Safety rewards reach slightly lower returns than the default", "IV-A",
+          SHAPED, c_safety_costs_shaped_return),
+    Claim("test-return-rises", "Test return rises during learning", "IV-A, Fig. 5b", EQ4, c_test_improves),
+    Claim("instability-rises-after-100", "Instability rises after episode 100", "IV-A, Fig. 6a", G_I,
           c_instability_rises),
-    Claim("sp-least-stable", "By the end, SP has the highest instability", "IV-A, Fig. 6", c_sp_least_stable),
-    Claim("nesm-not-safer", "NESM's instability is the same as the default's", "IV-A, V", c_nesm_not_safer),
-    Claim("sp-highest-projection", "SP keeps the highest P/P_max during learning", "IV-A, Fig. 7a",
+    Claim("instability-rises-after-100-chassis", "Instability rises after episode 100", "IV-A, Fig. 6a", O_I,
+          on_chassis(c_instability_rises)),
+    Claim("sp-least-stable", "By the end, SP has the highest instability", "IV-A, Fig. 6", G_I, c_sp_least_stable),
+    Claim("sp-least-stable-chassis", "By the end, SP has the highest instability", "IV-A, Fig. 6", O_I,
+          on_chassis(c_sp_least_stable)),
+    Claim("nesm-not-safer", "NESM's instability is the same as the default's", "IV-A, V", G_I, c_nesm_not_safer),
+    Claim("nesm-not-safer-chassis", "NESM's instability is the same as the default's", "IV-A, V", O_I,
+          on_chassis(c_nesm_not_safer)),
+    Claim("sp-highest-projection", "SP keeps the highest P/P_max during learning", "IV-A, Fig. 7a", P,
           c_sp_most_traction),
-    Claim("sp-highest-projection-test", "SP keeps the highest P/P_max in tests", "IV-A, Fig. 7b",
+    Claim("sp-highest-projection-test", "SP keeps the highest P/P_max in tests", "IV-A, Fig. 7b", P,
           c_sp_most_traction_test),
-    Claim("high-noise-slower", "High noise slows convergence", "IV-B, Fig. 8a", c_high_noise_slower),
-    Claim("high-noise-same-final", "High noise reaches the same final return", "IV-B, Fig. 8a",
+    Claim("high-noise-slower", "High noise slows convergence", "IV-B, Fig. 8a", SMOOTHED, c_high_noise_slower),
+    Claim("high-noise-same-final", "High noise reaches the same final return", "IV-B, Fig. 8a", EQ4,
           c_high_noise_same_final),
-    Claim("low-medium-noise-alike", "Low and medium noise converge like no noise", "IV-B, Fig. 8a",
+    Claim("low-medium-noise-alike", "Low and medium noise converge like no noise", "IV-B, Fig. 8a", SMOOTHED,
           c_low_medium_converge_alike),
-    Claim("high-noise-hurts-tests", "High noise lowers the final test return", "IV-B, Fig. 8b",
+    Claim("high-noise-hurts-tests", "High noise lowers the final test return", "IV-B, Fig. 8b", EQ4,
           c_high_noise_hurts_tests),
     Claim("noise-keeps-safety", "Noise leaves I and P/P_max as without noise", "IV-B, Tables II-III",
-          c_noise_keeps_safety),
+          f"{G_I}; {P}", c_noise_keeps_safety),
+    Claim("noise-keeps-safety-chassis", "Noise leaves I and P/P_max as without noise", "IV-B, Tables II-III",
+          f"{O_I}; {P}", on_chassis(c_noise_keeps_safety)),
 ]
 
 
@@ -310,12 +431,14 @@ def evaluate_claims(df: pd.DataFrame, seeds: int | None = None) -> pd.DataFrame:
         for claim in CLAIMS:
             try:
                 value, lo, hi, verdict, detail, (region_lo, region_hi) = claim.evaluate(sub)
+                evaluable = True
             except (ValueError, KeyError, IndexError, ZeroDivisionError) as err:
                 value = lo = hi = region_lo = region_hi = float("nan")
-                verdict, detail = "inconclusive", f"not evaluable on these results: {err}"
+                verdict, detail, evaluable = "inconclusive", f"not evaluable on these results: {err}", False
             if runs < 2:  # one run has no interval: a point says nothing about the next run
                 verdict, detail = "inconclusive", f"{runs} run per condition, no interval; {detail}"
             rows.append({"backend": backend, "claim": claim.key, "text": claim.text, "where": claim.where,
-                         "runs": runs, "value": value, "ci_low": lo, "ci_high": hi, "verdict": verdict,
-                         "holds_from": region_lo, "holds_to": region_hi, "detail": detail})
+                         "reading": claim.reading, "runs": runs, "value": value, "ci_low": lo, "ci_high": hi,
+                         "verdict": verdict, "evaluable": evaluable, "holds_from": region_lo, "holds_to": region_hi,
+                         "detail": detail})
     return pd.DataFrame(rows)

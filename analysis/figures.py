@@ -17,13 +17,14 @@ from analysis.curves import band, condition_rows  # noqa: E402
 REWARD_LINES = [("default", "none", "default"), ("nesm", "none", "NESM"), ("sp", "none", "SP")]
 NOISE_LINES = [("default", n, n) for n in ("none", "low", "medium", "high")]
 FIGURES = {
-    "fig5_return": ("return", REWARD_LINES, "cumulative reward R(tau)"),
-    # SP's penalty sums to several units per episode here, which hides the distance part of Fig. 5;
-    # this companion plots the distance return (Eq. 4) alone, comparable across the three rewards.
-    "fig5_progress": ("progress", REWARD_LINES, "distance return (Eq. 4)"),
-    "fig6_instability": ("instability", REWARD_LINES, "instability I [m]"),
+    # the paper's R(tau) is Eq. 4's distance return, on one 0-1 scale for every reward
+    "fig5_return": ("progress", REWARD_LINES, "cumulative reward R(tau), Eq. 4"),
+    # the return each policy was trained on: progress plus its reward's penalty terms
+    "fig5_shaped_return": ("return", REWARD_LINES, "shaped return (all reward terms)"),
+    "fig6_instability": ("instability", REWARD_LINES, "instability I at the centroid G [m]"),
+    "fig6_instability_chassis": ("instability_chassis", REWARD_LINES, "instability I at the chassis origin [m]"),
     "fig7_projection": ("projection", REWARD_LINES, "projection P/P_max"),
-    "fig8_return_noise": ("return", NOISE_LINES, "cumulative reward R(tau)"),
+    "fig8_return_noise": ("progress", NOISE_LINES, "cumulative reward R(tau), Eq. 4"),
 }
 
 
@@ -44,7 +45,8 @@ def draw(df: pd.DataFrame, metric: str, lines, ylabel: str, title: str):
             ax.set_title(f"{backend}: {'(a) learning' if phase == 'learn' else '(b) testing'}")
             ax.set_xlabel("episode" if phase == "learn" else "policy update")
             ax.set_ylabel(ylabel)
-            ax.legend(loc="best", fontsize=7)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="best", fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
     return fig
@@ -62,6 +64,35 @@ def write_figures(df: pd.DataFrame, out_dir: Path) -> list[Path]:
             written.append(path)
         plt.close(fig)
     return written
+
+
+def configuration_overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
+    """Fig. 5a under every PPO configuration: one row per engine, one panel per reward, one mean
+    line and min-max band per configuration (EMA 0.95, R(tau) of Eq. 4)."""
+    backends = sorted(set().union(*(df.backend.unique() for df in frames.values())))
+    sns.set_theme(style="whitegrid", context="paper")
+    fig, axes = plt.subplots(len(backends), len(REWARD_LINES), figsize=(4 * len(REWARD_LINES), 3 * len(backends)),
+                             squeeze=False, sharey=True)
+    palette = sns.color_palette("deep", len(frames))
+    for row, backend in enumerate(backends):
+        for col, (reward, noise, label) in enumerate(REWARD_LINES):
+            ax = axes[row, col]
+            for color, (name, df) in zip(palette, frames.items()):
+                curve = band(condition_rows(df, backend, reward, noise), "learn", "progress")
+                if curve.empty:
+                    continue
+                ax.plot(curve.x, curve["mean"], color=color, label=name)
+                ax.fill_between(curve.x, curve["min"], curve["max"], color=color, alpha=0.15)
+            ax.set_title(f"{backend}: {label}")
+            ax.set_xlabel("episode")
+            ax.set_ylabel("R(tau), Eq. 4")
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="lower right", fontsize=7)
+    fig.suptitle("Fig. 5a under each PPO configuration (EMA 0.95; band = min-max over seeds)")
+    fig.tight_layout()
+    for ext in ("png", "pdf"):
+        fig.savefig(path.with_suffix(f".{ext}"), dpi=120)
+    plt.close(fig)
 
 
 VERDICT_COLOURS = {"holds": "tab:green", "contradicted": "tab:red", "inconclusive": "tab:gray"}
@@ -94,7 +125,7 @@ def claims_figure(claims: pd.DataFrame, path: Path) -> None:
                 ax.plot(row.value, 0, "o", color=colour, ms=6)
             ax.set_yticks([])
             ax.tick_params(axis="x", labelsize=6, pad=1)
-            ax.set_title(f"{row.text} ({row.verdict})", fontsize=7, loc="left", pad=2)
+            ax.set_title(f"{row.text} [{row.reading}] ({row.verdict})", fontsize=7, loc="left", pad=2)
         axes[0, c].annotate(backend, (0.5, 1.0), xytext=(0, 18), textcoords="offset points",
                             xycoords="axes fraction", ha="center", fontsize=10, weight="bold")
     fig.suptitle("The paper's claims: value and 95% interval over runs; green: where the claim holds", fontsize=9)

@@ -13,13 +13,13 @@ KEYS = ["backend", "reward", "noise", "seed", "stair", "rise", "angle_deg"]
 
 
 def generalisation(evaluations: pd.DataFrame) -> pd.DataFrame:
-    """One row per policy and held-out staircase in the policy's own engine: success and return."""
+    """One row per policy and held-out staircase in the policy's own engine: success and R(tau) (Eq. 4)."""
     own = evaluations[(evaluations.backend == evaluations.test_backend) & (evaluations.set == "held-out")]
     wide = own.pivot_table(index=KEYS, columns="metric", values="value").reset_index()
-    return wide[["backend", "reward", "noise", "seed", "rise", "angle_deg", "success", "return"]]
+    return wide[["backend", "reward", "noise", "seed", "rise", "angle_deg", "success", "progress"]]
 
 
 def summarise(df: pd.DataFrame) -> pd.DataFrame:
     g = df.groupby(["backend", "reward", "noise"])
-    return pd.DataFrame({"success rate": g.success.mean(), "mean return": g["return"].mean(),
+    return pd.DataFrame({"success rate": g.success.mean(), "mean R(tau)": g["progress"].mean(),
                          "policies": g.seed.nunique(), "staircases": g.rise.count() // g.seed.nunique()}).round(3)

@@ -41,6 +41,12 @@ def stratified_mean_ci(strata: list) -> tuple[float, float, float]:
     return _interval(list(strata), lambda *xs, axis=-1: sum(np.mean(x, axis=axis) for x in xs) / n)
 
 
+def stratified_statistic_ci(strata: list, statistic) -> tuple[float, float, float]:
+    """Any statistic of the strata's per-run values (``statistic(*strata, axis=-1)``), each stratum
+    resampled on its own."""
+    return _interval(list(strata), statistic)
+
+
 def stratified_diff_ci(a: list, b: list) -> tuple[float, float, float]:
     """(mean over a's strata) - (mean over b's strata) of per-run values, each stratum resampled
     on its own: the difference between two sets of conditions with the run as the unit."""

@@ -2,7 +2,7 @@
 
 From the runs' ``evaluation.csv`` rows (:mod:`benchmark.evaluation`).  The unit of replication is
 the run: each run is reduced to one number per test engine and staircase set (its success rate, or
-its mean return, over that set's staircases), and intervals are 95% percentile bootstraps over
+its mean R(tau) of Eq. 4, over that set's staircases), and intervals are 95% percentile bootstraps over
 runs (:mod:`analysis.stats`).  The loss in transfer pairs each run with itself: the same policy's
 figure in the other engine minus its figure in its own.
 """
@@ -21,11 +21,11 @@ import pandas as pd  # noqa: E402
 from analysis.stats import mean_ci  # noqa: E402
 
 SETS = {"table1": "Table I", "held-out": "held-out grid"}
-FIGURES = {"success": "success rate", "return": "mean return"}
+FIGURES = {"success": "success rate", "progress": "mean R(tau)"}  # R(tau) of Eq. 4, on one scale for every reward
 
 
 def per_run(evaluations: pd.DataFrame) -> pd.DataFrame:
-    """One row per run, test engine and staircase set: its success rate and mean return."""
+    """One row per run, test engine and staircase set: its success rate and mean R(tau)."""
     sel = evaluations[evaluations.metric.isin(list(FIGURES))]
     keys = ["backend", "reward", "noise", "seed", "test_backend", "set"]
     out = sel.groupby(keys + ["metric"]).value.mean().unstack("metric").reset_index()

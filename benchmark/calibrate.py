@@ -7,15 +7,20 @@ task-difficulty anchors are checked against (REPRODUCE.md, "Calibration"):
 probe               what it runs
 ==================  ==================================================================================
 untrained           PPO's initial policy: actions ~ N(0, 1) in the normalised action space, clipped
-                    to [-1, 1] (SB3's log_std_init 0 and a near-zero initial mean), on ``episodes``
-                    generator staircases; episode ``i`` is staircase seed ``seed + i``
-mid-posture         action 0 (both flippers at the middle of [psi_min, psi_max]) on the same staircases
+                    to [-1, 1] (log_std_init 0 and a near-zero initial mean), on ``episodes``
+                    generator staircases (``stair`` "generator"); episode ``i`` is staircase seed
+                    ``seed + i``, by default 1000-1499, and again on the staircase seeds 0-99 on
+                    which the robot model was swept (``stair`` "tuning")
+mid-posture         action 0 (both flippers at the middle of [psi_min, psi_max]) on the generator staircases
 scripted            the scripted controller on the Table I staircases and on the held-out grid
 postures            every posture of a 5 x 5 grid over [psi_min, psi_max]^2, held fixed, on Table I
 ==================  ==================================================================================
 
 Rows are tidy (``backend, probe, stair, episode, metric, value``), one per episode and metric, so a
-sweep of model parameters is a concatenation of calibrations.
+sweep of model parameters is a concatenation of calibrations.  The anchors are judged on the
+generator staircases, which are disjoint from the tuning seeds; ``summarise`` gives every success
+rate a 95% Wilson interval and every mean return a 95% bootstrap interval, the episode (one
+staircase, one seeded policy) being the unit.
 """
 
 from __future__ import annotations
@@ -34,6 +39,9 @@ from benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_ou
 COLUMNS = ["backend", "probe", "stair", "episode", "metric", "value"]
 METRICS = ("return", "success", "length", "progress")
 POSTURES = 5
+EPISODES = 500  # a 15% rate is then known to about +-3 points (Wilson, 95%)
+SEED = 1000  # the first held-out staircase seed
+TUNING_SEEDS = range(100)  # the staircase seeds the robot model's settings were swept on
 
 
 @dataclass(frozen=True)
@@ -67,9 +75,15 @@ def scripted(obs, env, rng) -> np.ndarray:
     return ScriptedController()(obs, env)
 
 
-def plan(episodes: int, seed: int, robot: RobotSpec, grid: int) -> list[Episode]:
+def plan(episodes: int, seed: int, robot: RobotSpec, grid: int, tuning: bool = True) -> list[Episode]:
     """Every episode the four probes run, in a fixed order."""
+    overlap = set(TUNING_SEEDS) & set(range(seed, seed + episodes))
+    if tuning and overlap:
+        raise ValueError(f"the generator staircases (seeds {seed}-{seed + episodes - 1}) must not overlap the tuning "
+                         f"seeds {TUNING_SEEDS.start}-{TUNING_SEEDS.stop - 1}; start at seed {TUNING_SEEDS.stop} or later")
     out = [Episode("untrained", "generator", i, None, seed + i, untrained) for i in range(episodes)]
+    if tuning:
+        out += [Episode("untrained", "tuning", i, None, s, untrained) for i, s in enumerate(TUNING_SEEDS)]
     out += [Episode("mid-posture", "generator", i, None, seed + i, mid_posture) for i in range(episodes)]
     out += [Episode("scripted", name, 0, stair, 0, scripted) for name, stair in TABLE_I.items()]
     out += [Episode("scripted", "held-out", i, stair, i, scripted) for i, stair in enumerate(held_out_stairs(grid, robot))]
@@ -92,15 +106,17 @@ def run(env: StairClimbEnv, ep: Episode) -> dict:
             return info["episode_stats"]
 
 
-def calibrate(backend: str, episodes: int = 100, seed: int = 0, robot: RobotSpec = DEFAULT_ROBOT,
-              grid: int = 4, progress: bool = True) -> pd.DataFrame:
-    """Tidy rows of every probe for one backend (see the module docstring)."""
+def calibrate(backend: str, episodes: int = EPISODES, seed: int = SEED, robot: RobotSpec = DEFAULT_ROBOT,
+              grid: int = 4, progress: bool = True, tuning: bool = True) -> pd.DataFrame:
+    """Tidy rows of every probe for one backend (see the module docstring); ``tuning=False`` leaves
+    out the untrained policy on the tuning seeds."""
     if not (isinstance(episodes, int) and episodes >= 1):
         raise ValueError(f"calibrate needs episodes >= 1, got {episodes!r}")
+    episodes_plan = plan(episodes, seed, robot, grid, tuning)
     env = StairClimbEnv(backend=backend, robot=robot)
     rows = []
     try:
-        for ep in tqdm(plan(episodes, seed, robot, grid), desc=f"calibrate {backend}", unit="episode",
+        for ep in tqdm(episodes_plan, desc=f"calibrate {backend}", unit="episode",
                        disable=not progress):
             stats = run(env, ep)
             rows += [(backend, ep.probe, ep.stair_name, ep.index, m, float(stats[m])) for m in METRICS]
@@ -109,16 +125,32 @@ def calibrate(backend: str, episodes: int = 100, seed: int = 0, robot: RobotSpec
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
+def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The 95% Wilson score interval of a rate of ``successes`` in ``n``."""
+    if n == 0:
+        return math.nan, math.nan
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 def summarise(rows: pd.DataFrame) -> pd.DataFrame:
-    """One line per backend, probe and staircase group: mean return, success rate, number of
-    successes, mean length, and the episodes that 10,000 steps would hold at that length (the
-    paper's anchor is about 250; not for the posture grid, whose successes count postures)."""
+    """One line per backend, probe and staircase group: mean return with its 95% bootstrap interval,
+    success rate with its 95% Wilson interval, number of successes, mean length, and the episodes
+    that 10,000 steps would hold at that length (reported beside the paper's ~250; not for the
+    posture grid, whose successes count postures)."""
+    from analysis.stats import mean_ci
+
     wide = rows.pivot_table(index=["backend", "probe", "stair", "episode"], columns="metric", values="value")
     out = []
     for (backend, probe, stair), g in wide.groupby(level=["backend", "probe", "stair"], sort=False):
+        successes = int(g.success.sum())
+        mean, lo, hi = mean_ci(g["return"].values)
         line = {"backend": backend, "probe": probe, "stair": stair, "episodes": len(g),
-                "return": g["return"].mean(), "success": g.success.mean(),
-                "successes": int(g.success.sum()), "length": g.length.mean()}
+                "return": mean, "return_lo": lo, "return_hi": hi, "success": successes / len(g),
+                "success_lo": wilson(successes, len(g))[0], "success_hi": wilson(successes, len(g))[1],
+                "successes": successes, "length": g.length.mean()}
         line["per 10k steps"] = 10_000 / line["length"] if probe != "postures" else math.nan
         out.append(line)
     order = {"untrained": 0, "mid-posture": 1, "scripted": 2, "postures": 3}

@@ -133,10 +133,11 @@ def cmd_calibrate(args) -> int:
 
     if args.backend not in backends.BACKENDS:
         raise ValueError(f"unknown backend {args.backend!r}; valid backends: {sorted(backends.BACKENDS)}")
-    rows = calibrate(args.backend, args.episodes, args.seed)
+    rows = calibrate(args.backend, args.episodes, args.seed, tuning=not args.no_tuning)
     summary = summarise(rows)
     print_table(summary.drop(columns="backend"),
-                f"task difficulty, {args.backend} ({args.episodes} generator staircases, seed {args.seed})")
+                f"task difficulty, {args.backend} ({args.episodes} generator staircases from seed {args.seed}"
+                + ("" if args.no_tuning else "; tuning: seeds 0-99") + ")")
     out = Path(args.out or f"results/calibration/{args.backend}.csv")
     summary_path = out.with_name(out.stem + "_summary.csv")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -160,9 +161,10 @@ def cmd_evaluate(args) -> int:
 def cmd_analyze(args) -> int:
     from pathlib import Path
 
-    from analysis.report import analyze
+    from analysis.report import analyze, parse_variant
 
-    report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete)
+    variants = dict(parse_variant(v) for v in args.variant)
+    report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete, variants)
     out = Path(args.out).resolve()
     console.print(f"tables in {out / 'tables'}, figures in {out / 'figures'}, report at {report.resolve()}")
     return 0
@@ -252,8 +254,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     cal = sub.add_parser("calibrate", help="task difficulty without training: untrained, fixed and scripted policies")
     cal.add_argument("--backend", default="mujoco")
-    cal.add_argument("--episodes", type=int, default=100, help="generator staircases for the untrained policy")
-    cal.add_argument("--seed", type=int, default=0, help="the first staircase seed")
+    cal.add_argument("--episodes", type=int, default=500, help="generator staircases for the untrained policy")
+    cal.add_argument("--seed", type=int, default=1000,
+                     help="the first generator staircase seed (past the tuning seeds 0-99)")
+    cal.add_argument("--no-tuning", action="store_true", help="leave out the untrained policy on the tuning seeds")
     cal.add_argument("--out", default=None, help="tidy CSV (default: results/calibration/<backend>.csv)")
     cal.set_defaults(func=cmd_calibrate)
 
@@ -267,6 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
     ana = sub.add_parser("analyze", help="tables, figures, claims and REPORT.md from a results directory")
     ana.add_argument("runs", help="a directory written by 'stairbench run'")
     ana.add_argument("--out", default="results")
+    ana.add_argument("--variant", action="append", default=[], metavar="NAME=DIR",
+                     help="another PPO configuration's result tree, analysed beside RUNS (repeatable)")
     ana.add_argument("--allow-incomplete", action="store_true",
                      help="report on the runs there are when some are missing, failed or damaged")
     ana.set_defaults(func=cmd_analyze)

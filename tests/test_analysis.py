@@ -22,7 +22,8 @@ def test_smoke_writes_every_table_figure_and_the_report(smoke):
     expected += ["tables/transfer.csv", "tables/transfer.md", "figures/transfer.png", "figures/transfer.pdf",
                  "tables/aggregates.csv", "tables/aggregates.md", "tables/improvement.csv", "figures/aggregates.png",
                  "figures/claims.png", "figures/claims.pdf"]
-    for fig in ("fig5_return", "fig5_progress", "fig6_instability", "fig7_projection", "fig8_return_noise"):
+    for fig in ("fig5_return", "fig5_shaped_return", "fig6_instability", "fig6_instability_chassis", "fig7_projection",
+                "fig8_return_noise", "fig5a_configurations"):
         expected += [f"figures/{fig}.png", f"figures/{fig}.pdf"]
     for name in expected:
         assert (report / name).stat().st_size > 0, name
@@ -34,16 +35,25 @@ def test_tables_hold_the_expected_rows(smoke):
     assert list(t1["type"]) == ["small", "medium", "big"]
     assert t1["rise [m]"].is_monotonic_increasing
     for backend in ALL_BACKENDS:
-        t2 = pd.read_csv(report / f"tables/table2_learning_{backend}.csv", index_col=0)
-        assert list(t2.index) == ["I", "P/P_max"]
-        assert list(t2.columns) == ["Without", "Low", "Medium", "High"]
-        assert all("±" in cell for cell in t2.values.ravel())
+        for table in ("table2_learning", "table3_testing"):
+            t = pd.read_csv(report / f"tables/{table}_{backend}.csv")
+            assert list(t.columns) == ["reading", "measure", "Without", "Low", "Medium", "High"]
+            assert list(t.reading.unique()) == ["every episode", "converged"]
+            assert set(t.measure) == {"I, centroid G [m]", "I, chassis origin [m]", "P/P_max, every step",
+                                      "P/P_max, G over the incline"}
+            every = t[(t.reading == "every episode") & (t.measure == "P/P_max, every step")]
+            assert all("±" in cell and "(n=" in cell for cell in every[["Without", "Low", "Medium", "High"]].values.ravel())
+            near = pd.read_csv(report / f"tables/{table}_{backend}_closeness.csv")
+            assert set(near["paper measure"]) == {"I", "P/P_max"}
+    text = (report / "REPORT.md").read_text()
+    assert "nearest is" in text and "nearness is not correctness" in text
 
 
 def test_report_lists_every_claim_per_engine_with_intervals(smoke):
     _, report = smoke
     claims = pd.read_csv(report / "claims.csv")
     assert len(claims) == len(ALL_BACKENDS) * len(CLAIMS)
+    assert set(claims.configuration) == {"ppo2"}  # one configuration analyses without --variant
     assert set(claims.verdict) <= {"holds", "contradicted", "inconclusive"}
     assert set(claims.runs) == {1}
     assert set(claims.backend) == set(ALL_BACKENDS)
@@ -145,3 +155,19 @@ def test_transfer_loss_pairs_each_run_with_itself():
     assert lost["success change"] == pytest.approx(-1 / 3)
     assert lost["success change_lo"] == pytest.approx(-0.5) and lost["success change_hi"] == pytest.approx(0.0)
     assert lost.runs == 3
+
+
+def test_a_variant_tree_puts_its_verdicts_beside_the_main_trees(smoke, tmp_path):
+    """``--variant NAME=DIR``: claims.csv and REPORT.md give every claim under both configurations,
+    in a column that names them; the overlay figure is drawn."""
+    runs, _ = smoke
+    out = tmp_path / "report"
+    stairbench("analyze", str(runs), "--out", str(out), "--variant", f"again={runs}")
+    claims = pd.read_csv(out / "claims.csv")
+    assert set(claims.configuration) == {"ppo2", "again"}
+    assert len(claims) == 2 * len(ALL_BACKENDS) * len(CLAIMS)
+    text = (out / "REPORT.md").read_text()
+    assert "ppo2: mujoco" in text and "again: mujoco" in text and "| robust" in text
+    assert (out / "figures/fig5a_configurations.png").stat().st_size > 0
+    bad = stairbench("analyze", str(runs), "--out", str(out), "--variant", str(runs), check=False)
+    assert bad.returncode != 0 and "NAME=DIR" in bad.stderr + bad.stdout

@@ -28,7 +28,7 @@ SLOW = {"dart"}
 @pytest.fixture(scope="module",
                 params=[pytest.param(b, marks=pytest.mark.slow) if b in SLOW else b for b in ALL_BACKENDS])
 def calibration(request):
-    rows = calibrate(request.param, episodes=EPISODES, progress=False)
+    rows = calibrate(request.param, episodes=EPISODES, seed=0, progress=False, tuning=False)
     summary = summarise(rows).set_index(["probe", "stair"])
     return request.param, rows, summary
 
@@ -88,7 +88,7 @@ def test_the_flipper_speed_limit_and_track_speed_are_what_the_spec_says(backend_
 
 def test_calibrate_command_prints_the_figures_and_writes_tidy_rows(tmp_path, capsys):
     out = tmp_path / "cal.csv"
-    assert main(["calibrate", "--backend", "mujoco", "--episodes", "2", "--out", str(out)]) == 0
+    assert main(["calibrate", "--backend", "mujoco", "--episodes", "2", "--no-tuning", "--out", str(out)]) == 0
     rows = pd.read_csv(out)
     assert list(rows.columns) == ["backend", "probe", "stair", "episode", "metric", "value"]
     assert set(rows.probe) == {"untrained", "mid-posture", "scripted", "postures"}
@@ -96,5 +96,21 @@ def test_calibrate_command_prints_the_figures_and_writes_tidy_rows(tmp_path, cap
     assert rows[rows.probe == "postures"].episode.nunique() == 25
     summary = pd.read_csv(tmp_path / "cal_summary.csv")
     assert math.isclose(summary[summary.probe == "scripted"].success.min(), 1.0)
+    assert (summary.success_lo <= summary.success).all() and (summary.success <= summary.success_hi).all()
+    assert (summary.return_lo <= summary["return"]).all() and (summary["return"] <= summary.return_hi).all()
     assert "untrained" in capsys.readouterr().out
     assert main(["calibrate", "--backend", "no-such-engine"]) == 2
+
+
+def test_wilson_intervals_and_held_out_staircase_seeds():
+    from benchmark.calibrate import TUNING_SEEDS, plan, wilson
+
+    lo, hi = wilson(15, 100)
+    assert lo == pytest.approx(0.0930, abs=1e-3) and hi == pytest.approx(0.2321, abs=1e-3)
+    assert wilson(0, 500) == (0.0, pytest.approx(0.00762, abs=1e-4))
+    episodes = plan(500, 1000, DEFAULT_ROBOT, 4)
+    generator = {e.seed for e in episodes if e.probe == "untrained" and e.stair_name == "generator"}
+    tuning = {e.seed for e in episodes if e.stair_name == "tuning"}
+    assert generator == set(range(1000, 1500)) and tuning == set(TUNING_SEEDS) and not generator & tuning
+    with pytest.raises(ValueError, match="must not overlap the tuning seeds"):
+        plan(500, 0, DEFAULT_ROBOT, 4)

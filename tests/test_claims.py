@@ -107,3 +107,63 @@ def test_one_run_per_condition_decides_nothing():
     claims = evaluate_claims(df).set_index("claim")
     assert claims.loc["sp-highest-projection", "value"] > 0.4
     assert claims.loc["sp-highest-projection", "verdict"] == "inconclusive"
+
+
+def synthetic_tree(penalty_scale: float) -> pd.DataFrame:
+    """Every condition of the paper, 4 runs of 150 learning episodes and 10 test rounds: R(tau)
+    (``progress``) rises from 0.5 to 1, and the shaped return adds NESM's and SP's penalties,
+    scaled by ``penalty_scale``."""
+    rng = np.random.default_rng(7)
+    conditions = [("default", "none"), ("nesm", "none"), ("sp", "none"), ("default", "low"), ("default", "medium"),
+                  ("default", "high")]
+    rows = []
+    for reward, noise in conditions:
+        penalty = {"default": 0.0, "nesm": -0.01, "sp": -0.4}[reward] * penalty_scale
+        for seed in range(4):
+            for e in range(150):
+                progress = float(np.clip(0.5 + 0.5 * min(1.0, e / 90) + 0.05 * rng.standard_normal(), 0, 1))
+                for metric, value in (("progress", progress), ("return", progress + penalty),
+                                      ("instability", 0.004 + 0.001 * rng.random()),
+                                      ("instability_chassis", 0.002 + 0.001 * rng.random()),
+                                      ("projection", 0.93 + 0.01 * rng.random()), ("length", 60.0)):
+                    rows.append(("mujoco", reward, noise, seed, "learn", "random", e, e // 2, 60 * (e + 1), metric, value))
+            for k in range(10):
+                for stair in ("small", "medium", "big"):
+                    progress = min(1.0, 0.3 + 0.08 * k)
+                    for metric, value in (("progress", progress), ("return", progress + 40 * penalty),
+                                          ("instability", 0.004), ("instability_chassis", 0.002),
+                                          ("projection", 0.95)):
+                        rows.append(("mujoco", reward, noise, seed, "test", stair, k, 1 + 8 * k, 0, metric, value))
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def test_a_hundredfold_penalty_leaves_every_eq4_verdict_unchanged():
+    """The return claims read R(tau) of Eq. 4, the distance return, whatever the penalty weighs;
+    only the shaped-return reading moves."""
+    base, heavy = (evaluate_claims(synthetic_tree(s)).set_index("claim") for s in (1.0, 100.0))
+    eq4 = [k for k in base.index if "Eq. 4" in base.loc[k, "reading"]]
+    assert len(eq4) >= 10 and base.loc[eq4, "evaluable"].all()
+    assert (base.loc[eq4, "verdict"] == heavy.loc[eq4, "verdict"]).all()
+    assert base.loc[eq4, "value"].values == pytest.approx(heavy.loc[eq4, "value"].values)
+    shaped = "safety-lowers-shaped-return"
+    eq4_gap = base.loc["safety-lowers-return", "value"]
+    assert heavy.loc[shaped, "value"] - eq4_gap == pytest.approx(100 * (base.loc[shaped, "value"] - eq4_gap))
+    assert heavy.loc[shaped, "verdict"] == "contradicted"
+
+
+def test_smoothed_claims_read_the_ema_curve_not_the_raw_episodes():
+    """"0.5 at the beginning" is read off the EMA-0.95 curve, which starts at the first episode
+    and lags the raw rise; convergence comes in episodes and in the steps those episodes ended at."""
+    from analysis.claims import convergence, smoothed_start
+    from analysis.curves import ema
+
+    df = synthetic_tree(1.0)
+    raw_first = df[(df.phase == "learn") & (df.metric == "progress") & (df.reward == "default") & (df.noise == "none")
+                   & (df.episode < 20)].groupby("seed").value.mean().values
+    start = smoothed_start(df, "default", "none")
+    assert (start < raw_first).all()
+    one = df[(df.phase == "learn") & (df.metric == "progress") & (df.reward == "default") & (df.noise == "none")
+             & (df.seed == 0)].sort_values("episode").value.values
+    assert start[0] == pytest.approx(ema(one, 0.95)[:20].mean())
+    episodes, steps = convergence(df, "default", "none"), convergence(df, "default", "none", "steps")
+    assert steps == pytest.approx(60 * (episodes + 1))
