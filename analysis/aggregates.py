@@ -27,8 +27,9 @@ def aggregates(df: pd.DataFrame) -> pd.DataFrame:
     for backend in sorted(df.backend.unique()):
         sub = df[df.backend == backend]
         for cond in PAPER_CONDITIONS:
-            values = final_test(sub, cond.reward, cond.noise, RETURN)
-            if not len(values):
+            try:
+                values = final_test(sub, cond.reward, cond.noise, RETURN)
+            except ValueError:  # a condition without test rows in this engine
                 continue
             row = {"backend": backend, "condition": cond.name, "runs": len(values)}
             row["IQM"], row["IQM_lo"], row["IQM_hi"] = iqm_ci(values)
@@ -46,11 +47,13 @@ def improvements(df: pd.DataFrame) -> pd.DataFrame:
             for y in REWARDS:
                 if x == y:
                     continue
-                a, b = final_test(sub, x, "none", RETURN), final_test(sub, y, "none", RETURN)
-                if len(a) and len(b):
-                    p, lo, hi = probability_of_improvement(a, b)
-                    rows.append({"backend": backend, "X": x, "Y": y, "runs": f"{len(a)} vs {len(b)}",
-                                 "P(X > Y)": p, "lo": lo, "hi": hi})
+                try:
+                    a, b = final_test(sub, x, "none", RETURN), final_test(sub, y, "none", RETURN)
+                except ValueError:  # a reward without test rows in this engine
+                    continue
+                p, lo, hi = probability_of_improvement(a, b)
+                rows.append({"backend": backend, "X": x, "Y": y, "runs": f"{len(a)} vs {len(b)}",
+                             "P(X > Y)": p, "lo": lo, "hi": hi})
     return pd.DataFrame(rows)
 
 

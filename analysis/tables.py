@@ -94,6 +94,12 @@ def paper_means(values: dict) -> dict[str, np.ndarray]:
     return {k: np.array([[float(x) for x in cell.split(" ± ")] for cell in cells]) for k, cells in values.items()}
 
 
+def mean_of_finite(values: np.ndarray) -> float:
+    """The mean of the finite values; nan when there are none (one run has no spread)."""
+    finite = values[np.isfinite(values)]
+    return float(finite.mean()) if len(finite) else math.nan
+
+
 def closeness(cells: pd.DataFrame, paper: dict) -> pd.DataFrame:
     """For each reading and measure, the mean over the noise levels of |ours - paper| for the means
     and for the spreads, nearest first within each of the paper's two measures."""
@@ -105,8 +111,8 @@ def closeness(cells: pd.DataFrame, paper: dict) -> pd.DataFrame:
         if ours["mean"].isna().all():
             continue
         out.append({"paper measure": PAPER_MEASURE[metric], "reading": reading, "measure": MEASURES[metric],
-                    "mean |ours - paper|, means": float(np.nanmean(np.abs(ours["mean"].values - ref[:, 0]))),
-                    "mean |ours - paper|, spreads": float(np.nanmean(np.abs(ours["std"].values - ref[:, 1])))})
+                    "mean |ours - paper|, means": mean_of_finite(np.abs(ours["mean"].values - ref[:, 0])),
+                    "mean |ours - paper|, spreads": mean_of_finite(np.abs(ours["std"].values - ref[:, 1]))})
     table = pd.DataFrame(out)
     return table.sort_values(["paper measure", "mean |ours - paper|, means"]).reset_index(drop=True) if out else table
 

@@ -153,9 +153,11 @@ def cmd_evaluate(args) -> int:
     from benchmark.evaluation import fill_in
 
     summary = fill_in(Path(args.runs), args.backend, replace=args.replace)
-    console.print(f"evaluated {len(summary['evaluated'])} runs, {len(summary['up to date'])} already up to date; "
-                  f"evaluation.csv files are in {Path(args.runs).resolve()}")
-    return 0
+    for reason in summary["refused"]:
+        console.print(f"[red]refused:[/red] {reason}")
+    console.print(f"evaluated {len(summary['evaluated'])} runs, {len(summary['up to date'])} already up to date, "
+                  f"{len(summary['refused'])} refused; evaluation.csv files are in {Path(args.runs).resolve()}")
+    return 1 if summary["refused"] else 0
 
 
 def cmd_analyze(args) -> int:
@@ -195,7 +197,8 @@ def cmd_render(args) -> int:
 
     import imageio.v2 as imageio
 
-    from benchmark.runner import load_policy, load_run, verify_run
+    from benchmark.policies import load_policy
+    from benchmark.runner import load_run, verify_run
     from benchmark.spec import TABLE_I
     from benchmark.training import make_env, run_test_episode
 

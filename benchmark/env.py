@@ -49,6 +49,15 @@ STUCK_STD = 0.01
 TIPPED_UP_COMPONENT = 0.0
 
 
+def spaces(robot: RobotSpec) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """The observation space (p_x, p_y, phi_front, phi_rear) and the normalised action space; a
+    stored policy is rebuilt on them without an engine."""
+    py_lo, py_hi = robot.py_bounds
+    low = np.array([0.0, py_lo, robot.phi_min, robot.phi_min], dtype=np.float32)
+    high = np.array([1.0, py_hi, robot.phi_max, robot.phi_max], dtype=np.float32)
+    return gym.spaces.Box(low, high, dtype=np.float32), gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+
 class StairClimbEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
 
@@ -71,9 +80,7 @@ class StairClimbEnv(gym.Env):
         self._obs_lo = np.array([0.0, py_lo, robot.phi_min, robot.phi_min], dtype=np.float64)
         self._obs_hi = np.array([1.0, py_hi, robot.phi_max, robot.phi_max], dtype=np.float64)
         self._sigma = self.xi * np.array([1.0, py_hi])
-        self.observation_space = gym.spaces.Box(
-            self._obs_lo.astype(np.float32), self._obs_hi.astype(np.float32), dtype=np.float32)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space, self.action_space = spaces(robot)
         self.layout: Layout | None = None
 
     # ---- mapping between the normalised action and flipper angles -------------------------

@@ -68,7 +68,8 @@ def evaluated_in(manifest: dict) -> list[str]:
 
 def evaluate_run(run_dir: Path, test_backends: list[str]) -> list[tuple]:
     """Rows of a stored policy in ``test_backends``, with the config it was trained with."""
-    from benchmark.runner import load_policy, load_run
+    from benchmark.policies import load_policy
+    from benchmark.runner import load_run
     from benchmark.training import configure_torch
 
     configure_torch()
@@ -91,9 +92,12 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     before the next run starts, so an interrupted ``evaluate`` resumes where it stopped.  The
     manifest's ``evaluation.added`` names the backends each later evaluation added (and, under
     ``replaced``, those whose rows it replaced), with the commit and package versions that produced
-    their rows (the run's own ``git_commit`` is its training's).
+    their rows (the run's own ``git_commit`` is its training's).  A run whose policy is refused
+    (:class:`benchmark.policies.UnsafePolicy`) is listed under ``refused`` with the reason, and the
+    other runs go on.
     """
     import backends
+    from benchmark.policies import UnsafePolicy
     from benchmark.runner import completed_runs, git_state, verify_run, versions, write_files
 
     if replace and not test_backends:
@@ -106,7 +110,7 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     if not runs:
         raise FileNotFoundError(f"no completed runs under {root}")
     state = git_state()
-    summary: dict[str, list[str]] = {"evaluated": [], "up to date": []}
+    summary: dict[str, list[str]] = {"evaluated": [], "up to date": [], "refused": []}
     for run, run_dir in tqdm(runs.items(), desc="evaluate", unit="run", disable=not progress):
         manifest = verify_run(run_dir)
         done = evaluated_in(manifest)
@@ -118,7 +122,11 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
             summary["up to date"].append(run)
             continue
         text = without_rows_of((run_dir / "evaluation.csv").read_text(), todo) if done else ""
-        new = to_csv(evaluate_run(run_dir, todo))
+        try:
+            new = to_csv(evaluate_run(run_dir, todo))
+        except UnsafePolicy as err:
+            summary["refused"].append(str(err))
+            continue
         text = text + new.split("\n", 1)[1] if text else new
         previous = manifest.get("evaluation", {})
         # rows added after training come from the code of now, which the manifest records beside them

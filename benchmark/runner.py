@@ -5,7 +5,8 @@ one run directory at a time, each file through a temporary name and ``os.replace
 last.  So a crash, a failed run or Ctrl-C never leaves a half-written file, and a completed run is
 exactly a directory whose manifest says ``completed`` with the config hash it was run with.
 
-Layout: ``<out>/<backend>/<reward>-<noise>/seed<k>/{metrics.csv, policy.zip, evaluation.csv, manifest.json}``.
+Layout: ``<out>/<backend>/<reward>-<noise>/seed<k>/{metrics.csv, policy.safetensors, evaluation.csv, manifest.json}``
+(runs made before policies were stored as tensors have ``policy.zip``; :mod:`benchmark.policies` reads both).
 The manifest records every other file of its run with its size and sha256, and the git commit of
 the code that made the run.
 """
@@ -13,7 +14,6 @@ the code that made the run.
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import os
 import platform
@@ -139,6 +139,7 @@ def execute(spec: RunSpec, config: dict) -> dict:
     import backends
     from benchmark.evaluation import evaluate_policy
     from benchmark.evaluation import to_csv as evaluation_csv
+    from benchmark.policies import POLICY_FILE, policy_from_tensors
     from benchmark.training import COLUMNS, train  # torch and SB3 load in the worker only
 
     manifest = {**manifest_header(spec, config), "started": time.time()}
@@ -146,7 +147,8 @@ def execute(spec: RunSpec, config: dict) -> dict:
         out = train(spec, config)
         started = time.perf_counter()
         test_backends = config["evaluation"].get("backends") or sorted(backends.BACKENDS)
-        rows = evaluate_policy(policy_from_bytes(out["policy"]), spec, config, test_backends)
+        policy = policy_from_tensors(out["policy"], manifest["config"], f"{spec.relpath}/{POLICY_FILE}")
+        rows = evaluate_policy(policy, spec, config, test_backends)
         evaluation = {"test_backends": test_backends, "seconds": time.perf_counter() - started}
     except Exception:
         manifest.update(status="failed", traceback=traceback.format_exc(), finished=time.time())
@@ -156,7 +158,7 @@ def execute(spec: RunSpec, config: dict) -> dict:
                     updates=out["updates"], tests=out["tests"], final_test_return=out["final_test_return"],
                     evaluation=evaluation)
     files = {"metrics.csv": pd.DataFrame(out["rows"], columns=COLUMNS).to_csv(index=False, float_format="%.17g").encode(),
-             "policy.zip": out["policy"], "evaluation.csv": evaluation_csv(rows).encode()}
+             POLICY_FILE: out["policy"], "evaluation.csv": evaluation_csv(rows).encode()}
     return {"spec": spec, "manifest": manifest, "files": files}
 
 
@@ -176,7 +178,7 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-RUN_FILES = ("metrics.csv", "policy.zip", "evaluation.csv")
+RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv")  # what a failed run must not keep
 
 
 def file_record(data: bytes) -> dict:
@@ -372,15 +374,5 @@ def load_run(run_dir: str | os.PathLike) -> tuple[RunSpec, dict]:
     return RunSpec(cfg["backend"], Condition(cfg["reward"], cfg["noise"]), cfg["seed"], cfg["steps"]), cfg
 
 
-def policy_from_bytes(data: bytes):
-    from stable_baselines3 import PPO
-
-    return PPO.load(io.BytesIO(data), device="cpu")
-
-
-def load_policy(run_dir: str | os.PathLike):
-    return policy_from_bytes((Path(run_dir) / "policy.zip").read_bytes())
-
-
 __all__ = ["Condition", "LocalExecutor", "RayExecutor", "RunSpec", "completed_runs", "execute", "load_config",
-           "load_policy", "load_results", "load_run", "sweep"]
+           "load_results", "load_run", "sweep"]

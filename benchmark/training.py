@@ -6,7 +6,6 @@ function serves a local process pool and a Ray cluster, and only the driver touc
 
 from __future__ import annotations
 
-import io
 import time
 
 import numpy as np
@@ -17,6 +16,7 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 
 from benchmark.conditions import RunSpec
 from benchmark.env import StairClimbEnv
+from benchmark.policies import policy_to_bytes
 from benchmark.spec import TABLE_I
 
 COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep",
@@ -49,17 +49,23 @@ class BoundsScaler(FlattenExtractor):
         return super().forward((observations - self.centre) / self.half_range)
 
 
-def make_model(spec: RunSpec, env: StairClimbEnv, config: dict) -> PPO:
+ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
+
+
+def policy_kwargs(config: dict) -> dict:
+    """The policy network the config's ``policy`` section describes, as SB3's ``policy_kwargs``."""
     policy = config["policy"]
-    activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[policy["activation"]]
-    extractor = BoundsScaler if policy["scale_observations"] else FlattenExtractor
-    return PPO(
-        "MlpPolicy", env, seed=spec.seed, device="cpu", verbose=0,
-        policy_kwargs=dict(net_arch=dict(pi=list(policy["net_arch"]), vf=list(policy["net_arch"])),
-                           activation_fn=activation, ortho_init=policy["ortho_init"],
-                           log_std_init=policy["log_std_init"], features_extractor_class=extractor),
-        **config["ppo"],
-    )
+    if policy["activation"] not in ACTIVATIONS:
+        raise ValueError(f"policy.activation must be one of {sorted(ACTIVATIONS)}, got {policy['activation']!r}")
+    return dict(net_arch=dict(pi=list(policy["net_arch"]), vf=list(policy["net_arch"])),
+                activation_fn=ACTIVATIONS[policy["activation"]], ortho_init=policy["ortho_init"],
+                log_std_init=policy["log_std_init"],
+                features_extractor_class=BoundsScaler if policy["scale_observations"] else FlattenExtractor)
+
+
+def make_model(spec: RunSpec, env: StairClimbEnv, config: dict) -> PPO:
+    return PPO("MlpPolicy", env, seed=spec.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs(config),
+               **config["ppo"])
 
 
 def run_test_episode(model: PPO, env: StairClimbEnv, seed: int, on_state=None, stair=None) -> dict:
@@ -146,21 +152,19 @@ def configure_torch() -> None:
 
 
 def train(spec: RunSpec, config: dict) -> dict:
-    """Run PPO for ``spec.steps`` steps; return rows, the policy as zip bytes and timings."""
+    """Run PPO for ``spec.steps`` steps; return rows, the policy as safetensors bytes and timings."""
     configure_torch()
     started = time.perf_counter()
     env = make_env(spec, config)
     model = make_model(spec, env, config)
     metrics = PaperMetrics(spec, config)
     model.learn(total_timesteps=spec.steps, callback=metrics)
-    buffer = io.BytesIO()
-    model.save(buffer)
     physics = env.physics_seconds + metrics.physics_seconds
     for e in [env, *metrics.test_envs.values()]:
         e.close()
     return {
         "rows": metrics.rows,
-        "policy": buffer.getvalue(),
+        "policy": policy_to_bytes(model.policy),
         "wall_seconds": time.perf_counter() - started,
         "physics_seconds": physics,
         "learn_episodes": metrics.episodes,

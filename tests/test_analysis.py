@@ -145,7 +145,7 @@ def test_transfer_loss_pairs_each_run_with_itself():
     rows = []
     for seed, own_success in ((0, 1.0), (1, 0.0), (2, 1.0)):
         for test, success in (("a", own_success), ("b", own_success - 0.5 * own_success)):
-            for metric, value in (("success", success), ("return", success)):
+            for metric, value in (("success", success), ("progress", success)):
                 rows.append(("a", "default", "none", seed, test, "held-out", "h0", 0.3, 25.0, metric, value))
     ev = pd.DataFrame(rows, columns=["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise",
                                      "angle_deg", "metric", "value"])

@@ -45,7 +45,7 @@ def alter_one_byte(path):
 DAMAGE = {
     "truncated metrics.csv": ("metrics.csv", truncate),
     "corrupt manifest.json": ("manifest.json", corrupt_manifest),
-    "missing policy.zip": ("policy.zip", lambda p: p.unlink()),
+    "missing policy.safetensors": ("policy.safetensors", lambda p: p.unlink()),
     "one byte of evaluation.csv altered": ("evaluation.csv", alter_one_byte),
 }
 
@@ -154,7 +154,7 @@ def test_the_manifest_records_the_commit_and_every_file(smoke):
     runs, _ = smoke
     manifest = read_manifest(runs / RUN)
     assert len(manifest["git_commit"]) == 40 and isinstance(manifest["git_dirty"], bool)
-    assert sorted(manifest["files"]) == ["evaluation.csv", "metrics.csv", "policy.zip"]
+    assert sorted(manifest["files"]) == ["evaluation.csv", "metrics.csv", "policy.safetensors"]
 
 
 def test_compare_output_is_whole_when_piped_and_json_parses(smoke):

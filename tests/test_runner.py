@@ -68,13 +68,13 @@ def test_a_run_writes_a_tidy_file_a_manifest_and_a_policy(swept):
                 "git_commit", "git_dirty", "evaluation", "files"):
         assert key in manifest
     assert len(manifest["git_commit"]) == 40
-    assert set(manifest["files"]) == {"metrics.csv", "policy.zip", "evaluation.csv"}
-    assert manifest["files"]["policy.zip"]["bytes"] == (run_dir / "policy.zip").stat().st_size
+    assert set(manifest["files"]) == {"metrics.csv", "policy.safetensors", "evaluation.csv"}
+    assert manifest["files"]["policy.safetensors"]["bytes"] == (run_dir / "policy.safetensors").stat().st_size
     assert manifest["config"]["ppo"]["n_steps"] == 128 and manifest["config_name"] == "ppo2" and manifest["versions"]["torch"] == "2.13.0+cpu"
     # the engines evaluated in are recorded, and are not part of the config that decides the numbers
     assert manifest["evaluation"]["test_backends"] == ["mujoco"]
     assert "backends" not in manifest["config"]["evaluation"]
-    assert (run_dir / "policy.zip").stat().st_size > 1000
+    assert (run_dir / "policy.safetensors").stat().st_size > 1000
 
 
 def test_test_episodes_come_after_the_first_update_and_at_the_end(swept, config):
@@ -160,7 +160,7 @@ def test_ctrl_c_during_a_sweep_keeps_finished_runs_whole(swept, config, tmp_path
         sweep(GOOD, tmp_path, config, InterruptedAfterOne(), progress=False)
     files = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file())
     assert files == [f"{GOOD[0].relpath}/{name}"
-                     for name in ("evaluation.csv", "manifest.json", "metrics.csv", "policy.zip")]
+                     for name in ("evaluation.csv", "manifest.json", "metrics.csv", "policy.safetensors")]
 
 
 def test_run_evaluates_in_the_engines_it_trains_unless_told():

@@ -1,0 +1,132 @@
+"""A stored policy is data: its tensors, read back into a network that the run's config describes.
+
+A run's ``manifest.json`` holds the config (JSON) that fixes the policy network: its layers, its
+activation, the observation scaler, and the robot whose observation and action spaces it maps.  So
+nothing needs to be read from the policy file but tensors:
+
+* ``policy.safetensors`` (what runs write): the policy network's tensors in the safetensors format,
+  a JSON header and raw numbers, which no loader can execute;
+* ``policy.zip`` (stable-baselines3's format, as older runs stored it): only its ``policy.pth`` is
+  read, with ``torch.load(weights_only=True)``, which refuses anything but tensors.  Its ``data``
+  entry, whose ``:serialized:`` fields SB3 would un-pickle, is parsed as JSON and never un-pickled;
+  a zip with an entry or a serialized field that SB3 does not write for PPO is refused.
+
+Either way every tensor's name and shape must be the network's, or the run is refused with an
+error that names it.  The rebuilt policy is SB3's own ``ActorCriticPolicy``: ``predict`` gives the
+same actions as ``PPO.load`` would.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from pathlib import Path
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load as load_tensors
+from safetensors.torch import save as save_tensors
+from stable_baselines3.common.policies import ActorCriticPolicy
+
+from benchmark.env import spaces
+from benchmark.spec import RobotSpec
+
+POLICY_FILE = "policy.safetensors"
+SB3_FILE = "policy.zip"
+FORMAT = "stairbench-policy/1"
+SB3_ENTRIES = {"data", "pytorch_variables.pth", "policy.pth", "policy.optimizer.pth", "_stable_baselines3_version",
+               "system_info.txt"}
+# the fields stable-baselines3 2.x serialises with cloudpickle in a PPO's ``data``; none is read
+SB3_SERIALIZED = {"policy_class", "policy_kwargs", "_last_obs", "_last_episode_starts", "_last_original_obs",
+                  "ep_info_buffer", "ep_success_buffer", "observation_space", "action_space", "rollout_buffer_class",
+                  "clip_range", "clip_range_vf", "lr_schedule", "learning_rate", "action_noise"}
+
+
+class UnsafePolicy(ValueError):
+    """A stored policy that is not what its run's config says: refused, nothing executed."""
+
+
+def build_policy(config: dict) -> ActorCriticPolicy:
+    """The untrained network the config describes, on the spaces of the config's robot."""
+    from benchmark.training import policy_kwargs
+
+    observation_space, action_space = spaces(RobotSpec(**config["robot"]))
+    policy = ActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **policy_kwargs(config))
+    return policy.to("cpu").eval()
+
+
+def policy_to_bytes(policy: torch.nn.Module) -> bytes:
+    """The policy's tensors as safetensors bytes.  SB3 shares one observation scaler between the
+    actor and the critic, so its tensors appear under several names; each is stored on its own."""
+    state = {name: tensor.detach().cpu().contiguous().clone() for name, tensor in policy.state_dict().items()}
+    return save_tensors(state, metadata={"format": FORMAT})
+
+
+def load_state(policy: ActorCriticPolicy, state: dict, where: str) -> ActorCriticPolicy:
+    """Copy ``state`` into ``policy`` after checking that it holds exactly the network's tensors."""
+    expected = policy.state_dict()
+    missing, extra = sorted(set(expected) - set(state)), sorted(set(state) - set(expected))
+    if missing or extra:
+        raise UnsafePolicy(f"{where}: the tensors are not the configured network's (missing {missing}, "
+                           f"unexpected {extra})")
+    for name, tensor in state.items():
+        if not isinstance(tensor, torch.Tensor):
+            raise UnsafePolicy(f"{where}: {name} is a {type(tensor).__name__}, not a tensor")
+        if tensor.shape != expected[name].shape or tensor.dtype != expected[name].dtype:
+            raise UnsafePolicy(f"{where}: tensor {name} has shape {tuple(tensor.shape)} and {tensor.dtype}; the "
+                               f"configured network has {tuple(expected[name].shape)} and {expected[name].dtype}")
+    policy.load_state_dict(state, strict=True)
+    return policy
+
+
+def policy_from_tensors(data: bytes, config: dict, where: str = "policy") -> ActorCriticPolicy:
+    """A policy from ``policy.safetensors`` bytes."""
+    try:
+        state = load_tensors(data)
+    except (SafetensorError, ValueError, OSError) as err:
+        raise UnsafePolicy(f"{where}: not a readable safetensors file ({err})") from None
+    return load_state(build_policy(config), state, where)
+
+
+def policy_from_sb3_zip(data: bytes, config: dict, where: str = "policy.zip") -> ActorCriticPolicy:
+    """A policy from stable-baselines3's ``policy.zip``, reading its tensors only (see the module docstring)."""
+    try:
+        archive = zipfile.ZipFile(io.BytesIO(data))
+        names = set(archive.namelist())
+    except zipfile.BadZipFile as err:
+        raise UnsafePolicy(f"{where}: not a zip archive ({err})") from None
+    if names - SB3_ENTRIES or "policy.pth" not in names:
+        raise UnsafePolicy(f"{where}: unexpected entries {sorted(names - SB3_ENTRIES)}"
+                           + ("" if "policy.pth" in names else " and no policy.pth")
+                           + f"; stable-baselines3 writes {sorted(SB3_ENTRIES)}")
+    if "data" in names:
+        try:
+            fields = json.loads(archive.read("data"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise UnsafePolicy(f"{where}: its data entry is not JSON ({err})") from None
+        serialized = {k for k, v in fields.items() if isinstance(v, dict) and ":serialized:" in v}
+        if serialized - SB3_SERIALIZED:
+            raise UnsafePolicy(f"{where}: unexpected serialized objects {sorted(serialized - SB3_SERIALIZED)} in its "
+                               "data entry (never un-pickled)")
+    try:
+        state = torch.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
+    except Exception as err:  # torch's restricted unpickler raises several types; each means "not just tensors"
+        raise UnsafePolicy(f"{where}: policy.pth holds more than tensors, refused by torch.load(weights_only=True): "
+                           f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}") from None
+    if not isinstance(state, dict):
+        raise UnsafePolicy(f"{where}: policy.pth holds a {type(state).__name__}, not a dict of tensors")
+    return load_state(build_policy(config), state, where)
+
+
+def load_policy(run_dir: str | Path) -> ActorCriticPolicy:
+    """The stored policy of a run, from its manifest's config and its tensors."""
+    from benchmark.runner import load_run
+
+    run_dir = Path(run_dir)
+    _, config = load_run(run_dir)
+    if (run_dir / POLICY_FILE).exists():
+        return policy_from_tensors((run_dir / POLICY_FILE).read_bytes(), config, str(run_dir / POLICY_FILE))
+    if (run_dir / SB3_FILE).exists():
+        return policy_from_sb3_zip((run_dir / SB3_FILE).read_bytes(), config, str(run_dir / SB3_FILE))
+    raise FileNotFoundError(f"{run_dir}: no {POLICY_FILE} or {SB3_FILE}")
