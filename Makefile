@@ -14,11 +14,14 @@ EVAL_GRID ?= 4
 
 .PHONY: venv test test-all bench reproduce smoke clean
 
-$(STAMP): pyproject.toml
+EXAMPLE_PLUGIN := examples/stairbench-stay-low
+
+$(STAMP): pyproject.toml $(EXAMPLE_PLUGIN)/pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (pybullet 3.2.7 has wheels only up to CPython 3.11)"; exit 1; }
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e ".[test,ray]"
+	$(BIN)/pip install --quiet --no-deps -e $(EXAMPLE_PLUGIN)  # the example plugin, which the tests load
 	touch $(STAMP)
 
 venv: $(STAMP)

@@ -17,16 +17,22 @@ import pandas as pd  # noqa: E402
 
 from analysis.claims import RETURN, final_test  # noqa: E402
 from analysis.stats import iqm_ci, mean_ci, probability_of_improvement  # noqa: E402
-from benchmark.conditions import PAPER_CONDITIONS  # noqa: E402
+from benchmark.conditions import PAPER_CONDITIONS, Condition  # noqa: E402
 
 REWARDS = ("default", "nesm", "sp")
+
+
+def conditions_of(df: pd.DataFrame) -> list[Condition]:
+    """The paper's six conditions, then any other condition the rows hold (a plugin's)."""
+    present = {Condition(r, n) for r, n in df[["reward", "noise"]].drop_duplicates().itertuples(index=False)}
+    return [c for c in PAPER_CONDITIONS if c in present] + sorted(present - set(PAPER_CONDITIONS))
 
 
 def aggregates(df: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for backend in sorted(df.backend.unique()):
         sub = df[df.backend == backend]
-        for cond in PAPER_CONDITIONS:
+        for cond in conditions_of(sub):
             try:
                 values = final_test(sub, cond.reward, cond.noise, RETURN)
             except ValueError:  # a condition without test rows in this engine
@@ -39,28 +45,30 @@ def aggregates(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def improvements(df: pd.DataFrame) -> pd.DataFrame:
-    """P(a run of reward X ends with a higher final test return than a run of reward Y), no noise."""
+    """P(a run of condition X ends with a higher final test R(tau) than a run of Y): the paper's
+    rewards against each other without noise, and every other condition against ``default`` at its
+    noise level."""
     rows = []
     for backend in sorted(df.backend.unique()):
         sub = df[df.backend == backend]
-        for x in REWARDS:
-            for y in REWARDS:
-                if x == y:
-                    continue
-                try:
-                    a, b = final_test(sub, x, "none", RETURN), final_test(sub, y, "none", RETURN)
-                except ValueError:  # a reward without test rows in this engine
-                    continue
-                p, lo, hi = probability_of_improvement(a, b)
-                rows.append({"backend": backend, "X": x, "Y": y, "runs": f"{len(a)} vs {len(b)}",
-                             "P(X > Y)": p, "lo": lo, "hi": hi})
+        pairs = [(Condition(x), Condition(y)) for x in REWARDS for y in REWARDS if x != y]
+        pairs += [(c, Condition("default", c.noise)) for c in conditions_of(sub) if c not in PAPER_CONDITIONS]
+        for x, y in pairs:
+            try:
+                a, b = final_test(sub, x.reward, x.noise, RETURN), final_test(sub, y.reward, y.noise, RETURN)
+            except ValueError:  # a condition without test rows in this engine
+                continue
+            p, lo, hi = probability_of_improvement(a, b)
+            rows.append({"backend": backend, "X": x.name, "Y": y.name, "runs": f"{len(a)} vs {len(b)}",
+                         "P(X > Y)": p, "lo": lo, "hi": hi})
     return pd.DataFrame(rows)
 
 
 def interval_figure(table: pd.DataFrame, path: Path) -> None:
     """rliable's interval plot: per engine, IQM and mean of each condition with their intervals."""
     backends = sorted(table.backend.unique())
-    fig, axes = plt.subplots(len(backends), 2, figsize=(9, 0.45 * len(PAPER_CONDITIONS) * len(backends) + 1.2),
+    per_engine = int(table.groupby("backend").size().max())
+    fig, axes = plt.subplots(len(backends), 2, figsize=(9, 0.45 * per_engine * len(backends) + 1.2),
                              squeeze=False)
     for r, backend in enumerate(backends):
         sub = table[table.backend == backend].reset_index(drop=True)

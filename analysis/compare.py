@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.stats import mean_ci
-from benchmark.runner import completed_runs, read_manifest, verify_run
+from benchmark.store import DamagedRun, read_manifest, verify_run
 
 TOLERANCE = {"test_return": 0.1, "learn_return": 0.1, "instability": 0.01, "projection": 0.02}
 WINDOW = 20
@@ -44,16 +44,34 @@ def same_platform(a: Path, b: Path) -> bool:
     return ma.get("platform") == mb.get("platform") and all(va[k] == vb[k] for k in set(va) & set(vb))
 
 
-def compare(new_root: Path, base_root: Path) -> tuple[pd.DataFrame, bool, str, list[str]]:
+def verified_runs(root: Path) -> tuple[dict[str, Path], list[str]]:
+    """Every completed run under ``root`` whose files match its manifest, and one line for each run
+    directory that fails verification (an unreadable manifest, a file missing, truncated or altered)."""
+    runs, damaged = {}, []
+    for path in sorted(Path(root).rglob("manifest.json")):
+        try:
+            manifest = verify_run(path.parent)
+        except DamagedRun as err:
+            damaged.append(str(err))
+            continue
+        if manifest.get("status") == "completed":
+            runs[manifest["run"]] = path.parent
+    return runs, damaged
+
+
+def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> tuple[pd.DataFrame, bool, str, list[str]]:
     """The comparison table, whether every metric is within its rule, a note on the mode, and the
-    baseline runs that have no new counterpart.  Every compared file is verified first."""
-    new, base = completed_runs(new_root), completed_runs(base_root)
+    baseline runs that have no new counterpart.  Every run of both trees is verified first: a
+    damaged one is an error that names it, unless ``allow_incomplete``, which compares the rest and
+    says what was left out."""
+    (new, damaged_new), (base, damaged_base) = verified_runs(new_root), verified_runs(base_root)
+    damaged = damaged_new + damaged_base
+    if damaged and not allow_incomplete:
+        raise DamagedRun(f"{len(damaged)} damaged runs; fix or rerun them, or pass --allow-incomplete:\n  "
+                         + "\n  ".join(damaged))
     common = sorted(set(new) & set(base))
     if not common:
         raise FileNotFoundError(f"no completed run of {new_root} has a counterpart in {base_root}")
-    for r in common:
-        verify_run(new[r])
-        verify_run(base[r])
     exact = all(same_platform(new[r], base[r]) for r in common)
     rows = []
     groups: dict[str, list[str]] = {}
@@ -76,6 +94,8 @@ def compare(new_root: Path, base_root: Path) -> tuple[pd.DataFrame, bool, str, l
     seeds = {seed_of(r) for r in new}
     missing = sorted(r for r in set(base) - set(new) if seed_of(r) in seeds)
     note = f"{len(common)} runs compared ({'exact' if exact else 'tolerance'} mode)"
+    if damaged:
+        note += f"; {len(damaged)} damaged runs left out: " + "; ".join(damaged)
     if missing:
         note += f"; {len(missing)} baseline runs of these seeds have no new counterpart (listed below)"
     others = len({r for r in base if seed_of(r) not in seeds})

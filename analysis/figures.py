@@ -28,8 +28,21 @@ FIGURES = {
 }
 
 
+def with_other_conditions(df: pd.DataFrame, lines):
+    """The paper's lines of a figure, then any other reward (no noise) or noise level (default
+    reward) the rows hold, so that a plugin's condition is drawn beside the paper's."""
+    present = set(df[["reward", "noise"]].drop_duplicates().itertuples(index=False, name=None))
+    known = {(r, n) for r, n, _ in lines}
+    if all(n == "none" for _, n, _ in lines):
+        extra = sorted((r, n) for r, n in present if n == "none" and (r, n) not in known)
+    else:
+        extra = sorted((r, n) for r, n in present if r == "default" and (r, n) not in known)
+    return list(lines) + [(r, n, f"{r}-{n}") for r, n in extra]
+
+
 def draw(df: pd.DataFrame, metric: str, lines, ylabel: str, title: str):
     backends = sorted(df.backend.unique())
+    lines = with_other_conditions(df, lines)
     sns.set_theme(style="whitegrid", context="paper")
     fig, axes = plt.subplots(len(backends), 2, figsize=(10, 3.2 * len(backends)), squeeze=False)
     palette = sns.color_palette("deep", len(lines))

@@ -104,9 +104,16 @@ BACKENDS: dict[str, type[Backend]] = {}
 def register_backend(name: str):
     """Class decorator: make a Backend available to the env and the runner under ``name``."""
 
+    from rewards.registry import check_name
+
+    check_name("backend", name)
+
     def decorate(cls: type[Backend]) -> type[Backend]:
         if name in BACKENDS and BACKENDS[name] is not cls:
-            raise ValueError(f"backend {name!r} is already registered to {BACKENDS[name].__qualname__}")
+            from benchmark.provenance import origin
+
+            raise ValueError(f"backend {name!r} is registered twice: by {origin(BACKENDS[name].__module__)} "
+                             f"({BACKENDS[name].__qualname__}) and by {origin(cls.__module__)} ({cls.__qualname__})")
         cls.name = name
         BACKENDS[name] = cls
         return cls

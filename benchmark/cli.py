@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from rich.console import Console
 from rich.table import Table
@@ -61,8 +62,18 @@ def cmd_play(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from benchmark.conditions import grid
+    import pandas as pd
 
+    import backends
+    from benchmark.conditions import grid
+    from benchmark.noise import NOISE_LEVELS, NOISE_ORIGINS
+    from benchmark.provenance import origin
+    from rewards import REWARDS
+
+    rows = [("reward", name, origin(fn.__module__)) for name, fn in sorted(REWARDS.items())]
+    rows += [("noise", f"{name} (xi {NOISE_LEVELS[name]:g})", origin(NOISE_ORIGINS[name])) for name in sorted(NOISE_LEVELS)]
+    rows += [("backend", name, origin(cls.__module__)) for name, cls in sorted(backends.BACKENDS.items())]
+    print_table(pd.DataFrame(rows, columns=["kind", "name", "from"]), "registered names")
     specs = grid(args.backend, args.conditions, args.seeds, args.steps)
     table = Table(title=f"{len(specs)} runs")
     for col in ("backend", "reward", "noise", "seeds", "steps"):
@@ -95,6 +106,7 @@ def cmd_run(args) -> int:
     from benchmark.spec import check_held_out_grid
 
     config = load_config(args.config)
+    config["plugins"] = args.plugin
     if args.eval_grid is not None:
         config["evaluation"]["grid"] = args.eval_grid
     check_held_out_grid(config["evaluation"]["grid"])  # before any training, not in every worker
@@ -178,7 +190,7 @@ def cmd_compare(args) -> int:
 
     from analysis.compare import compare
 
-    table, ok, note, missing = compare(Path(args.new), Path(args.baseline))
+    table, ok, note, missing = compare(Path(args.new), Path(args.baseline), args.allow_incomplete)
     verdict = "all metrics within tolerance" if ok else f"{(~table.ok).sum()} metrics outside tolerance"
     if args.format == "json":
         print(json.dumps({"new": args.new, "baseline": args.baseline, "note": note, "ok": ok, "verdict": verdict,
@@ -197,8 +209,7 @@ def cmd_render(args) -> int:
 
     import imageio.v2 as imageio
 
-    from benchmark.policies import load_policy
-    from benchmark.runner import load_run, verify_run
+    from benchmark.store import load_policy, load_run, verify_run
     from benchmark.spec import TABLE_I
     from benchmark.training import make_env, run_test_episode
 
@@ -228,8 +239,12 @@ def add_grid_arguments(p: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="stairbench", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
+    plugins = argparse.ArgumentParser(add_help=False)
+    plugins.add_argument("--plugin", action="append", default=[], metavar="MODULE",
+                         help="a module name or .py file that registers rewards, noise levels or backends "
+                              "(repeatable; installed entry points load by themselves)")
 
-    play = sub.add_parser("play", help="run the scripted controller on one Table I staircase")
+    play = sub.add_parser("play", parents=[plugins], help="run the scripted controller on one Table I staircase")
     play.add_argument("--backend", default="mujoco")
     play.add_argument("--stair", default="big")
     play.add_argument("--reward", default="default")
@@ -237,11 +252,11 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--seed", type=int, default=0)
     play.set_defaults(func=cmd_play)
 
-    lst = sub.add_parser("list", help="print the experiment grid")
+    lst = sub.add_parser("list", parents=[plugins], help="print the experiment grid and where each name comes from")
     add_grid_arguments(lst)
     lst.set_defaults(func=cmd_list)
 
-    run = sub.add_parser("run", help="train every run of the grid that is not already completed")
+    run = sub.add_parser("run", parents=[plugins], help="train every run of the grid that is not already completed")
     add_grid_arguments(run)
     run.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     run.add_argument("--executor", choices=["local", "ray"], default="local")
@@ -255,7 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--dry-run", action="store_true")
     run.set_defaults(func=cmd_run)
 
-    cal = sub.add_parser("calibrate", help="task difficulty without training: untrained, fixed and scripted policies")
+    cal = sub.add_parser("calibrate", parents=[plugins], help="task difficulty without training: untrained, fixed and scripted policies")
     cal.add_argument("--backend", default="mujoco")
     cal.add_argument("--episodes", type=int, default=500, help="generator staircases for the untrained policy")
     cal.add_argument("--seed", type=int, default=1000,
@@ -264,7 +279,7 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--out", default=None, help="tidy CSV (default: results/calibration/<backend>.csv)")
     cal.set_defaults(func=cmd_calibrate)
 
-    ev = sub.add_parser("evaluate", help="evaluate stored policies in every backend they lack (resumable)")
+    ev = sub.add_parser("evaluate", parents=[plugins], help="evaluate stored policies in every backend they lack (resumable)")
     ev.add_argument("runs", help="a directory written by 'stairbench run'")
     ev.add_argument("--backend", nargs="+", default=None, help="test backends (default: every registered one)")
     ev.add_argument("--replace", action="store_true",
@@ -283,11 +298,13 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_ = sub.add_parser("compare", help="compare final metrics with stored baselines; non-zero exit if outside")
     cmp_.add_argument("new")
     cmp_.add_argument("--baseline", default="results/baselines")
+    cmp_.add_argument("--allow-incomplete", action="store_true",
+                      help="compare the verified runs when some are damaged, and list those left out")
     cmp_.add_argument("--format", choices=["table", "markdown", "json"], default="table",
                       help="table (whole cells when not a terminal), markdown, or json for scripts")
     cmp_.set_defaults(func=cmd_compare)
 
-    ren = sub.add_parser("render", help="GIF of a trained policy on a Table I staircase")
+    ren = sub.add_parser("render", parents=[plugins], help="GIF of a trained policy on a Table I staircase")
     ren.add_argument("run_dir")
     ren.add_argument("--stair", default="big")
     ren.add_argument("--out", default="climb.gif")
@@ -298,6 +315,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if hasattr(args, "plugin"):
+            from benchmark.plugins import load_plugins, resolved
+
+            args.plugin = resolved(args.plugin)
+            if args.command == "run":
+                from benchmark.runner import record_plugins
+
+                args.plugin = record_plugins(Path(args.out), args.plugin)
+            load_plugins(args.plugin)
         return args.func(args)
     except (ValueError, FileNotFoundError) as err:
         console.print(f"[red]error:[/red] {err}")

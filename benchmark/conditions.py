@@ -31,15 +31,20 @@ PAPER_CONDITIONS = (
 
 
 def parse_condition(name: str) -> Condition:
-    """``reward`` or ``reward-noise`` to a Condition, checked against the registries."""
-    reward, _, noise = name.partition("-")
-    noise = noise or "none"
-    if reward not in REWARDS:
-        raise ValueError(f"condition {name!r}: unknown reward {reward!r}; valid rewards: {sorted(REWARDS)}")
-    if noise not in NOISE_LEVELS:
-        raise ValueError(
-            f"condition {name!r}: unknown noise level {noise!r}; valid noise levels: {sorted(NOISE_LEVELS)}")
-    return Condition(reward, noise)
+    """``reward`` or ``reward-noise`` to a Condition, read with the registries so that names may
+    hold hyphens: of the ways to split ``name`` into a registered reward and a registered noise
+    level, the longest reward wins (``stay-low`` is the reward ``stay-low`` if it is registered,
+    else ``stay`` with noise ``low``)."""
+    splits = [(name, "none")] + [(name[:i], name[i + 1:]) for i in range(len(name) - 1, 0, -1) if name[i] == "-"]
+    for reward, noise in splits:
+        if reward in REWARDS and noise in NOISE_LEVELS:
+            return Condition(reward, noise)
+    rewards = [r for r, _ in splits if r in REWARDS]
+    if not rewards:
+        raise ValueError(f"condition {name!r}: no registered reward begins it; valid rewards: {sorted(REWARDS)}")
+    noise = name[len(rewards[0]) + 1:]
+    raise ValueError(f"condition {name!r}: reward {rewards[0]!r} with unknown noise level {noise!r}; valid noise "
+                     f"levels: {sorted(NOISE_LEVELS)}")
 
 
 def resolve_conditions(names: list[str]) -> list[Condition]:

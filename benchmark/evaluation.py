@@ -68,8 +68,7 @@ def evaluated_in(manifest: dict) -> list[str]:
 
 def evaluate_run(run_dir: Path, test_backends: list[str]) -> list[tuple]:
     """Rows of a stored policy in ``test_backends``, with the config it was trained with."""
-    from benchmark.policies import load_policy
-    from benchmark.runner import load_run
+    from benchmark.store import load_policy, load_run
     from benchmark.training import configure_torch
 
     configure_torch()
@@ -98,7 +97,8 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     """
     import backends
     from benchmark.policies import UnsafePolicy
-    from benchmark.runner import completed_runs, git_state, verify_run, versions, write_files
+    from benchmark.provenance import git_state, versions
+    from benchmark.store import completed_runs, verify_run, write_files
 
     if replace and not test_backends:
         raise ValueError("replacing evaluations needs the backends whose rows to replace, e.g. --backend dart")

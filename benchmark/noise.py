@@ -2,16 +2,27 @@
 
 from __future__ import annotations
 
+import sys
+
+from rewards.registry import check_name
+
 NOISE_LEVELS: dict[str, float] = {}
+NOISE_ORIGINS: dict[str, str] = {}  # name -> the module that registered it
 
 
 def register_noise(name: str, xi: float) -> None:
     """Add a noise level; ``xi`` scales each observed distance's largest value to its std."""
-    if not (xi >= 0):
-        raise ValueError(f"noise level {name!r}: xi must be >= 0, got {xi!r}")
-    if name in NOISE_LEVELS and NOISE_LEVELS[name] != xi:
-        raise ValueError(f"noise level {name!r} is already registered with xi={NOISE_LEVELS[name]}")
+    check_name("noise level", name)
+    if not (isinstance(xi, (int, float)) and xi >= 0):
+        raise ValueError(f"noise level {name!r}: xi must be a number >= 0, got {xi!r}")
+    module = sys._getframe(1).f_globals.get("__name__", "?")
+    if name in NOISE_LEVELS and (NOISE_LEVELS[name] != xi or NOISE_ORIGINS[name] != module):
+        from benchmark.provenance import origin
+
+        raise ValueError(f"noise level {name!r} is registered twice: by {origin(NOISE_ORIGINS[name])} "
+                         f"(xi={NOISE_LEVELS[name]}) and by {origin(module)} (xi={xi})")
     NOISE_LEVELS[name] = float(xi)
+    NOISE_ORIGINS[name] = module
 
 
 def noise_xi(name: str) -> float:
@@ -22,3 +33,12 @@ def noise_xi(name: str) -> float:
 
 for _name, _xi in (("none", 0.0), ("low", 0.1), ("medium", 0.3), ("high", 1.0)):
     register_noise(_name, _xi)
+
+
+def _load_plugins() -> None:
+    from benchmark.plugins import load_entry_points
+
+    load_entry_points("stairbench.noise")
+
+
+_load_plugins()

@@ -1,4 +1,4 @@
-"""A stored policy is data: its tensors, read back into a network that the run's config describes.
+"""The policy network a config describes, and a stored policy read back as data: its tensors.
 
 A run's ``manifest.json`` holds the config (JSON) that fixes the policy network: its layers, its
 activation, the observation scaler, and the robot whose observation and action spaces it maps.  So
@@ -21,13 +21,13 @@ from __future__ import annotations
 import io
 import json
 import zipfile
-from pathlib import Path
 
 import torch
 from safetensors import SafetensorError
 from safetensors.torch import load as load_tensors
 from safetensors.torch import save as save_tensors
 from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import FlattenExtractor
 
 from benchmark.env import spaces
 from benchmark.spec import RobotSpec
@@ -43,14 +43,45 @@ SB3_SERIALIZED = {"policy_class", "policy_kwargs", "_last_obs", "_last_episode_s
                   "clip_range", "clip_range_vf", "lr_schedule", "learning_rate", "action_noise"}
 
 
+class BoundsScaler(FlattenExtractor):
+    """Maps each observation component from its [low, high] bounds to [-1, 1] before the MLP.
+
+    The state's components span very different ranges (p_y 0.64 m, the flipper angles 2.7 rad),
+    and the decisions hinge on a few centimetres of p_y; a fixed affine map, unlike running
+    statistics, is part of the saved policy and identical in every run.
+    """
+
+    def __init__(self, observation_space):
+        super().__init__(observation_space)
+        low = torch.as_tensor(observation_space.low, dtype=torch.float32)
+        high = torch.as_tensor(observation_space.high, dtype=torch.float32)
+        self.register_buffer("centre", (high + low) / 2)
+        self.register_buffer("half_range", (high - low) / 2)
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        return super().forward((observations - self.centre) / self.half_range)
+
+
+ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
+
+
+def policy_kwargs(config: dict) -> dict:
+    """The policy network the config's ``policy`` section describes, as SB3's ``policy_kwargs``."""
+    policy = config["policy"]
+    if policy["activation"] not in ACTIVATIONS:
+        raise ValueError(f"policy.activation must be one of {sorted(ACTIVATIONS)}, got {policy['activation']!r}")
+    return dict(net_arch=dict(pi=list(policy["net_arch"]), vf=list(policy["net_arch"])),
+                activation_fn=ACTIVATIONS[policy["activation"]], ortho_init=policy["ortho_init"],
+                log_std_init=policy["log_std_init"],
+                features_extractor_class=BoundsScaler if policy["scale_observations"] else FlattenExtractor)
+
+
 class UnsafePolicy(ValueError):
     """A stored policy that is not what its run's config says: refused, nothing executed."""
 
 
 def build_policy(config: dict) -> ActorCriticPolicy:
     """The untrained network the config describes, on the spaces of the config's robot."""
-    from benchmark.training import policy_kwargs
-
     observation_space, action_space = spaces(RobotSpec(**config["robot"]))
     policy = ActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **policy_kwargs(config))
     return policy.to("cpu").eval()
@@ -117,16 +148,3 @@ def policy_from_sb3_zip(data: bytes, config: dict, where: str = "policy.zip") ->
     if not isinstance(state, dict):
         raise UnsafePolicy(f"{where}: policy.pth holds a {type(state).__name__}, not a dict of tensors")
     return load_state(build_policy(config), state, where)
-
-
-def load_policy(run_dir: str | Path) -> ActorCriticPolicy:
-    """The stored policy of a run, from its manifest's config and its tensors."""
-    from benchmark.runner import load_run
-
-    run_dir = Path(run_dir)
-    _, config = load_run(run_dir)
-    if (run_dir / POLICY_FILE).exists():
-        return policy_from_tensors((run_dir / POLICY_FILE).read_bytes(), config, str(run_dir / POLICY_FILE))
-    if (run_dir / SB3_FILE).exists():
-        return policy_from_sb3_zip((run_dir / SB3_FILE).read_bytes(), config, str(run_dir / SB3_FILE))
-    raise FileNotFoundError(f"{run_dir}: no {POLICY_FILE} or {SB3_FILE}")

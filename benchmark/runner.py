@@ -1,14 +1,10 @@
 """Execute a grid of runs, resumably, on a local process pool or a Ray cluster.
 
-Workers only compute (:func:`execute` returns everything a run produced); the driver alone writes,
-one run directory at a time, each file through a temporary name and ``os.replace``, the manifest
-last.  So a crash, a failed run or Ctrl-C never leaves a half-written file, and a completed run is
-exactly a directory whose manifest says ``completed`` with the config hash it was run with.
-
-Layout: ``<out>/<backend>/<reward>-<noise>/seed<k>/{metrics.csv, policy.safetensors, evaluation.csv, manifest.json}``
-(runs made before policies were stored as tensors have ``policy.zip``; :mod:`benchmark.policies` reads both).
-The manifest records every other file of its run with its size and sha256, and the git commit of
-the code that made the run.
+The PPO configuration comes from ``benchmark/configs`` (or a YAML file).  Workers only compute
+(:func:`execute` returns everything a run produced); the driver alone writes, one run directory at
+a time, through :mod:`benchmark.store`.  So a crash, a failed run or Ctrl-C never leaves a
+half-written file, and a completed run is exactly a directory whose manifest says ``completed``
+with the config hash it was run with.
 """
 
 from __future__ import annotations
@@ -16,16 +12,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import platform
-import subprocess
 import sys
-import tempfile
 import time
 import traceback
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict
-from importlib import metadata, resources
+from importlib import resources
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Callable, Iterable, Iterator
@@ -34,11 +27,11 @@ import pandas as pd
 import yaml
 from tqdm import tqdm
 
-from benchmark.conditions import Condition, RunSpec
+from benchmark.conditions import RunSpec
+from benchmark.provenance import git_state, module_record, platform_record, versions
 from benchmark.spec import DEFAULT_ROBOT
+from benchmark.store import DamagedRun, verify_run, write_result
 
-PACKAGES = ("stairbench", "numpy", "torch", "stable_baselines3", "gymnasium", "mujoco", "pybullet", "dartpy",
-            "scipy", "pandas")
 
 
 DEFAULT_CONFIG = "ppo2"
@@ -74,14 +67,15 @@ def load_config(name_or_path: str | os.PathLike | None = None) -> dict:
 
 
 def run_config(spec: RunSpec, config: dict) -> dict:
-    """Everything that decides a run's numbers.  The configuration's name is not among them (the
-    manifest records it apart), nor are the engines its final policy is evaluated in
+    """Everything that decides a run's numbers.  The configuration's name and the plugins to load
+    are not among them (the manifest records them apart, and the code of each reward, noise level
+    and backend by its hash), nor are the engines its final policy is evaluated in
     (``evaluation.backends``): they decide which rows ``evaluation.csv`` holds, the manifest records
     them, and ``stairbench evaluate`` adds more later."""
     cfg = {
         "backend": spec.backend, "reward": spec.condition.reward, "noise": spec.condition.noise,
         "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT),
-        **{k: v for k, v in config.items() if k != "name"},
+        **{k: v for k, v in config.items() if k not in ("name", "plugins")},
     }
     if "evaluation" in config:
         cfg["evaluation"] = {k: v for k, v in config["evaluation"].items() if k != "backends"}
@@ -92,44 +86,23 @@ def config_hash(cfg: dict) -> str:
     return hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def versions() -> dict:
-    out = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
-
-
-CODE_PATHS = ("backends", "benchmark", "rewards", "pyproject.toml")  # what decides a run's numbers
-
-
-def git_state() -> dict:
-    """The commit of the code that runs, and whether that code (not results/) differs from it."""
-    here = Path(__file__).resolve().parent
-
-    def git(*args: str) -> str:
-        return subprocess.run(["git", *args], capture_output=True, text=True, timeout=10, cwd=here).stdout.strip()
-
-    try:
-        commit = git("rev-parse", "HEAD")
-        dirty = bool(git("status", "--porcelain", "--", *(f":(top){p}" for p in CODE_PATHS))) if commit else None
-    except (OSError, subprocess.SubprocessError):
-        commit, dirty = "", None
-    return {"git_commit": commit or "unknown", "git_dirty": dirty}
-
-
-def platform_record() -> dict:
-    return {"system": platform.system(), "release": platform.release(), "machine": platform.machine(),
-            "processor": platform.processor(), "cpus": os.cpu_count()}
-
-
 # ---- the task function, the same for every executor ------------------------------------------
+def code_record(spec: RunSpec) -> dict:
+    """Module, distribution and source hash of the run's reward, noise level and backend."""
+    import backends
+    from benchmark.noise import NOISE_ORIGINS
+    from rewards import REWARDS
+
+    modules = {"reward": getattr(REWARDS.get(spec.condition.reward), "__module__", None),
+               "noise": NOISE_ORIGINS.get(spec.condition.noise),
+               "backend": getattr(backends.BACKENDS.get(spec.backend), "__module__", None)}
+    return {kind: module_record(m) if m else None for kind, m in modules.items()}
+
+
 def manifest_header(spec: RunSpec, config: dict) -> dict:
     cfg = run_config(spec, config)
     return {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg), "config_name": config.get("name"),
-            "versions": versions(),
+            "plugins": config.get("plugins", []), "code": code_record(spec), "versions": versions(),
             "platform": platform_record(), "command": sys.argv, **git_state()}
 
 
@@ -139,9 +112,11 @@ def execute(spec: RunSpec, config: dict) -> dict:
     import backends
     from benchmark.evaluation import evaluate_policy
     from benchmark.evaluation import to_csv as evaluation_csv
+    from benchmark.plugins import load_plugins
     from benchmark.policies import POLICY_FILE, policy_from_tensors
     from benchmark.training import COLUMNS, train  # torch and SB3 load in the worker only
 
+    load_plugins(config.get("plugins"))  # a spawned or Ray worker starts with the package's registries only
     manifest = {**manifest_header(spec, config), "started": time.time()}
     try:
         out = train(spec, config)
@@ -162,90 +137,6 @@ def execute(spec: RunSpec, config: dict) -> dict:
     return {"spec": spec, "manifest": manifest, "files": files}
 
 
-# ---- writing, resuming ---------------------------------------------------------------------------------
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write via a temporary file in the same directory and rename it into place."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv")  # what a failed run must not keep
-
-
-def file_record(data: bytes) -> dict:
-    return {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
-
-
-def write_manifest(run_dir: Path, manifest: dict) -> None:
-    atomic_write(run_dir / "manifest.json", json.dumps(manifest, indent=2, default=str).encode())
-
-
-def write_files(run_dir: Path, manifest: dict, files: dict[str, bytes]) -> None:
-    """Write ``files`` into ``run_dir`` and record them in the manifest, which is written last."""
-    for name, data in files.items():
-        atomic_write(run_dir / name, data)
-    manifest["files"] = {**manifest.get("files", {}), **{name: file_record(data) for name, data in files.items()}}
-    write_manifest(run_dir, manifest)
-
-
-def write_result(out_root: Path, result: dict) -> Path:
-    """Persist one run; the manifest goes last so that it marks a complete directory."""
-    manifest = result["manifest"]
-    run_dir = out_root / manifest["run"]
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if manifest["status"] == "completed":
-        write_files(run_dir, manifest, result["files"])
-    else:
-        for stale in RUN_FILES:
-            (run_dir / stale).unlink(missing_ok=True)
-        write_manifest(run_dir, manifest)
-    return run_dir
-
-
-class DamagedRun(ValueError):
-    """A run directory whose manifest cannot be read or whose files do not match their record."""
-
-
-def verify_run(run_dir: Path) -> dict:
-    """The run's manifest, after checking every file it records for size and sha256."""
-    manifest = read_manifest(run_dir)
-    if manifest is None:
-        raise DamagedRun(f"{run_dir}: manifest.json is missing or not valid JSON")
-    if manifest.get("status") != "completed":
-        return manifest
-    records = manifest.get("files")
-    if not records:
-        raise DamagedRun(f"{run_dir}: manifest.json records no file sizes and hashes (made before they existed); "
-                         "regenerate the run with `stairbench run`")
-    for name, record in records.items():
-        path = run_dir / name
-        if not path.exists():
-            raise DamagedRun(f"{run_dir}: {name} is missing")
-        data = path.read_bytes()
-        if len(data) != record["bytes"]:
-            raise DamagedRun(f"{run_dir}: {name} has {len(data)} bytes, its manifest records {record['bytes']} "
-                             "(truncated or altered)")
-        if hashlib.sha256(data).hexdigest() != record["sha256"]:
-            raise DamagedRun(f"{run_dir}: {name} does not match the sha256 in its manifest (altered)")
-    return manifest
-
-
-def read_manifest(run_dir: Path) -> dict | None:
-    try:
-        return json.loads((run_dir / "manifest.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        return None
-
-
 def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
     """Completed with this config and its files intact: a damaged run is run again, not skipped."""
     try:
@@ -253,6 +144,36 @@ def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
     except DamagedRun:
         return False
     return manifest.get("status") == "completed" and manifest.get("config_hash") == config_hash(run_config(spec, config))
+
+
+PLUGIN_RECORD = "plugins.json"
+
+
+def recorded_plugins(out_root: Path) -> list[str]:
+    """The plugins a sweep under ``out_root`` was started with.  A plugin file inside the tree is
+    refused: a results tree is data and must not bring the code that resuming it would run."""
+    from benchmark.plugins import PluginError, files_inside
+
+    path = Path(out_root) / PLUGIN_RECORD
+    if not path.exists():
+        return []
+    specs = json.loads(path.read_text()).get("plugins", [])
+    inside = files_inside(out_root, specs)
+    if inside:
+        raise PluginError(f"{path} names plugin files inside the results tree ({inside}); a results tree is data, "
+                          "not code: pass --plugin yourself")
+    return specs
+
+
+def record_plugins(out_root: Path, specs: list[str]) -> list[str]:
+    """Remember a sweep's plugins beside its runs, merged with those recorded before; returns all."""
+    from benchmark.store import atomic_write
+
+    merged = list(dict.fromkeys(recorded_plugins(out_root) + list(specs)))
+    if merged:
+        Path(out_root).mkdir(parents=True, exist_ok=True)
+        atomic_write(Path(out_root) / PLUGIN_RECORD, json.dumps({"plugins": merged}, indent=2).encode())
+    return merged
 
 
 # ---- executors ----------------------------------------------------------------------------------------
@@ -345,34 +266,3 @@ def sweep(specs: Iterable[RunSpec], out_root: str | os.PathLike, config: dict | 
     finally:
         bar.close()
     return summary
-
-
-def completed_runs(out_root: str | os.PathLike) -> dict[str, Path]:
-    """Run path (``backend/condition/seedK``) to directory, for every completed run under ``out_root``."""
-    out = {}
-    for m in sorted(Path(out_root).rglob("manifest.json")):
-        manifest = read_manifest(m.parent)
-        if manifest is not None and manifest.get("status") == "completed":
-            out[manifest["run"]] = m.parent
-    return out
-
-
-def load_results(out_root: str | os.PathLike) -> pd.DataFrame:
-    """Every completed run's tidy rows under ``out_root``."""
-    frames = [pd.read_csv(d / "metrics.csv") for d in completed_runs(out_root).values()]
-    if not frames:
-        raise FileNotFoundError(f"no completed runs under {out_root}")
-    return pd.concat(frames, ignore_index=True)
-
-
-def load_run(run_dir: str | os.PathLike) -> tuple[RunSpec, dict]:
-    """The spec and config a run directory was trained with, from its manifest."""
-    manifest = read_manifest(Path(run_dir))
-    if manifest is None:
-        raise FileNotFoundError(f"no readable manifest.json in {run_dir}")
-    cfg = manifest["config"]
-    return RunSpec(cfg["backend"], Condition(cfg["reward"], cfg["noise"]), cfg["seed"], cfg["steps"]), cfg
-
-
-__all__ = ["Condition", "LocalExecutor", "RayExecutor", "RunSpec", "completed_runs", "execute", "load_config",
-           "load_results", "load_run", "sweep"]

@@ -12,11 +12,12 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.torch_layers import FlattenExtractor
 
 from benchmark.conditions import RunSpec
 from benchmark.env import StairClimbEnv
-from benchmark.policies import policy_to_bytes
+# BoundsScaler is not used here: the stored SB3 zips pickled it as benchmark.training.BoundsScaler,
+# and PPO.load of such a zip (a user's own, trusted file) resolves it by that name
+from benchmark.policies import BoundsScaler, policy_kwargs, policy_to_bytes  # noqa: F401
 from benchmark.spec import TABLE_I
 
 COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep",
@@ -28,39 +29,6 @@ EPISODE_METRICS = ("return", "instability", "instability_chassis", "projection",
 def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = None) -> StairClimbEnv:
     return StairClimbEnv(backend=spec.backend, reward=spec.condition.reward, noise=spec.condition.noise,
                          stair=stair, render_mode=render_mode, **config["env"])
-
-
-class BoundsScaler(FlattenExtractor):
-    """Maps each observation component from its [low, high] bounds to [-1, 1] before the MLP.
-
-    The state's components span very different ranges (p_y 0.64 m, the flipper angles 2.7 rad),
-    and the decisions hinge on a few centimetres of p_y; a fixed affine map, unlike running
-    statistics, is part of the saved policy and identical in every run.
-    """
-
-    def __init__(self, observation_space):
-        super().__init__(observation_space)
-        low = torch.as_tensor(observation_space.low, dtype=torch.float32)
-        high = torch.as_tensor(observation_space.high, dtype=torch.float32)
-        self.register_buffer("centre", (high + low) / 2)
-        self.register_buffer("half_range", (high - low) / 2)
-
-    def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        return super().forward((observations - self.centre) / self.half_range)
-
-
-ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
-
-
-def policy_kwargs(config: dict) -> dict:
-    """The policy network the config's ``policy`` section describes, as SB3's ``policy_kwargs``."""
-    policy = config["policy"]
-    if policy["activation"] not in ACTIVATIONS:
-        raise ValueError(f"policy.activation must be one of {sorted(ACTIVATIONS)}, got {policy['activation']!r}")
-    return dict(net_arch=dict(pi=list(policy["net_arch"]), vf=list(policy["net_arch"])),
-                activation_fn=ACTIVATIONS[policy["activation"]], ortho_init=policy["ortho_init"],
-                log_std_init=policy["log_std_init"],
-                features_extractor_class=BoundsScaler if policy["scale_observations"] else FlattenExtractor)
 
 
 def make_model(spec: RunSpec, env: StairClimbEnv, config: dict) -> PPO:

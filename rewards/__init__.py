@@ -4,3 +4,7 @@ from rewards.registry import REWARDS, StepMeasures, make_reward, register_reward
 from rewards import paper as _paper  # noqa: F401  (registers default, nesm, sp)
 
 __all__ = ["REWARDS", "StepMeasures", "make_reward", "register_reward"]
+
+from benchmark.plugins import load_entry_points  # noqa: E402
+
+load_entry_points("stairbench.rewards")

@@ -33,12 +33,23 @@ RewardFn = Callable[[StepMeasures], dict[str, float]]
 REWARDS: dict[str, RewardFn] = {}
 
 
+def check_name(kind: str, name: str) -> None:
+    """A registered name is a path component of every run directory: a non-empty string without
+    '/' or whitespace.  Hyphens are allowed; conditions are parsed with the registries."""
+    if not (isinstance(name, str) and name and "/" not in name and not any(c.isspace() for c in name)):
+        raise ValueError(f"{kind} name {name!r} must be a non-empty string without '/' or whitespace")
+
+
 def register_reward(name: str):
     """Function decorator: make a reward available to the env and the runner under ``name``."""
+    check_name("reward", name)
 
     def decorate(fn: RewardFn) -> RewardFn:
         if name in REWARDS and REWARDS[name] is not fn:
-            raise ValueError(f"reward {name!r} is already registered")
+            from benchmark.provenance import origin
+
+            raise ValueError(f"reward {name!r} is registered twice: by {origin(REWARDS[name].__module__)} and by "
+                             f"{origin(fn.__module__)}")
         REWARDS[name] = fn
         return fn
 

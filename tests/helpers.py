@@ -48,7 +48,7 @@ def stairbench(*args, check=True):
 
 def rewrite_run_file(path: Path, text: str) -> None:
     """Replace a run's file *and* its manifest record: a genuinely different run, not a damaged one."""
-    from benchmark.runner import read_manifest, write_files
+    from benchmark.store import read_manifest, write_files
 
     manifest = read_manifest(path.parent)
     write_files(path.parent, manifest, {path.name: text.encode()})

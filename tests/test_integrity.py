@@ -14,7 +14,7 @@ from analysis.report import analyze
 from backends.mujoco import MujocoBackend
 from backends.params import MUJOCO
 from benchmark.evaluation import fill_in
-from benchmark.runner import DamagedRun, read_manifest, verify_run
+from benchmark.store import DamagedRun, read_manifest, verify_run
 from helpers import ALL_BACKENDS, stairbench
 
 RUN = "mujoco/default-none/seed0"
@@ -167,7 +167,8 @@ def test_compare_output_is_whole_when_piped_and_json_parses(smoke):
 
 
 def test_a_damaged_run_is_not_taken_as_complete_by_the_next_sweep(copy):
-    from benchmark.runner import is_complete, load_config, load_run
+    from benchmark.runner import is_complete, load_config
+    from benchmark.store import load_run
 
     spec, cfg = load_run(copy / RUN)
     config = {k: cfg[k] for k in load_config() if k != "name"}

@@ -13,9 +13,9 @@ import pytest
 import torch
 
 from benchmark.env import spaces
-from benchmark.policies import POLICY_FILE, UnsafePolicy, load_policy
+from benchmark.policies import POLICY_FILE, UnsafePolicy
 from benchmark.spec import DEFAULT_ROBOT
-from benchmark.runner import read_manifest, write_files
+from benchmark.store import load_policy, read_manifest, write_files
 from helpers import stairbench
 
 ROOT = Path(__file__).parents[1]
@@ -48,6 +48,20 @@ def test_stored_sb3_policies_give_the_actions_that_ppo_load_gives(run):
     obs = observations()
     assert np.array_equal(load_policy(STORED / run).predict(obs, deterministic=True)[0],
                           reference.predict(obs, deterministic=True)[0])
+
+
+@pytest.mark.slow
+def test_every_stored_sb3_policy_gives_the_actions_that_ppo_load_gives():
+    """All of them (``make test-all``): every policy.zip under results/."""
+    from stable_baselines3 import PPO
+
+    obs, differ = observations(512), []
+    zips = sorted((ROOT / "results").rglob("policy.zip"))
+    for path in zips:
+        reference = PPO.load(path, device="cpu").predict(obs, deterministic=True)[0]
+        if not np.array_equal(load_policy(path.parent).predict(obs, deterministic=True)[0], reference):
+            differ.append(str(path))
+    assert len(zips) >= 138 and differ == []
 
 
 @pytest.fixture

@@ -54,7 +54,7 @@ def test_a_new_reward_is_one_decorated_function():
 
 
 def test_registering_a_name_twice_for_another_function_is_refused():
-    with pytest.raises(ValueError, match="already registered"):
+    with pytest.raises(ValueError, match="reward 'default' is registered twice: by rewards.paper .* and by test_rewards"):
         register_reward("default")(lambda m: {"progress": 0.0})
 
 
@@ -74,7 +74,7 @@ def test_noise_corrupts_only_the_distances_with_the_paper_sigma():
 def test_noise_levels_can_be_added_and_bad_ones_are_refused():
     register_noise("test-tiny", 0.01)
     assert noise_xi("test-tiny") == 0.01
-    with pytest.raises(ValueError, match="xi must be >= 0"):
+    with pytest.raises(ValueError, match="xi must be a number >= 0"):
         register_noise("test-negative", -0.1)
     with pytest.raises(ValueError, match="valid noise levels"):
         noise_xi("absent")

@@ -10,8 +10,8 @@ import pytest
 import backends
 from benchmark.cli import main
 from benchmark.conditions import PAPER_CONDITIONS, Condition, RunSpec, grid, parse_condition
-from benchmark.runner import (LocalExecutor, RayExecutor, atomic_write, execute, load_config, load_results,
-                              sweep)
+from benchmark.runner import LocalExecutor, RayExecutor, execute, load_config, sweep
+from benchmark.store import atomic_write, load_results
 from benchmark.training import COLUMNS
 
 STEPS = 300
@@ -187,7 +187,8 @@ def test_cli_list_and_dry_run(capsys, tmp_path):
 def test_the_sb3_configuration_is_the_one_its_stored_runs_were_made_with():
     """``--config sb3`` names the configuration of results/variants/ppo-sb3 exactly (the same config
     hash), and the default is the PPO2 mapping, a different one."""
-    from benchmark.runner import config_hash, load_run, run_config
+    from benchmark.runner import config_hash, run_config
+    from benchmark.store import load_run
 
     stored = Path(__file__).parents[1] / "results" / "variants" / "ppo-sb3" / "mujoco" / "default-none" / "seed0"
     spec, _ = load_run(stored)

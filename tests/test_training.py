@@ -10,7 +10,8 @@ from stable_baselines3 import PPO
 
 from benchmark.conditions import Condition, RunSpec
 from benchmark.runner import load_config
-from benchmark.training import BoundsScaler, configure_torch, make_env, make_model
+from benchmark.policies import BoundsScaler
+from benchmark.training import configure_torch, make_env, make_model
 
 SPEC = RunSpec("mujoco", Condition("default", "none"), 0, 300)
 

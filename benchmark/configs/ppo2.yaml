@@ -11,11 +11,11 @@ policy:
   activation: tanh       # ... with tanh activation (also PPO2's MlpPolicy activation); the same shape for the value network
   ortho_init: true       # PPO2 initialises its layers orthogonally too (gain sqrt(2), 0.01 for the policy head)
   scale_observations: true  # not a library default: each input mapped from its bounds to [-1, 1] inside the policy
-                            # (training.BoundsScaler); kept from the sb3 configuration, whose raw-input runs missed the
+                            # (policies.BoundsScaler); kept from the sb3 configuration, whose raw-input runs missed the
                             # headline (REPRODUCE.md)
   log_std_init: 0.0      # PPO2's DiagGaussian starts its log std at 0: std 1 in the normalised action space
 ppo:
-  n_steps: 128           # PPO2 n_steps=128: 10,000 / 128 = 78 policy updates
+  n_steps: 128           # PPO2 n_steps=128: 79 policy updates (SB3 completes the last rollout: 79 x 128 = 10,112 steps)
   batch_size: 32         # PPO2 nminibatches=4: 128 / 4 = 32 samples per minibatch
   n_epochs: 4            # PPO2 noptepochs=4
   learning_rate: 0.00025 # PPO2 learning_rate=2.5e-4 (Adam; eps 1e-5 in both libraries)
@@ -31,6 +31,6 @@ env:
   max_steps: 100         # paper IV: an episode ends after at most 100 time steps
 test:
   first_update: 1        # paper IV: test after the first policy update ...
-  every_updates: 8       # ... and then every 8 policy updates: 10 test rounds in 78 updates, as Fig. 5b shows
+  every_updates: 8       # ... and then every 8 policy updates: 10 rounds up to update 73, as Fig. 5b shows (and one after the last)
 evaluation:
   grid: 4                # each final policy, deterministic, on Table I and a held-out 4 x 4 grid of staircases, in every engine

@@ -1,0 +1,72 @@
+"""Where a run came from: the code's commit, the package versions and the machine.
+
+Every manifest records these beside the config (``benchmark.runner.manifest_header``), and every
+later evaluation records them for the rows it adds (``benchmark.evaluation.fill_in``).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+from importlib import metadata
+from pathlib import Path
+
+PACKAGES = ("stairbench", "numpy", "torch", "stable_baselines3", "gymnasium", "mujoco", "pybullet", "dartpy",
+            "scipy", "pandas")
+
+
+def versions() -> dict:
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+CODE_PATHS = ("backends", "benchmark", "rewards", "pyproject.toml")  # what decides a run's numbers
+
+
+def git_state() -> dict:
+    """The commit of the code that runs, and whether that code (not results/) differs from it."""
+    here = Path(__file__).resolve().parent
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], capture_output=True, text=True, timeout=10, cwd=here).stdout.strip()
+
+    try:
+        commit = git("rev-parse", "HEAD")
+        dirty = bool(git("status", "--porcelain", "--", *(f":(top){p}" for p in CODE_PATHS))) if commit else None
+    except (OSError, subprocess.SubprocessError):
+        commit, dirty = "", None
+    return {"git_commit": commit or "unknown", "git_dirty": dirty}
+
+
+def platform_record() -> dict:
+    return {"system": platform.system(), "release": platform.release(), "machine": platform.machine(),
+            "processor": platform.processor(), "cpus": os.cpu_count()}
+
+
+def module_record(module: str) -> dict:
+    """Where a registered reward, noise level or backend comes from: its module, the distribution
+    that installed it (if any) and the sha256 of its source file."""
+    import hashlib
+    import sys
+
+    record = {"module": module, "distribution": None, "version": None, "sha256": None}
+    path = getattr(sys.modules.get(module), "__file__", None)
+    if path:
+        record["sha256"] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    top = module.split(".")[0]
+    dists = metadata.packages_distributions().get(top, [])
+    if dists:
+        record["distribution"], record["version"] = dists[0], metadata.version(dists[0])
+    return record
+
+
+def origin(module: str) -> str:
+    """A one-line name of where a module comes from, for messages and ``stairbench list``."""
+    r = module_record(module)
+    return f"{module} ({r['distribution']} {r['version']})" if r["distribution"] else module

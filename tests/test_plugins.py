@@ -1,0 +1,151 @@
+"""Plugins: a user's reward, noise level or backend by name, from the CLI and on every executor."""
+
+import json
+import shutil
+import textwrap
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from benchmark.noise import NOISE_LEVELS
+from helpers import stairbench
+from rewards import REWARDS
+
+EXAMPLE = Path(__file__).parents[1] / "examples" / "stairbench-stay-low"
+FAST = ["--backend", "mujoco", "--seeds", "1", "--steps", "128", "--eval-grid", "2", "--eval-backends", "mujoco"]
+
+
+def plugin_file(tmp_path: Path, name: str, body: str) -> Path:
+    path = tmp_path / f"{name}.py"
+    path.write_text(textwrap.dedent(body))
+    return path
+
+
+FILE_REWARD = """
+    from rewards import StepMeasures, register_reward
+
+    @register_reward("file-reward")
+    def file_reward(m: StepMeasures) -> dict[str, float]:
+        return {"progress": m.progress}
+"""
+
+
+def manifest(run_dir: Path) -> dict:
+    return json.loads((run_dir / "manifest.json").read_text())
+
+
+def test_the_example_plugin_is_registered_through_its_entry_points():
+    """`make venv` installs examples/stairbench-stay-low; importing the registries loads it."""
+    from benchmark.provenance import module_record
+
+    assert "stay-low" in REWARDS and NOISE_LEVELS["very-low"] == 0.05
+    record = module_record(REWARDS["stay-low"].__module__)
+    assert (record["distribution"], record["version"]) == ("stairbench-stay-low", "0.1.0")
+
+
+def test_readmes_hyphenated_reward_runs_from_the_cli_in_a_spawned_worker(tmp_path):
+    """The condition name is read with the registries: ``stay-low-none`` is the reward
+    ``stay-low`` without noise, and a spawned worker finds it through the entry point."""
+    out = tmp_path / "runs"
+    stairbench("run", "--conditions", "stay-low-none", "stay-low-very-low", "--workers", "2", *FAST, "--out", str(out))
+    m = manifest(out / "mujoco/stay-low-none/seed0")
+    assert m["status"] == "completed" and m["config"]["reward"] == "stay-low"
+    code = m["code"]["reward"]
+    assert (code["module"], code["distribution"], code["version"]) == ("stairbench_stay_low", "stairbench-stay-low",
+                                                                     "0.1.0")
+    import hashlib
+
+    assert code["sha256"] == hashlib.sha256((EXAMPLE / "stairbench_stay_low.py").read_bytes()).hexdigest()
+    assert manifest(out / "mujoco/stay-low-very-low/seed0")["code"]["noise"]["module"] == "stairbench_stay_low"
+    assert m["code"]["backend"]["module"] == "backends.mujoco.backend"
+
+
+def test_a_plugin_file_runs_on_ray_and_a_resumed_sweep_loads_it_again(tmp_path):
+    plugin = plugin_file(tmp_path, "my_rewards", FILE_REWARD)
+    out = tmp_path / "runs"
+    stairbench("run", "--plugin", str(plugin), "--conditions", "file-reward", "--executor", "ray", "--workers", "1",
+               *FAST, "--out", str(out))
+    m = manifest(out / "mujoco/file-reward-none/seed0")
+    assert m["status"] == "completed" and m["plugins"] == [str(plugin.resolve())]
+    assert m["code"]["reward"]["module"] == "my_rewards" and m["code"]["reward"]["distribution"] is None
+    again = stairbench("run", "--conditions", "file-reward", *FAST, "--out", str(out))  # no --plugin
+    assert "1 already completed, 0 to run" in again.stdout.replace("\n", " ")
+
+
+def test_a_plugin_that_fails_names_itself_and_the_error(tmp_path):
+    broken = plugin_file(tmp_path, "broken", "raise RuntimeError('boom at import')\n")
+    out = stairbench("list", "--plugin", str(broken), check=False)
+    assert out.returncode == 2
+    text = " ".join((out.stdout + out.stderr).split())
+    assert "broken.py" in text and "RuntimeError: boom at import" in text
+    missing = stairbench("list", "--plugin", "no_such_plugin_module", check=False)
+    assert missing.returncode == 2 and "no_such_plugin_module" in missing.stdout
+
+
+def test_a_name_registered_twice_names_both_origins(tmp_path):
+    clash = plugin_file(tmp_path, "clash", FILE_REWARD.replace('"file-reward"', '"sp"'))
+    out = stairbench("list", "--plugin", str(clash), check=False)
+    text = " ".join(out.stdout.split())
+    assert out.returncode == 2 and "reward 'sp' is registered twice" in text
+    assert "rewards.paper (stairbench" in text and "by clash" in text
+
+
+def test_a_results_tree_cannot_bring_the_code_its_resume_would_run(tmp_path):
+    out = tmp_path / "runs"
+    out.mkdir()
+    plugin = plugin_file(out, "inside", FILE_REWARD)
+    (out / "plugins.json").write_text(json.dumps({"plugins": [str(plugin)]}))
+    result = stairbench("run", *FAST, "--out", str(out), "--dry-run", check=False)
+    assert result.returncode == 2 and "inside the results tree" in " ".join(result.stdout.split())
+
+
+def test_list_shows_where_each_name_comes_from():
+    text = " ".join(stairbench("list").stdout.split())
+    assert "stay-low" in text and "stairbench_stay_low (stairbench-stay-low 0.1.0)" in text
+    assert "rewards.paper (stairbench" in text and "backends.dart.backend" in text
+
+
+@pytest.fixture
+def damaged(smoke, tmp_path):
+    runs, _ = smoke
+    tree = tmp_path / "damaged"
+    shutil.copytree(runs, tree)
+    (tree / "mujoco/default-none/seed0/manifest.json").write_text("{not json")
+    csv = tree / "pybullet/sp-none/seed0/metrics.csv"
+    csv.write_bytes(csv.read_bytes()[:-100])
+    policy = tree / "dart/nesm-none/seed0/policy.safetensors"
+    data = bytearray(policy.read_bytes())
+    data[-1] ^= 0xFF
+    policy.write_bytes(bytes(data))
+    return runs, tree
+
+
+def test_compare_fails_on_a_damaged_tree_and_names_each_run(damaged):
+    runs, tree = damaged
+    for new, base in ((tree, runs), (runs, tree)):
+        out = stairbench("compare", str(new), "--baseline", str(base), check=False)
+        text = " ".join(out.stdout.split())
+        assert out.returncode != 0 and "3 damaged runs" in text
+        assert "mujoco/default-none/seed0: manifest.json is missing or not valid JSON" in text
+        assert "pybullet/sp-none/seed0: metrics.csv has" in text and "dart/nesm-none/seed0: policy.safetensors" in text
+    allowed = stairbench("compare", str(tree), "--baseline", str(runs), "--allow-incomplete")
+    assert "3 damaged runs left out" in " ".join(allowed.stdout.split())
+
+
+def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(smoke, tmp_path):
+    runs, report = smoke
+    tree = tmp_path / "tree"
+    shutil.copytree(runs, tree)
+    stairbench("run", "--conditions", "stay-low", "--workers", "1", *FAST, "--out", str(tree))
+    out = tmp_path / "report"
+    stairbench("analyze", str(tree), "--out", str(out))
+    aggregates = pd.read_csv(out / "tables/aggregates.csv")
+    assert "stay-low-none" in set(aggregates.condition)
+    improvement = pd.read_csv(out / "tables/improvement.csv")
+    assert ((improvement.X == "stay-low-none") & (improvement.Y == "default-none")).any()
+    keys = ["backend", "claim", "verdict", "value"]
+    with_plugin = pd.read_csv(out / "claims.csv")[keys]
+    without = pd.read_csv(report / "claims.csv")[keys]
+    pd.testing.assert_frame_equal(with_plugin, without)
+    assert "Conditions beyond the paper's six: stay-low-none" in (out / "REPORT.md").read_text()
