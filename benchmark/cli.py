@@ -320,9 +320,9 @@ def main(argv: list[str] | None = None) -> int:
 
             args.plugin = resolved(args.plugin)
             if args.command == "run":
-                from benchmark.runner import record_plugins
+                from benchmark.plugins import record
 
-                args.plugin = record_plugins(Path(args.out), args.plugin)
+                args.plugin = record(Path(args.out), args.plugin)
             load_plugins(args.plugin)
         return args.func(args)
     except (ValueError, FileNotFoundError) as err:

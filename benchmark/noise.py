@@ -36,7 +36,7 @@ for _name, _xi in (("none", 0.0), ("low", 0.1), ("medium", 0.3), ("high", 1.0)):
 
 
 def _load_plugins() -> None:
-    from benchmark.plugins import load_entry_points
+    from benchmark.entry_points import load_entry_points
 
     load_entry_points("stairbench.noise")
 

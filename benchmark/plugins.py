@@ -2,54 +2,33 @@
 
 Two routes, both loading code the user chose to run, never code named by a results tree:
 
-* **Entry points** of installed distributions, in the groups ``stairbench.rewards``,
-  ``stairbench.noise`` and ``stairbench.backends``; each names a module (or ``module:attr``)
-  whose import registers what it defines.  A group is loaded when its registry's package is first
-  imported (``rewards``, ``benchmark.noise``, ``backends``), so the driver, spawned pool workers
-  and Ray workers all see the same registries.
+* **Entry points** of installed distributions (:mod:`benchmark.entry_points`), loaded with the
+  registries themselves.
 * ``--plugin MODULE`` for code that is not installed: an importable module name or a ``.py``
   file.  ``stairbench run`` passes the list to every worker in the config and records it beside
-  the sweep (``benchmark.runner.record_plugins``), so that a resumed sweep loads the same plugins.
+  the sweep (:func:`record`), so that a resumed sweep loads the same plugins; a plugin file inside
+  the results tree is refused, since a tree is data and must not bring the code a resume would run.
 
-A plugin that fails to load raises :class:`PluginError`, naming the plugin, its distribution and
-what failed.
+A plugin that fails to load raises :class:`PluginError`, naming the plugin and what failed.
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.util
+import json
 import sys
-from importlib import metadata
 from pathlib import Path
 
-GROUPS = ("stairbench.rewards", "stairbench.noise", "stairbench.backends")
-_loaded: dict[str, str] = {}  # plugin spec -> module name
+from benchmark.entry_points import GROUPS, LOADED, PluginError, load_entry_points
 
-
-class PluginError(ValueError):
-    """A plugin that could not be loaded."""
-
-
-def load_entry_points(group: str) -> None:
-    """Import every module that an installed distribution declares in ``group``."""
-    for ep in metadata.entry_points(group=group):
-        key = f"{group}:{ep.name}"
-        if key in _loaded:
-            continue
-        _loaded[key] = ep.value
-        dist = f"{ep.dist.name} {ep.dist.version}" if ep.dist else "an unknown distribution"
-        try:
-            ep.load()
-        except Exception as err:
-            raise PluginError(f"plugin {ep.name!r} ({ep.value}) of {dist}, entry point group {group}, failed to "
-                              f"load: {type(err).__name__}: {err}") from err
+RECORD = "plugins.json"
 
 
 def load_plugin(spec: str) -> str:
     """Import one ``--plugin``: a module name, or a path to a ``.py`` file; returns its module name."""
-    if spec in _loaded:
-        return _loaded[spec]
+    if spec in LOADED:
+        return LOADED[spec]
     try:
         if spec.endswith(".py") or "/" in spec:
             path = Path(spec)
@@ -65,7 +44,7 @@ def load_plugin(spec: str) -> str:
     except Exception as err:
         sys.modules.pop(Path(spec).stem if spec.endswith(".py") else spec, None)
         raise PluginError(f"plugin {spec!r} failed to load: {type(err).__name__}: {err}") from err
-    _loaded[spec] = name
+    LOADED[spec] = name
     return name
 
 
@@ -86,3 +65,27 @@ def files_inside(root: Path, specs: list[str]) -> list[str]:
     """The plugin files among ``specs`` that lie inside ``root``."""
     root = Path(root).resolve()
     return [s for s in specs if (s.endswith(".py") or "/" in s) and root in Path(s).resolve().parents]
+
+
+def recorded(out_root: Path) -> list[str]:
+    """The plugins a sweep under ``out_root`` was started with (see the module docstring)."""
+    path = Path(out_root) / RECORD
+    if not path.exists():
+        return []
+    specs = json.loads(path.read_text()).get("plugins", [])
+    inside = files_inside(out_root, specs)
+    if inside:
+        raise PluginError(f"{path} names plugin files inside the results tree ({inside}); a results tree is data, "
+                          "not code: pass --plugin yourself")
+    return specs
+
+
+def record(out_root: Path, specs: list[str]) -> list[str]:
+    """Remember a sweep's plugins beside its runs, merged with those recorded before; returns all."""
+    from benchmark.store import atomic_write
+
+    merged = list(dict.fromkeys(recorded(out_root) + list(specs)))
+    if merged:
+        Path(out_root).mkdir(parents=True, exist_ok=True)
+        atomic_write(Path(out_root) / RECORD, json.dumps({"plugins": merged}, indent=2).encode())
+    return merged

@@ -146,36 +146,6 @@ def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
     return manifest.get("status") == "completed" and manifest.get("config_hash") == config_hash(run_config(spec, config))
 
 
-PLUGIN_RECORD = "plugins.json"
-
-
-def recorded_plugins(out_root: Path) -> list[str]:
-    """The plugins a sweep under ``out_root`` was started with.  A plugin file inside the tree is
-    refused: a results tree is data and must not bring the code that resuming it would run."""
-    from benchmark.plugins import PluginError, files_inside
-
-    path = Path(out_root) / PLUGIN_RECORD
-    if not path.exists():
-        return []
-    specs = json.loads(path.read_text()).get("plugins", [])
-    inside = files_inside(out_root, specs)
-    if inside:
-        raise PluginError(f"{path} names plugin files inside the results tree ({inside}); a results tree is data, "
-                          "not code: pass --plugin yourself")
-    return specs
-
-
-def record_plugins(out_root: Path, specs: list[str]) -> list[str]:
-    """Remember a sweep's plugins beside its runs, merged with those recorded before; returns all."""
-    from benchmark.store import atomic_write
-
-    merged = list(dict.fromkeys(recorded_plugins(out_root) + list(specs)))
-    if merged:
-        Path(out_root).mkdir(parents=True, exist_ok=True)
-        atomic_write(Path(out_root) / PLUGIN_RECORD, json.dumps({"plugins": merged}, indent=2).encode())
-    return merged
-
-
 # ---- executors ----------------------------------------------------------------------------------------
 Task = Callable[[RunSpec, dict], dict]
 

@@ -5,6 +5,6 @@ from rewards import paper as _paper  # noqa: F401  (registers default, nesm, sp)
 
 __all__ = ["REWARDS", "StepMeasures", "make_reward", "register_reward"]
 
-from benchmark.plugins import load_entry_points  # noqa: E402
+from benchmark.entry_points import load_entry_points  # noqa: E402
 
 load_entry_points("stairbench.rewards")

@@ -1,4 +1,4 @@
-"""Collect the benchmark medians so that the session ends with a control-steps/s and overhead table."""
+"""Collect the benchmark medians so that the run ends with a control-steps/s and overhead table."""
 
 import pytest
 

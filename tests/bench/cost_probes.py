@@ -1,4 +1,4 @@
-"""What a cheaper model would cost the task: the probes behind issue 9's floor (REPRODUCE.md).
+"""What a cheaper model would cost the task: the probes behind the per-run cost floor (docs/engineering-log.md).
 
 Each probe changes one thing of the stored model, then drives the scripted rule up the three
 Table I staircases and the 16 held-out ones and prints the climbs beside the control steps per
