@@ -11,6 +11,8 @@ OUT ?= results/runs
 REPORT_DIR ?= results
 BASELINE ?= results/baselines
 EVAL_GRID ?= 4
+# other PPO configurations' trees, analysed beside the runs (the claims under SB3's defaults too)
+VARIANTS ?= ppo-sb3=results/variants/ppo-sb3
 
 .PHONY: venv test test-all bench reproduce smoke clean
 
@@ -43,14 +45,14 @@ bench: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/stairbench run --backend $(BACKENDS) --seeds $(SEEDS) --steps $(STEPS) --workers $(WORKERS) \
 		--eval-grid $(EVAL_GRID) --out $(OUT)
-	$(BIN)/stairbench analyze $(OUT) --out $(REPORT_DIR)
+	$(BIN)/stairbench analyze $(OUT) --out $(REPORT_DIR) $(foreach v,$(VARIANTS),--variant $(v))
 	$(BIN)/stairbench compare $(OUT) --baseline $(BASELINE)
 	@echo "tables: $(REPORT_DIR)/tables  figures: $(REPORT_DIR)/figures  report: $(REPORT_DIR)/REPORT.md"
 
 # The same pipeline at a tiny scale; it compares its runs with themselves (exact mode).
 smoke: $(STAMP)
 	$(MAKE) reproduce OUT=results/smoke/runs REPORT_DIR=results/smoke BASELINE=results/smoke/runs \
-		SEEDS=1 STEPS=128 EVAL_GRID=2 BACKENDS="$(BACKENDS)"
+		SEEDS=1 STEPS=128 EVAL_GRID=2 BACKENDS="$(BACKENDS)" VARIANTS=
 
 clean:
 	rm -rf $(VENV) results/smoke .pytest_cache
