@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 console = Console()
@@ -166,7 +167,7 @@ def cmd_evaluate(args) -> int:
 
     summary = fill_in(Path(args.runs), args.backend, replace=args.replace)
     for reason in summary["refused"]:
-        console.print(f"[red]refused:[/red] {reason}")
+        console.print(f"[red]refused:[/red] {escape(reason)}", soft_wrap=True)
     console.print(f"evaluated {len(summary['evaluated'])} runs, {len(summary['up to date'])} already up to date, "
                   f"{len(summary['refused'])} refused; evaluation.csv files are in {Path(args.runs).resolve()}")
     return 1 if summary["refused"] else 0
@@ -326,7 +327,8 @@ def main(argv: list[str] | None = None) -> int:
             load_plugins(args.plugin)
         return args.func(args)
     except (ValueError, FileNotFoundError) as err:
-        console.print(f"[red]error:[/red] {err}")
+        # soft wrap: an error is one line in a log, and its paths and names stay whole
+        console.print(f"[red]error:[/red] {escape(str(err))}", soft_wrap=True)
         return 2
 
 

@@ -126,14 +126,14 @@ def mujoco_at(timestep: float):
 
 
 def test_evaluate_replace_swaps_the_rows_of_a_backend_whose_model_changed_and_resumes(copy, monkeypatch):
-    import benchmark.runner
+    import benchmark.provenance
 
     one = copy / "mujoco/default-none"
     monkeypatch.setitem(backends.BACKENDS, "mujoco-fine", mujoco_at(0.004))
     fill_in(one, ["mujoco-fine"], progress=False)
     before = (copy / RUN / "evaluation.csv").read_text()
     monkeypatch.setitem(backends.BACKENDS, "mujoco-fine", mujoco_at(0.002))
-    monkeypatch.setattr(benchmark.runner, "git_state", lambda: {"git_commit": "f" * 40, "git_dirty": False})
+    monkeypatch.setattr(benchmark.provenance, "git_state", lambda: {"git_commit": "f" * 40, "git_dirty": False})
     assert fill_in(one, ["mujoco-fine"], progress=False, replace=True)["evaluated"] == [RUN]
     after = (copy / RUN / "evaluation.csv").read_text()
 
