@@ -45,11 +45,12 @@ def test_the_example_plugin_is_registered_through_its_entry_points():
 
 
 def test_readmes_hyphenated_reward_runs_from_the_cli_in_a_spawned_worker(tmp_path):
-    """The condition name is read with the registries: ``stay-low-none`` is the reward
-    ``stay-low`` without noise, and a spawned worker finds it through the entry point."""
+    """The condition name is read with the registries: ``stay-low-very-low`` is the reward
+    ``stay-low`` with the noise level ``very-low``, and a spawned worker finds both through the
+    entry points."""
     out = tmp_path / "runs"
-    stairbench("run", "--conditions", "stay-low-none", "stay-low-very-low", "--workers", "2", *FAST, "--out", str(out))
-    m = manifest(out / "mujoco/stay-low-none/seed0")
+    stairbench("run", "--conditions", "stay-low-very-low", "--workers", "1", *FAST, "--out", str(out))
+    m = manifest(out / "mujoco/stay-low-very-low/seed0")
     assert m["status"] == "completed" and m["config"]["reward"] == "stay-low"
     code = m["code"]["reward"]
     assert (code["module"], code["distribution"], code["version"]) == ("stairbench_stay_low", "stairbench-stay-low",
@@ -57,7 +58,7 @@ def test_readmes_hyphenated_reward_runs_from_the_cli_in_a_spawned_worker(tmp_pat
     import hashlib
 
     assert code["sha256"] == hashlib.sha256((EXAMPLE / "stairbench_stay_low.py").read_bytes()).hexdigest()
-    assert manifest(out / "mujoco/stay-low-very-low/seed0")["code"]["noise"]["module"] == "stairbench_stay_low"
+    assert m["code"]["noise"]["module"] == "stairbench_stay_low" and m["config"]["noise"] == "very-low"
     assert m["code"]["backend"]["module"] == "backends.mujoco.backend"
 
 
@@ -149,3 +150,13 @@ def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(s
     without = pd.read_csv(report / "claims.csv")[keys]
     pd.testing.assert_frame_equal(with_plugin, without)
     assert "Conditions beyond the paper's six: stay-low-none" in (out / "REPORT.md").read_text()
+
+
+def test_condition_names_with_hyphens_parse_longest_reward_first():
+    from benchmark.conditions import Condition, parse_condition
+
+    assert parse_condition("stay-low-none") == parse_condition("stay-low") == Condition("stay-low", "none")
+    assert parse_condition("stay-low-very-low") == Condition("stay-low", "very-low")
+    assert parse_condition("default-very-low") == Condition("default", "very-low")
+    with pytest.raises(ValueError, match="unknown noise level 'very-high'"):
+        parse_condition("stay-low-very-high")
