@@ -282,6 +282,13 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
         "Mean over the three Table I staircases at the last test round, per seed (target: >= 0.9 in at least "
         "2 of the paper's 3 seeds, 0-2, per engine).", "", md(head, index=False), "",
     ]
+    for backend, g in head.groupby("backend"):
+        first = g[g.seed < PAPER_SEEDS]
+        n = int((first["final test return"] >= 0.9).sum())
+        lines.append(f"- {backend}: {n} of seeds 0-{len(first) - 1} reach 0.9 -> "
+                     f"**{'holds' if n >= 2 else 'does not hold'}**"
+                     + (f"; {int((g['final test return'] >= 0.9).sum())} of all {len(g)} seeds" if len(g) > len(first)
+                        else ""))
     lines += ["", "## Table I: evaluation staircases for this robot", "", md(tables["table1_staircases"], index=False)]
     for backend in sorted(df.backend.unique()):
         lines += ["", f"## Tables II and III ({backend}): I [m] and P/P_max of the default reward", "",

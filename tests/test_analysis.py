@@ -61,6 +61,7 @@ def test_report_lists_every_claim_per_engine_with_intervals(smoke):
     for claim in CLAIMS:
         assert claim.text in text
     assert "Generalisation to unseen staircases" in text and "Headline" in text
+    assert all(f"- {b}: " in text and "of seeds 0-0 reach 0.9 ->" in text for b in ALL_BACKENDS)
 
 
 def test_generalisation_uses_held_out_staircases_only(smoke):
