@@ -6,7 +6,7 @@ from helpers import ALL_BACKENDS
 
 # Under pytest-xdist (`make test` runs two workers) each module's tests share a worker, so that its
 # module fixtures are built once, and so do all the users of the one smoke pipeline.
-SMOKE_USERS = {"test_analysis.py", "test_integrity.py", "test_plugins.py"}
+SMOKE_USERS = {"test_analysis.py", "test_integrity.py"}
 
 
 def pytest_collection_modifyitems(items):

@@ -7,6 +7,7 @@ import dataclasses
 import json
 import shutil
 
+import pandas as pd
 import pytest
 
 import backends
@@ -175,3 +176,52 @@ def test_a_damaged_run_is_not_taken_as_complete_by_the_next_sweep(copy):
     assert is_complete(copy, spec, config)
     truncate(copy / RUN / "evaluation.csv")
     assert not is_complete(copy, spec, config)
+
+
+# ---- on the smoke tree, with a plugin's condition (tests/test_plugins.py has the rest) ----
+FAST = ["--backend", "mujoco", "--seeds", "1", "--steps", "128", "--eval-grid", "2", "--eval-backends", "mujoco"]
+
+
+@pytest.fixture
+def damaged(smoke, tmp_path):
+    runs, _ = smoke
+    tree = tmp_path / "damaged"
+    shutil.copytree(runs, tree)
+    (tree / "mujoco/default-none/seed0/manifest.json").write_text("{not json")
+    csv = tree / "pybullet/sp-none/seed0/metrics.csv"
+    csv.write_bytes(csv.read_bytes()[:-100])
+    policy = tree / "dart/nesm-none/seed0/policy.safetensors"
+    data = bytearray(policy.read_bytes())
+    data[-1] ^= 0xFF
+    policy.write_bytes(bytes(data))
+    return runs, tree
+
+
+def test_compare_fails_on_a_damaged_tree_and_names_each_run(damaged):
+    runs, tree = damaged
+    for new, base in ((tree, runs), (runs, tree)):
+        out = stairbench("compare", str(new), "--baseline", str(base), check=False)
+        text = " ".join(out.stdout.split())
+        assert out.returncode != 0 and "3 damaged runs" in text
+        assert "mujoco/default-none/seed0: manifest.json is missing or not valid JSON" in text
+        assert "pybullet/sp-none/seed0: metrics.csv has" in text and "dart/nesm-none/seed0: policy.safetensors" in text
+    allowed = stairbench("compare", str(tree), "--baseline", str(runs), "--allow-incomplete")
+    assert "3 damaged runs left out" in " ".join(allowed.stdout.split())
+
+
+def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(smoke, tmp_path):
+    runs, report = smoke
+    tree = tmp_path / "tree"
+    shutil.copytree(runs, tree)
+    stairbench("run", "--conditions", "stay-low", "--workers", "1", *FAST, "--out", str(tree))
+    out = tmp_path / "report"
+    stairbench("analyze", str(tree), "--out", str(out))
+    aggregates = pd.read_csv(out / "tables/aggregates.csv")
+    assert "stay-low-none" in set(aggregates.condition)
+    improvement = pd.read_csv(out / "tables/improvement.csv")
+    assert ((improvement.X == "stay-low-none") & (improvement.Y == "default-none")).any()
+    keys = ["backend", "claim", "verdict", "value"]
+    with_plugin = pd.read_csv(out / "claims.csv")[keys]
+    without = pd.read_csv(report / "claims.csv")[keys]
+    pd.testing.assert_frame_equal(with_plugin, without)
+    assert "Conditions beyond the paper's six: stay-low-none" in (out / "REPORT.md").read_text()

@@ -1,11 +1,9 @@
 """Plugins: a user's reward, noise level or backend by name, from the CLI and on every executor."""
 
 import json
-import shutil
 import textwrap
 from pathlib import Path
 
-import pandas as pd
 import pytest
 
 from benchmark.noise import NOISE_LEVELS
@@ -105,51 +103,6 @@ def test_list_shows_where_each_name_comes_from():
     text = " ".join(stairbench("list").stdout.split())
     assert "stay-low" in text and "stairbench_stay_low (stairbench-stay-low 0.1.0)" in text
     assert "rewards.paper (stairbench" in text and "backends.dart.backend" in text
-
-
-@pytest.fixture
-def damaged(smoke, tmp_path):
-    runs, _ = smoke
-    tree = tmp_path / "damaged"
-    shutil.copytree(runs, tree)
-    (tree / "mujoco/default-none/seed0/manifest.json").write_text("{not json")
-    csv = tree / "pybullet/sp-none/seed0/metrics.csv"
-    csv.write_bytes(csv.read_bytes()[:-100])
-    policy = tree / "dart/nesm-none/seed0/policy.safetensors"
-    data = bytearray(policy.read_bytes())
-    data[-1] ^= 0xFF
-    policy.write_bytes(bytes(data))
-    return runs, tree
-
-
-def test_compare_fails_on_a_damaged_tree_and_names_each_run(damaged):
-    runs, tree = damaged
-    for new, base in ((tree, runs), (runs, tree)):
-        out = stairbench("compare", str(new), "--baseline", str(base), check=False)
-        text = " ".join(out.stdout.split())
-        assert out.returncode != 0 and "3 damaged runs" in text
-        assert "mujoco/default-none/seed0: manifest.json is missing or not valid JSON" in text
-        assert "pybullet/sp-none/seed0: metrics.csv has" in text and "dart/nesm-none/seed0: policy.safetensors" in text
-    allowed = stairbench("compare", str(tree), "--baseline", str(runs), "--allow-incomplete")
-    assert "3 damaged runs left out" in " ".join(allowed.stdout.split())
-
-
-def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(smoke, tmp_path):
-    runs, report = smoke
-    tree = tmp_path / "tree"
-    shutil.copytree(runs, tree)
-    stairbench("run", "--conditions", "stay-low", "--workers", "1", *FAST, "--out", str(tree))
-    out = tmp_path / "report"
-    stairbench("analyze", str(tree), "--out", str(out))
-    aggregates = pd.read_csv(out / "tables/aggregates.csv")
-    assert "stay-low-none" in set(aggregates.condition)
-    improvement = pd.read_csv(out / "tables/improvement.csv")
-    assert ((improvement.X == "stay-low-none") & (improvement.Y == "default-none")).any()
-    keys = ["backend", "claim", "verdict", "value"]
-    with_plugin = pd.read_csv(out / "claims.csv")[keys]
-    without = pd.read_csv(report / "claims.csv")[keys]
-    pd.testing.assert_frame_equal(with_plugin, without)
-    assert "Conditions beyond the paper's six: stay-low-none" in (out / "REPORT.md").read_text()
 
 
 def test_condition_names_with_hyphens_parse_longest_reward_first():
