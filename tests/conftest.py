@@ -5,14 +5,14 @@ from helpers import ALL_BACKENDS
 
 
 # Under pytest-xdist (`make test` runs two workers) each module's tests share a worker, so that its
-# module fixtures are built once, and so do all the users of the one smoke pipeline.
-SMOKE_USERS = {"test_analysis.py", "test_integrity.py"}
-
-
+# module fixtures are built once. A session fixture is built once per worker, so every module with a
+# test that uses the smoke pipeline goes to one worker with the others: found from the fixtures the
+# tests ask for, so that a new user of the smoke tree cannot build it a second time by accident.
 def pytest_collection_modifyitems(items):
+    smoke_users = {item.path for item in items if "smoke" in getattr(item, "fixturenames", ())}
     for item in items:
-        name = item.path.name
-        item.add_marker(pytest.mark.xdist_group("smoke" if name in SMOKE_USERS else name))
+        group = "smoke" if item.path in smoke_users else item.path.name
+        item.add_marker(pytest.mark.xdist_group(group))
 
 
 @pytest.fixture(params=ALL_BACKENDS)

@@ -37,6 +37,8 @@ def fixed(env: StairClimbEnv, front: float, rear: float):
 
 
 STAIRBENCH = [sys.executable, "-m", "benchmark"]
+# one MuJoCo run of one PPO update, evaluated on a 2 x 2 grid in MuJoCo only: a CLI run that is quick
+FAST_RUN = ["--backend", "mujoco", "--seeds", "1", "--steps", "128", "--eval-grid", "2", "--eval-backends", "mujoco"]
 
 
 def stairbench(*args, check=True):

@@ -16,7 +16,7 @@ from backends.mujoco import MujocoBackend
 from backends.params import MUJOCO
 from benchmark.evaluation import fill_in
 from benchmark.store import DamagedRun, read_manifest, verify_run
-from helpers import ALL_BACKENDS, stairbench
+from helpers import ALL_BACKENDS, FAST_RUN, stairbench
 
 RUN = "mujoco/default-none/seed0"
 
@@ -179,7 +179,6 @@ def test_a_damaged_run_is_not_taken_as_complete_by_the_next_sweep(copy):
 
 
 # ---- on the smoke tree, with a plugin's condition (tests/test_plugins.py has the rest) ----
-FAST = ["--backend", "mujoco", "--seeds", "1", "--steps", "128", "--eval-grid", "2", "--eval-backends", "mujoco"]
 
 
 @pytest.fixture
@@ -213,7 +212,7 @@ def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(s
     runs, report = smoke
     tree = tmp_path / "tree"
     shutil.copytree(runs, tree)
-    stairbench("run", "--conditions", "stay-low", "--workers", "1", *FAST, "--out", str(tree))
+    stairbench("run", "--conditions", "stay-low", "--workers", "1", *FAST_RUN, "--out", str(tree))
     out = tmp_path / "report"
     stairbench("analyze", str(tree), "--out", str(out))
     aggregates = pd.read_csv(out / "tables/aggregates.csv")

@@ -7,11 +7,10 @@ from pathlib import Path
 import pytest
 
 from benchmark.noise import NOISE_LEVELS
-from helpers import stairbench
+from helpers import FAST_RUN, stairbench
 from rewards import REWARDS
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "stairbench-stay-low"
-FAST = ["--backend", "mujoco", "--seeds", "1", "--steps", "128", "--eval-grid", "2", "--eval-backends", "mujoco"]
 
 
 def plugin_file(tmp_path: Path, name: str, body: str) -> Path:
@@ -47,7 +46,7 @@ def test_readmes_hyphenated_reward_runs_from_the_cli_in_a_spawned_worker(tmp_pat
     ``stay-low`` with the noise level ``very-low``, and a spawned worker finds both through the
     entry points."""
     out = tmp_path / "runs"
-    stairbench("run", "--conditions", "stay-low-very-low", "--workers", "1", *FAST, "--out", str(out))
+    stairbench("run", "--conditions", "stay-low-very-low", "--workers", "1", *FAST_RUN, "--out", str(out))
     m = manifest(out / "mujoco/stay-low-very-low/seed0")
     assert m["status"] == "completed" and m["config"]["reward"] == "stay-low"
     code = m["code"]["reward"]
@@ -64,11 +63,11 @@ def test_a_plugin_file_runs_on_ray_and_a_resumed_sweep_loads_it_again(tmp_path):
     plugin = plugin_file(tmp_path, "my_rewards", FILE_REWARD)
     out = tmp_path / "runs"
     stairbench("run", "--plugin", str(plugin), "--conditions", "file-reward", "--executor", "ray", "--workers", "1",
-               *FAST, "--out", str(out))
+               *FAST_RUN, "--out", str(out))
     m = manifest(out / "mujoco/file-reward-none/seed0")
     assert m["status"] == "completed" and m["plugins"] == [str(plugin.resolve())]
     assert m["code"]["reward"]["module"] == "my_rewards" and m["code"]["reward"]["distribution"] is None
-    again = stairbench("run", "--conditions", "file-reward", *FAST, "--out", str(out))  # no --plugin
+    again = stairbench("run", "--conditions", "file-reward", *FAST_RUN, "--out", str(out))  # no --plugin
     assert "1 already completed, 0 to run" in again.stdout.replace("\n", " ")
 
 
@@ -95,7 +94,7 @@ def test_a_results_tree_cannot_bring_the_code_its_resume_would_run(tmp_path):
     out.mkdir()
     plugin = plugin_file(out, "inside", FILE_REWARD)
     (out / "plugins.json").write_text(json.dumps({"plugins": [str(plugin)]}))
-    result = stairbench("run", *FAST, "--out", str(out), "--dry-run", check=False)
+    result = stairbench("run", *FAST_RUN, "--out", str(out), "--dry-run", check=False)
     assert result.returncode == 2 and "inside the results tree" in " ".join(result.stdout.split())
 
 
