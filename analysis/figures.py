@@ -112,37 +112,38 @@ VERDICT_COLOURS = {"holds": "tab:green", "contradicted": "tab:red", "inconclusiv
 
 
 def claims_figure(claims: pd.DataFrame, path: Path) -> None:
-    """A forest plot per engine: each claim's value and 95% interval over runs, the region where it
-    holds shaded green, the marker coloured by verdict.  One small axis per claim, since the claims
-    have different units."""
+    """A forest plot: one small axis per claim (the claims have different units), each engine a row
+    on it with its value and 95% interval over runs, coloured by verdict; the region where the claim
+    holds is shaded green.  The engines share a claim's axis, so they compare on one scale."""
     backends = sorted(claims.backend.unique())
     keys = list(dict.fromkeys(claims.claim))
-    fig, axes = plt.subplots(len(keys), len(backends), figsize=(5.2 * len(backends), 0.62 * len(keys) + 1.0),
-                             squeeze=False)
-    for c, backend in enumerate(backends):
-        sub = claims[claims.backend == backend].set_index("claim")
-        for r, key in enumerate(keys):
-            ax, row = axes[r, c], sub.loc[key]
-            finite = [v for v in (row.value, row.ci_low, row.ci_high, row.holds_from, row.holds_to, 0.0)
-                      if np.isfinite(v)]
-            lo, hi = min(finite), max(finite)
-            pad = 0.15 * (hi - lo or 1.0)
-            ax.set_xlim(lo - pad, hi + pad)
-            start = row.holds_from if np.isfinite(row.holds_from) else lo - pad
-            end = row.holds_to if np.isfinite(row.holds_to) else hi + pad
-            ax.axvspan(start, end, color="tab:green", alpha=0.15, lw=0)
-            ax.axvline(0.0, color="k", lw=0.5, alpha=0.4)
+    height = (0.16 * len(backends) + 0.42) * len(keys) + 0.8
+    fig, axes = plt.subplots(len(keys), 1, figsize=(7.5, height), squeeze=False)
+    for ax, key in zip(axes[:, 0], keys):
+        rows = claims[claims.claim == key].set_index("backend").loc[backends]
+        first = rows.iloc[0]
+        values = np.concatenate([rows[["value", "ci_low", "ci_high"]].to_numpy().ravel(),
+                                 [first.holds_from, first.holds_to, 0.0]])
+        finite = values[np.isfinite(values)]
+        lo, hi = finite.min(), finite.max()
+        pad = 0.15 * (hi - lo or 1.0)
+        ax.set_xlim(lo - pad, hi + pad)
+        start = first.holds_from if np.isfinite(first.holds_from) else lo - pad
+        end = first.holds_to if np.isfinite(first.holds_to) else hi + pad
+        ax.axvspan(start, end, color="tab:green", alpha=0.15, lw=0)
+        ax.axvline(0.0, color="k", lw=0.5, alpha=0.4)
+        for y, row in enumerate(rows.itertuples()):
             colour = VERDICT_COLOURS[row.verdict]
             if np.isfinite(row.value):
-                ax.plot([row.ci_low, row.ci_high], [0, 0], color=colour, lw=2.5)
-                ax.plot(row.value, 0, "o", color=colour, ms=6)
-            ax.set_yticks([])
-            ax.tick_params(axis="x", labelsize=6, pad=1)
-            ax.set_title(f"{row.text} [{row.reading}] ({row.verdict})", fontsize=7, loc="left", pad=2)
-        axes[0, c].annotate(backend, (0.5, 1.0), xytext=(0, 18), textcoords="offset points",
-                            xycoords="axes fraction", ha="center", fontsize=10, weight="bold")
-    fig.suptitle("The paper's claims: value and 95% interval over runs; green: where the claim holds", fontsize=9)
-    fig.tight_layout()
+                ax.plot([row.ci_low, row.ci_high], [y, y], color=colour, lw=2.5)
+                ax.plot(row.value, y, "o", color=colour, ms=5)
+        ax.set_ylim(len(backends) - 0.5, -0.5)
+        ax.set_yticks(range(len(backends)), [f"{b} ({v})" for b, v in zip(backends, rows.verdict)], fontsize=6)
+        ax.tick_params(axis="both", labelsize=6, pad=1, length=2)
+        ax.set_title(f"{first.text} [{first.reading}]", fontsize=7, loc="left", pad=2)
+    fig.suptitle("The paper's claims: value and 95% interval over runs, per engine; green: where the claim holds",
+                 fontsize=9, y=1 - 0.1 / height)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.15 / height))  # room at the top for the suptitle
     for ext in ("png", "pdf"):
         fig.savefig(path.with_suffix(f".{ext}"), dpi=120)
     plt.close(fig)

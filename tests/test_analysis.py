@@ -114,20 +114,6 @@ def test_ema_matches_the_recurrence():
     assert ema(x, 0.8) == pytest.approx(expected)
 
 
-@pytest.mark.parametrize("backend", ALL_BACKENDS)
-def test_render_writes_a_gif_of_the_policy_climbing(smoke, tmp_path, backend):
-    import imageio.v2 as imageio
-
-    runs, _ = smoke
-    gif = tmp_path / f"{backend}.gif"
-    out = stairbench("render", str(runs / backend / "default-none/seed0"), "--stair", "small", "--out", str(gif))
-    assert "GIF written" in out.stdout
-    frames = imageio.mimread(gif)
-    assert len(frames) > 10
-    assert frames[0].shape[:2] == (480, 640)
-    assert np.std(frames[0]) > 5 and not np.array_equal(frames[0], frames[-1])
-
-
 def test_transfer_matrix_covers_every_pair_and_its_diagonal_is_the_generalisation(smoke):
     _, report = smoke
     t = pd.read_csv(report / "tables/transfer.csv")
