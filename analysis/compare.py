@@ -1,14 +1,22 @@
 """``stairbench compare NEW --baseline BASE``: final metrics of each condition and engine.
 
-Exact when every compared run has the baseline's platform and package versions (runs are then
-bit-deterministic, so any difference in a metrics file is a regression); otherwise each condition's
-mean over seeds must lie within the baseline's 95% bootstrap interval widened by a tolerance.
+Exact when every compared run has the baseline's platform (its CPU model included: MKL picks its
+kernels by CPU, and their last bits change a policy's episodes) and package versions (runs are
+then bit-deterministic, so any difference in a metrics file is a regression).  Otherwise the new runs
+are new draws from the same distribution at best, and each condition's mean over its new runs must
+lie within the range of the baseline's runs of that condition (every seed it has), widened by a
+tolerance.  The range, not a confidence interval of the baseline's mean: between disjoint seed sets
+of the stored baselines (same code, same machine), the mean of three runs fell outside the 95%
+interval of three other seeds ± tolerance in 9 of 144 cells, failing 5 of 6 engine-level
+comparisons, and outside the range of the other seven seeds ± tolerance in none
+(``tests/bench/compare_false_alarms.py``).  The price is a coarser gate than exact mode.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from analysis.stats import mean_ci
@@ -28,6 +36,12 @@ def final_metrics(run_dir: Path) -> dict:
 
     return {"test_return": last_round[last_round.metric == "return"].value.mean(), "learn_return": last("return"),
             "instability": last("instability"), "projection": last("projection")}
+
+
+def in_range(new_values, base_values, tol: float) -> bool:
+    """Tolerance mode's rule: the mean of the new runs within the baseline runs' range ± ``tol``."""
+    base = np.asarray(base_values, dtype=float)
+    return bool(base.min() - tol <= np.mean(new_values) <= base.max() + tol)
 
 
 def seed_of(run: str) -> int:
@@ -81,16 +95,18 @@ def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> 
         if exact:
             identical = all(pd.read_csv(new[r] / "metrics.csv").equals(pd.read_csv(base[r] / "metrics.csv"))
                             for r in runs)
+        reference = runs if exact else [r for r in base if r.rsplit("/", 1)[0] == group]
         finals_new = [final_metrics(new[r]) for r in runs]
-        finals_base = [final_metrics(base[r]) for r in runs]
+        finals_base = [final_metrics(base[r]) for r in reference]
         for metric, tol in TOLERANCE.items():
-            b_mean, b_lo, b_hi = mean_ci([f[metric] for f in finals_base])
+            values = np.array([f[metric] for f in finals_base])
+            b_mean, b_min, b_max = float(values.mean()), float(values.min()), float(values.max())
             n_mean, n_lo, n_hi = mean_ci([f[metric] for f in finals_new])
-            ok = identical if exact else (b_lo - tol <= n_mean <= b_hi + tol)
-            rows.append({"condition": group, "metric": metric, "seeds": len(runs),
-                         "baseline": f"{b_mean:.3f} [{b_lo:.3f}, {b_hi:.3f}]",
+            ok = identical if exact else in_range([f[metric] for f in finals_new], values, tol)
+            rows.append({"condition": group, "metric": metric, "runs": len(runs), "baseline runs": len(reference),
+                         "baseline": f"{b_mean:.3f} (range {b_min:.3f} to {b_max:.3f})",
                          "new": f"{n_mean:.3f} [{n_lo:.3f}, {n_hi:.3f}]", "diff": round(n_mean - b_mean, 4),
-                         "rule": "identical files" if exact else f"within CI +- {tol}", "ok": bool(ok)})
+                         "rule": "identical files" if exact else f"in range +- {tol}", "ok": bool(ok)})
     seeds = {seed_of(r) for r in new}
     missing = sorted(r for r in set(base) - set(new) if seed_of(r) in seeds)
     note = f"{len(common)} runs compared ({'exact' if exact else 'tolerance'} mode)"
@@ -100,6 +116,7 @@ def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> 
         note += f"; {len(missing)} baseline runs of these seeds have no new counterpart (listed below)"
     others = len({r for r in base if seed_of(r) not in seeds})
     if others:
-        note += f"; {others} baseline runs of other seeds not compared"
+        note += (f"; {others} baseline runs of other seeds not compared" if exact else
+                 f"; the ranges include {others} baseline runs of other seeds")
     table = pd.DataFrame(rows)
     return table, bool(table.ok.all()), note, missing

@@ -97,7 +97,7 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     """
     import backends
     from benchmark.policies import UnsafePolicy
-    from benchmark.provenance import git_state, versions
+    from benchmark.provenance import git_state, platform_record, versions
     from benchmark.store import completed_runs, verify_run, write_files
 
     if replace and not test_backends:
@@ -133,7 +133,7 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
         record = {"test_backends": todo}
         if replace:
             record["replaced"] = [b for b in todo if b in done]
-        added = previous.get("added", []) + [{**record, **state, "versions": versions()}]
+        added = previous.get("added", []) + [{**record, **state, "versions": versions(), "platform": platform_record()}]
         manifest["evaluation"] = {**previous, "test_backends": done + [b for b in todo if b not in done],
                                   "added": added}
         write_files(run_dir, manifest, {"evaluation.csv": text.encode()})

@@ -44,9 +44,26 @@ def git_state() -> dict:
     return {"git_commit": commit or "unknown", "git_dirty": dirty}
 
 
+def cpu_model() -> str:
+    """The processor's model name (``platform.processor()`` is empty on Linux)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def platform_record() -> dict:
+    """The machine, with what decides bit-for-bit results beside the packages: the CPU model and
+    the vector instructions torch dispatches to.  MKL's kernels differ in the last bits between
+    CPUs, and the closed loop of a policy and an engine amplifies them into other episodes."""
+    import torch
+
     return {"system": platform.system(), "release": platform.release(), "machine": platform.machine(),
-            "processor": platform.processor(), "cpus": os.cpu_count()}
+            "processor": platform.processor(), "cpu": cpu_model(),
+            "cpu_capability": torch.backends.cpu.get_cpu_capability(), "cpus": os.cpu_count()}
 
 
 def module_record(module: str) -> dict:

@@ -1,7 +1,7 @@
 import pytest
 
 import benchmark  # noqa: F401  (registers StairClimb-v0)
-from helpers import ALL_BACKENDS
+from helpers import ALL_BACKENDS, SMOKE_BACKENDS
 
 
 # Under pytest-xdist (`make test` runs two workers) each module's tests share a worker, so that its
@@ -23,13 +23,14 @@ def backend_name(request):
 
 @pytest.fixture(scope="session")
 def smoke(tmp_path_factory):
-    """The pipeline of `make smoke` for every engine: the paper's six conditions, one seed, one PPO
-    update (128 steps), each policy evaluated on Table I and a 2 x 2 held-out grid in every engine."""
+    """The pipeline of `make smoke`: the paper's six conditions in MuJoCo and PyBullet, one seed,
+    one PPO update (128 steps), each policy evaluated on Table I and a 2 x 2 held-out grid in both."""
     from helpers import stairbench
 
     root = tmp_path_factory.mktemp("smoke")
     runs, report = root / "runs", root / "report"
-    stairbench("run", "--seeds", "1", "--steps", "128", "--workers", "2", "--eval-grid", "2", "--out", str(runs))
+    stairbench("run", "--backend", *SMOKE_BACKENDS, "--seeds", "1", "--steps", "128", "--workers", "2",
+               "--eval-grid", "2", "--out", str(runs))
     out = stairbench("analyze", str(runs), "--out", str(report))
     assert str(report / "REPORT.md") in out.stdout.replace("\n", "")
     return runs, report

@@ -11,6 +11,9 @@ from benchmark.controller import ScriptedController
 from benchmark.env import StairClimbEnv
 
 ALL_BACKENDS = sorted(backends.BACKENDS)
+# The engines the smoke pipeline trains and evaluates in, as `make smoke` does; every registered
+# engine's own run, from training to evaluation, is tested in tests/test_runner.py.
+SMOKE_BACKENDS = ["mujoco", "pybullet"]
 
 
 def run_episode(env: StairClimbEnv, policy, seed: int = 0):

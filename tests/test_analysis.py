@@ -9,14 +9,14 @@ import pytest
 
 from analysis.claims import CLAIMS
 from analysis.curves import ema
-from helpers import ALL_BACKENDS, rewrite_run_file, stairbench
+from helpers import SMOKE_BACKENDS, rewrite_run_file, stairbench
 
 
 def test_smoke_writes_every_table_figure_and_the_report(smoke):
     _, report = smoke
     expected = ["REPORT.md", "claims.csv", "generalisation.csv", "tables/table1_staircases.md",
                 "tables/table1_staircases.csv"]
-    for backend in ALL_BACKENDS:
+    for backend in SMOKE_BACKENDS:
         for t in ("table2_learning", "table3_testing"):
             expected += [f"tables/{t}_{backend}.md", f"tables/{t}_{backend}.csv"]
     expected += ["tables/transfer.csv", "tables/transfer.md", "figures/transfer.png", "figures/transfer.pdf",
@@ -34,7 +34,7 @@ def test_tables_hold_the_expected_rows(smoke):
     t1 = pd.read_csv(report / "tables/table1_staircases.csv")
     assert list(t1["type"]) == ["small", "medium", "big"]
     assert t1["rise [m]"].is_monotonic_increasing
-    for backend in ALL_BACKENDS:
+    for backend in SMOKE_BACKENDS:
         for table in ("table2_learning", "table3_testing"):
             t = pd.read_csv(report / f"tables/{table}_{backend}.csv")
             assert list(t.columns) == ["reading", "measure", "Without", "Low", "Medium", "High"]
@@ -52,16 +52,16 @@ def test_tables_hold_the_expected_rows(smoke):
 def test_report_lists_every_claim_per_engine_with_intervals(smoke):
     _, report = smoke
     claims = pd.read_csv(report / "claims.csv")
-    assert len(claims) == len(ALL_BACKENDS) * len(CLAIMS)
+    assert len(claims) == len(SMOKE_BACKENDS) * len(CLAIMS)
     assert set(claims.configuration) == {"ppo2"}  # one configuration analyses without --variant
     assert set(claims.verdict) <= {"holds", "contradicted", "inconclusive"}
     assert set(claims.runs) == {1}
-    assert set(claims.backend) == set(ALL_BACKENDS)
+    assert set(claims.backend) == set(SMOKE_BACKENDS)
     text = (report / "REPORT.md").read_text()
     for claim in CLAIMS:
         assert claim.text in text
     assert "Generalisation to unseen staircases" in text and "Headline" in text
-    assert all(f"- {b}: " in text and "of seeds 0-0 reach 0.9 ->" in text for b in ALL_BACKENDS)
+    assert all(f"- {b}: " in text and "of seeds 0-0 reach 0.9 ->" in text for b in SMOKE_BACKENDS)
 
 
 def test_generalisation_uses_held_out_staircases_only(smoke):
@@ -71,7 +71,7 @@ def test_generalisation_uses_held_out_staircases_only(smoke):
     g = pd.read_csv(report / "generalisation.csv")
     table_one = {(round(s.rise, 6), round(np.degrees(s.angle), 6)) for s in TABLE_I.values()}
     assert not {(round(r, 6), round(a, 6)) for r, a in zip(g.rise, g.angle_deg)} & table_one
-    assert len(g) == 6 * len(ALL_BACKENDS) * 4  # every run, each on the 2 x 2 held-out grid in its own engine
+    assert len(g) == 6 * len(SMOKE_BACKENDS) * 4  # every run, each on the 2 x 2 held-out grid in its own engine
 
 
 def test_compare_passes_against_itself_and_fails_on_altered_values(smoke, tmp_path):
@@ -117,7 +117,7 @@ def test_ema_matches_the_recurrence():
 def test_transfer_matrix_covers_every_pair_and_its_diagonal_is_the_generalisation(smoke):
     _, report = smoke
     t = pd.read_csv(report / "tables/transfer.csv")
-    n = len(ALL_BACKENDS)
+    n = len(SMOKE_BACKENDS)
     assert len(t) == 6 * n * n * 2  # conditions x train x test x {Table I, held-out}
     g = pd.read_csv(report / "generalisation.csv")
     own = t[(t.train == t.test) & (t.set == "held-out")].set_index(["train", "condition"]).success
@@ -148,13 +148,25 @@ def test_a_variant_tree_puts_its_verdicts_beside_the_main_trees(smoke, tmp_path)
     """``--variant NAME=DIR``: claims.csv and REPORT.md give every claim under both configurations,
     in a column that names them; the overlay figure is drawn."""
     runs, _ = smoke
+    mujoco = tmp_path / "runs"
+    shutil.copytree(runs / "mujoco", mujoco / "mujoco")  # one engine: half the analysis to draw
     out = tmp_path / "report"
-    stairbench("analyze", str(runs), "--out", str(out), "--variant", f"again={runs}")
+    stairbench("analyze", str(mujoco), "--out", str(out), "--variant", f"again={mujoco}")
     claims = pd.read_csv(out / "claims.csv")
     assert set(claims.configuration) == {"ppo2", "again"}
-    assert len(claims) == 2 * len(ALL_BACKENDS) * len(CLAIMS)
+    assert len(claims) == 2 * len(CLAIMS)
     text = (out / "REPORT.md").read_text()
     assert "ppo2: mujoco" in text and "again: mujoco" in text and "| robust" in text
     assert (out / "figures/fig5a_configurations.png").stat().st_size > 0
     bad = stairbench("analyze", str(runs), "--out", str(out), "--variant", str(runs), check=False)
     assert bad.returncode != 0 and "NAME=DIR" in bad.stderr + bad.stdout
+
+
+def test_tolerance_mode_asks_the_new_mean_to_lie_in_the_baselines_range():
+    from analysis.compare import in_range
+
+    baseline = [0.2, 0.9, 0.6]
+    assert in_range([0.95, 1.0, 1.0], baseline, 0.1)  # mean 0.983, within 0.9 + 0.1
+    assert not in_range([1.0, 1.0, 1.05], baseline, 0.1)  # mean 1.017
+    assert not in_range([0.0, 0.1, 0.0], baseline, 0.1)  # mean 0.033, below 0.2 - 0.1
+    assert in_range([0.6], [0.6], 0.0)

@@ -16,7 +16,7 @@ from backends.mujoco import MujocoBackend
 from backends.params import MUJOCO
 from benchmark.evaluation import fill_in
 from benchmark.store import DamagedRun, read_manifest, verify_run
-from helpers import ALL_BACKENDS, FAST_RUN, stairbench
+from helpers import FAST_RUN, SMOKE_BACKENDS, stairbench
 
 RUN = "mujoco/default-none/seed0"
 
@@ -26,6 +26,16 @@ def copy(smoke, tmp_path):
     runs, _ = smoke
     out = tmp_path / "runs"
     shutil.copytree(runs, out)
+    return out
+
+
+@pytest.fixture
+def mujoco_copy(smoke, tmp_path):
+    """MuJoCo's six runs of the smoke tree, for the tests that analyze a whole tree: half of the
+    analysis to draw, and nothing in them depends on the other engines' runs."""
+    runs, _ = smoke
+    out = tmp_path / "mujoco-runs"
+    shutil.copytree(runs / "mujoco", out / "mujoco")
     return out
 
 
@@ -68,26 +78,27 @@ def test_damaged_files_make_analyze_and_compare_fail_naming_the_run(smoke, copy,
         assert str(copy / RUN) in cmp_.stdout.replace("\n", "") and name in cmp_.stdout.replace("\n", "")
 
 
-def test_allow_incomplete_reports_on_the_rest_and_says_what_is_missing(copy, tmp_path):
-    shutil.rmtree(copy / "pybullet/sp-none/seed0")
+def test_allow_incomplete_reports_on_the_rest_and_says_what_is_missing(mujoco_copy, tmp_path):
+    copy = mujoco_copy
+    shutil.rmtree(copy / "mujoco/sp-none/seed0")
     truncate(copy / RUN / "metrics.csv")
     assert stairbench("analyze", str(copy), "--out", str(tmp_path / "r1"), check=False).returncode != 0
     stairbench("analyze", str(copy), "--out", str(tmp_path / "r2"), "--allow-incomplete")
     report = (tmp_path / "r2" / "REPORT.md").read_text()
     top = report.split("## Headline")[0]
     assert "Incomplete: 2 runs" in top
-    assert f"missing: {copy / 'pybullet/sp-none/seed0'}" in top
+    assert f"missing: {copy / 'mujoco/sp-none/seed0'}" in top
     assert f"damaged: {copy / RUN}: metrics.csv" in top
 
 
-def test_analyze_reads_files_and_constructs_no_backend(copy, tmp_path, monkeypatch):
+def test_analyze_reads_files_and_constructs_no_backend(mujoco_copy, tmp_path, monkeypatch):
     class Unbuildable(MujocoBackend):
         def __init__(self, *args, **kwargs):
             raise AssertionError("analyze constructed a physics backend")
 
     for name in list(backends.BACKENDS):
         monkeypatch.setitem(backends.BACKENDS, name, Unbuildable)
-    report = analyze(copy, tmp_path / "report")
+    report = analyze(mujoco_copy, tmp_path / "report")
     assert "Generalisation to unseen staircases" in report.read_text()
 
 
@@ -99,8 +110,8 @@ def test_evaluate_fills_in_a_backend_registered_later_and_resumes(copy):
 
     try:
         before = (copy / RUN / "evaluation.csv").read_text()
-        done = fill_in(copy, ALL_BACKENDS, progress=False)
-        assert done["evaluated"] == [] and len(done["up to date"]) == 6 * len(ALL_BACKENDS)
+        done = fill_in(copy, SMOKE_BACKENDS, progress=False)
+        assert done["evaluated"] == [] and len(done["up to date"]) == 6 * len(SMOKE_BACKENDS)
         one = copy / "mujoco/default-none"
         done = fill_in(one, ["mujoco-2ms"], progress=False)
         assert done["evaluated"] == [RUN]
@@ -108,9 +119,10 @@ def test_evaluate_fills_in_a_backend_registered_later_and_resumes(copy):
         assert after.startswith(before)
         assert "mujoco-2ms" in after and "mujoco-2ms" not in before
         manifest = verify_run(copy / RUN)
-        assert manifest["evaluation"]["test_backends"] == ALL_BACKENDS + ["mujoco-2ms"]
+        assert manifest["evaluation"]["test_backends"] == SMOKE_BACKENDS + ["mujoco-2ms"]
         added = manifest["evaluation"]["added"]
         assert [a["test_backends"] for a in added] == [["mujoco-2ms"]] and len(added[0]["git_commit"]) == 40
+        assert added[0]["platform"]["cpu"] and added[0]["versions"]["torch"]
         stamp = (copy / RUN / "evaluation.csv").stat().st_mtime_ns
         assert fill_in(one, ["mujoco-2ms"], progress=False)["up to date"] == [RUN]
         assert (copy / RUN / "evaluation.csv").stat().st_mtime_ns == stamp
@@ -144,7 +156,7 @@ def test_evaluate_replace_swaps_the_rows_of_a_backend_whose_model_changed_and_re
     assert rows(after, False) == rows(before, False)  # every other engine's rows, byte for byte
     assert len(rows(after, True)) == len(rows(before, True)) and rows(after, True) != rows(before, True)
     manifest = verify_run(copy / RUN)
-    assert manifest["evaluation"]["test_backends"] == ALL_BACKENDS + ["mujoco-fine"]
+    assert manifest["evaluation"]["test_backends"] == SMOKE_BACKENDS + ["mujoco-fine"]
     assert manifest["evaluation"]["added"][-1]["replaced"] == ["mujoco-fine"]
     assert fill_in(one, ["mujoco-fine"], progress=False, replace=True)["up to date"] == [RUN]
     with pytest.raises(ValueError, match="--backend"):
@@ -189,7 +201,7 @@ def damaged(smoke, tmp_path):
     (tree / "mujoco/default-none/seed0/manifest.json").write_text("{not json")
     csv = tree / "pybullet/sp-none/seed0/metrics.csv"
     csv.write_bytes(csv.read_bytes()[:-100])
-    policy = tree / "dart/nesm-none/seed0/policy.safetensors"
+    policy = tree / "pybullet/nesm-none/seed0/policy.safetensors"
     data = bytearray(policy.read_bytes())
     data[-1] ^= 0xFF
     policy.write_bytes(bytes(data))
@@ -203,15 +215,14 @@ def test_compare_fails_on_a_damaged_tree_and_names_each_run(damaged):
         text = " ".join(out.stdout.split())
         assert out.returncode != 0 and "3 damaged runs" in text
         assert "mujoco/default-none/seed0: manifest.json is missing or not valid JSON" in text
-        assert "pybullet/sp-none/seed0: metrics.csv has" in text and "dart/nesm-none/seed0: policy.safetensors" in text
+        assert "pybullet/sp-none/seed0: metrics.csv has" in text and "pybullet/nesm-none/seed0: policy.safetensors" in text
     allowed = stairbench("compare", str(tree), "--baseline", str(runs), "--allow-incomplete")
     assert "3 damaged runs left out" in " ".join(allowed.stdout.split())
 
 
-def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(smoke, tmp_path):
-    runs, report = smoke
-    tree = tmp_path / "tree"
-    shutil.copytree(runs, tree)
+def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(smoke, mujoco_copy, tmp_path):
+    _, report = smoke
+    tree = mujoco_copy
     stairbench("run", "--conditions", "stay-low", "--workers", "1", *FAST_RUN, "--out", str(tree))
     out = tmp_path / "report"
     stairbench("analyze", str(tree), "--out", str(out))
@@ -222,5 +233,5 @@ def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(s
     keys = ["backend", "claim", "verdict", "value"]
     with_plugin = pd.read_csv(out / "claims.csv")[keys]
     without = pd.read_csv(report / "claims.csv")[keys]
-    pd.testing.assert_frame_equal(with_plugin, without)
+    pd.testing.assert_frame_equal(with_plugin, without[without.backend == "mujoco"].reset_index(drop=True))
     assert "Conditions beyond the paper's six: stay-low-none" in (out / "REPORT.md").read_text()

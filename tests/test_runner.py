@@ -11,7 +11,7 @@ import backends
 from benchmark.cli import main
 from benchmark.conditions import PAPER_CONDITIONS, Condition, RunSpec, grid, parse_condition
 from benchmark.runner import LocalExecutor, RayExecutor, execute, load_config, sweep
-from benchmark.store import atomic_write, load_results
+from benchmark.store import atomic_write, load_results, verify_run
 from benchmark.training import COLUMNS
 
 STEPS = 300
@@ -68,6 +68,7 @@ def test_a_run_writes_a_tidy_file_a_manifest_and_a_policy(swept):
                 "git_commit", "git_dirty", "evaluation", "files"):
         assert key in manifest
     assert len(manifest["git_commit"]) == 40
+    assert manifest["platform"]["cpu"] and manifest["platform"]["cpu_capability"]
     assert set(manifest["files"]) == {"metrics.csv", "policy.safetensors", "evaluation.csv"}
     assert manifest["files"]["policy.safetensors"]["bytes"] == (run_dir / "policy.safetensors").stat().st_size
     assert manifest["config"]["ppo"]["n_steps"] == 128 and manifest["config_name"] == "ppo2" and manifest["versions"]["torch"] == "2.13.0+cpu"
@@ -121,6 +122,25 @@ def test_a_changed_config_is_not_skipped(swept, config, tmp_path):
 
     sweep(GOOD, out, changed, Recorder(), progress=False)
     assert Recorder.seen == GOOD
+
+
+def test_every_backend_trains_tests_and_evaluates_a_run_that_the_store_accepts(backend_name, config, tmp_path):
+    """One PPO update in each registered engine, written by the sweep: the smoke pipeline covers
+    MuJoCo and PyBullet only, so this is where every other engine meets training, the test rounds,
+    the evaluation and the run store."""
+    cfg = {**config, "evaluation": {**config["evaluation"], "backends": [backend_name]}}
+    spec = RunSpec(backend_name, Condition("default", "none"), 0, 128)
+    summary = sweep([spec], tmp_path, cfg, LocalExecutor(1), progress=False)
+    assert summary["completed"] == [spec.relpath], summary
+    run_dir = tmp_path / spec.relpath
+    verify_run(run_dir)
+    metrics = pd.read_csv(run_dir / "metrics.csv")
+    assert set(metrics.backend) == {backend_name} and metrics["update"].max() >= 1
+    assert set(metrics[metrics.phase == "test"].stair) == {"small", "medium", "big"}
+    evaluation = pd.read_csv(run_dir / "evaluation.csv")
+    assert set(evaluation.test_backend) == {backend_name}
+    assert evaluation[evaluation.metric == "length"].value.between(1, 100).all()
+    assert len(evaluation[evaluation.metric == "success"]) == 3 + 2 * 2  # Table I and the 2 x 2 held-out grid
 
 
 def test_the_ray_executor_gives_the_local_results(swept, config, tmp_path):
