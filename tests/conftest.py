@@ -5,9 +5,9 @@ from helpers import ALL_BACKENDS, SMOKE_BACKENDS
 
 
 # Under pytest-xdist (`make test` runs two workers) each module's tests share a worker, so that its
-# module fixtures are built once. A session fixture is built once per worker, so every module with a
-# test that uses the smoke pipeline goes to one worker with the others: found from the fixtures the
-# tests ask for, so that a new user of the smoke tree cannot build it a second time by accident.
+# module fixtures are built once.  Each worker builds the smoke fixture for itself, so every module
+# with a test that uses the smoke pipeline goes to one worker with the others: found from the
+# fixtures the tests ask for, so that a new user of the smoke tree cannot build it twice by accident.
 def pytest_collection_modifyitems(items):
     smoke_users = {item.path for item in items if "smoke" in getattr(item, "fixturenames", ())}
     for item in items:
