@@ -22,10 +22,8 @@ $(STAMP): pyproject.toml $(EXAMPLE_PLUGIN)/pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (pybullet 3.2.7 has wheels only up to CPython 3.11)"; exit 1; }
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	# --no-compile: Python compiles only the modules it imports, on first import, instead of all of
-	# torch, ray and the engines up front (40 s of a fresh environment's 80)
-	$(BIN)/pip install --quiet --no-compile -e ".[test,ray]"
-	$(BIN)/pip install --quiet --no-compile --no-deps -e $(EXAMPLE_PLUGIN)  # the example plugin, which the tests load
+	$(BIN)/pip install --quiet -e ".[test,ray]"
+	$(BIN)/pip install --quiet --no-deps -e $(EXAMPLE_PLUGIN)  # the example plugin, which the tests load
 	touch $(STAMP)
 
 venv: $(STAMP)
