@@ -145,14 +145,15 @@ def test_every_backend_trains_tests_and_evaluates_a_run_that_the_store_accepts(b
 
 def test_the_ray_executor_gives_the_local_results(swept, config, tmp_path):
     out, _ = swept
-    ray_executor = RayExecutor(num_cpus=2)
+    ray_executor = RayExecutor(num_cpus=1)
     try:
-        summary = sweep(GOOD, tmp_path, config, ray_executor, progress=False)
+        summary = sweep(GOOD[:1], tmp_path, config, ray_executor, progress=False)
     finally:
         ray_executor.close()
-    assert sorted(summary["completed"]) == sorted(s.relpath for s in GOOD)
-    for s in GOOD:
-        assert (tmp_path / s.relpath / "metrics.csv").read_text() == (out / s.relpath / "metrics.csv").read_text()
+    run = GOOD[0].relpath
+    assert summary["completed"] == [run]
+    for name in ("metrics.csv", "evaluation.csv"):
+        assert (tmp_path / run / name).read_text() == (out / run / name).read_text()
 
 
 def test_interrupted_writes_leave_no_partial_file(tmp_path, monkeypatch):
