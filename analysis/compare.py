@@ -100,9 +100,10 @@ def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> 
         finals_base = [final_metrics(base[r]) for r in reference]
         for metric, tol in TOLERANCE.items():
             values = np.array([f[metric] for f in finals_base])
+            new_values = [f[metric] for f in finals_new]
             b_mean, b_min, b_max = float(values.mean()), float(values.min()), float(values.max())
-            n_mean, n_lo, n_hi = mean_ci([f[metric] for f in finals_new])
-            ok = identical if exact else in_range([f[metric] for f in finals_new], values, tol)
+            n_mean, n_lo, n_hi = mean_ci(new_values)
+            ok = identical if exact else in_range(new_values, values, tol)
             rows.append({"condition": group, "metric": metric, "runs": len(runs), "baseline runs": len(reference),
                          "baseline": f"{b_mean:.3f} (range {b_min:.3f} to {b_max:.3f})",
                          "new": f"{n_mean:.3f} [{n_lo:.3f}, {n_hi:.3f}]", "diff": round(n_mean - b_mean, 4),

@@ -109,7 +109,7 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     runs = completed_runs(root)
     if not runs:
         raise FileNotFoundError(f"no completed runs under {root}")
-    state = git_state()
+    state = {**git_state(), "versions": versions(), "platform": platform_record()}  # once: the same for every run
     summary: dict[str, list[str]] = {"evaluated": [], "up to date": [], "refused": []}
     for run, run_dir in tqdm(runs.items(), desc="evaluate", unit="run", disable=not progress):
         manifest = verify_run(run_dir)
@@ -133,7 +133,7 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
         record = {"test_backends": todo}
         if replace:
             record["replaced"] = [b for b in todo if b in done]
-        added = previous.get("added", []) + [{**record, **state, "versions": versions(), "platform": platform_record()}]
+        added = previous.get("added", []) + [{**record, **state}]
         manifest["evaluation"] = {**previous, "test_backends": done + [b for b in todo if b not in done],
                                   "added": added}
         write_files(run_dir, manifest, {"evaluation.csv": text.encode()})

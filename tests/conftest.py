@@ -1,3 +1,5 @@
+import shutil
+
 import pytest
 
 import benchmark  # noqa: F401  (registers StairClimb-v0)
@@ -34,3 +36,13 @@ def smoke(tmp_path_factory):
     out = stairbench("analyze", str(runs), "--out", str(report))
     assert str(report / "REPORT.md") in out.stdout.replace("\n", "")
     return runs, report
+
+
+@pytest.fixture
+def mujoco_copy(smoke, tmp_path):
+    """A copy of MuJoCo's six runs of the smoke tree, for the tests that analyze a whole tree: half
+    of the analysis to draw, and nothing they check depends on the other engine's runs."""
+    runs, _ = smoke
+    out = tmp_path / "mujoco-runs"
+    shutil.copytree(runs / "mujoco", out / "mujoco")
+    return out

@@ -144,12 +144,11 @@ def test_transfer_loss_pairs_each_run_with_itself():
     assert lost.runs == 3
 
 
-def test_a_variant_tree_puts_its_verdicts_beside_the_main_trees(smoke, tmp_path):
+def test_a_variant_tree_puts_its_verdicts_beside_the_main_trees(smoke, mujoco_copy, tmp_path):
     """``--variant NAME=DIR``: claims.csv and REPORT.md give every claim under both configurations,
     in a column that names them; the overlay figure is drawn."""
     runs, _ = smoke
-    mujoco = tmp_path / "runs"
-    shutil.copytree(runs / "mujoco", mujoco / "mujoco")  # one engine: half the analysis to draw
+    mujoco = mujoco_copy
     out = tmp_path / "report"
     stairbench("analyze", str(mujoco), "--out", str(out), "--variant", f"again={mujoco}")
     claims = pd.read_csv(out / "claims.csv")

@@ -29,16 +29,6 @@ def copy(smoke, tmp_path):
     return out
 
 
-@pytest.fixture
-def mujoco_copy(smoke, tmp_path):
-    """MuJoCo's six runs of the smoke tree, for the tests that analyze a whole tree: half of the
-    analysis to draw, and nothing in them depends on the other engines' runs."""
-    runs, _ = smoke
-    out = tmp_path / "mujoco-runs"
-    shutil.copytree(runs / "mujoco", out / "mujoco")
-    return out
-
-
 def truncate(path):
     path.write_bytes(path.read_bytes()[:500])
 
