@@ -2,7 +2,7 @@
 of improvement between rewards, per engine, with the run as the unit.
 
 Each run contributes one number, its final test return R(tau) of Eq. 4 (the distance return, on
-the same 0-1 scale for every reward; the mean over the Table I staircases of its last test round); intervals are 95% percentile bootstraps over runs (:mod:`analysis.stats`).
+the same 0-1 scale for every reward; the mean over the Table I staircases of its last test round); intervals are 95% percentile bootstraps over runs (:mod:`stairbench.benchmark.stats`).
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis.claims import RETURN, final_test  # noqa: E402
-from analysis.stats import iqm_ci, mean_ci, probability_of_improvement  # noqa: E402
-from benchmark.conditions import PAPER_CONDITIONS, Condition  # noqa: E402
+from stairbench.analysis.claims import RETURN, final_test  # noqa: E402
+from stairbench.benchmark.stats import iqm_ci, mean_ci, probability_of_improvement  # noqa: E402
+from stairbench.benchmark.conditions import PAPER_CONDITIONS, Condition  # noqa: E402
 
 REWARDS = ("default", "nesm", "sp")
 

@@ -1,7 +1,7 @@
 """Every claim of the paper that has a number or a direction, evaluated per engine, run by run.
 
 Each claim reduces every run to one number (its docstring says which), then compares conditions
-with a stratified bootstrap over runs (:mod:`analysis.stats`): the run is the unit of replication,
+with a stratified bootstrap over runs (:mod:`stairbench.benchmark.stats`): the run is the unit of replication,
 as in rliable; episodes of one run are never pooled as independent samples.  The verdict is one of
 three words:
 
@@ -32,8 +32,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from analysis.curves import EMA_LEARN, ema, per_seed
-from analysis.stats import stratified_diff_ci, stratified_mean_ci, stratified_statistic_ci
+from stairbench.analysis.curves import EMA_LEARN, ema, per_seed
+from stairbench.benchmark.stats import stratified_diff_ci, stratified_mean_ci, stratified_statistic_ci
 
 WINDOW = 20
 INF = float("inf")

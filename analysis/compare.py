@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.stats import mean_ci
-from benchmark.store import DamagedRun, read_manifest, verify_run
+from stairbench.benchmark.stats import mean_ci
+from stairbench.benchmark.store import DamagedRun, read_manifest, verify_run
 
 TOLERANCE = {"test_return": 0.1, "learn_return": 0.1, "instability": 0.01, "projection": 0.02}
 WINDOW = 20

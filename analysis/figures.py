@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.curves import band, condition_rows  # noqa: E402
+from stairbench.analysis.curves import band, condition_rows  # noqa: E402
 
 REWARD_LINES = [("default", "none", "default"), ("nesm", "none", "NESM"), ("sp", "none", "SP")]
 NOISE_LINES = [("default", n, n) for n in ("none", "low", "medium", "high")]

@@ -1,6 +1,6 @@
 """The paper's generalisation claim: every final policy on the held-out grid, in its own engine.
 
-The rows come from each run's ``evaluation.csv`` (:mod:`benchmark.evaluation`); nothing here steps
+The rows come from each run's ``evaluation.csv`` (:mod:`stairbench.benchmark.evaluation`); nothing here steps
 an engine.  The grid is the centres of a 4 x 4 partition of the generator's rise and angle ranges,
 so it spans them without containing any of the Table I staircases (corners and centre).
 """

@@ -7,17 +7,17 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.aggregates import write_aggregates
-from analysis.claims import (CHASSIS_I, CONVERGENCE_BAND, PAPER_CONVERGENCE, PAPER_STEPS_PER_EPISODE, REWARDS,
+from stairbench.analysis.aggregates import write_aggregates
+from stairbench.analysis.claims import (CHASSIS_I, CONVERGENCE_BAND, PAPER_CONVERGENCE, PAPER_STEPS_PER_EPISODE, REWARDS,
                              VERDICTS, convergence, evaluate_claims)
-from analysis.figures import claims_figure, configuration_overlay, write_figures
-from analysis.stats import mean_ci, stratified_mean_ci
-from analysis.generalisation import generalisation, summarise
-from analysis.transfer import cell, write_transfer
-from analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table, write_tables
-from benchmark.conditions import PAPER_CONDITIONS, grid
-from benchmark.evaluation import load_evaluations
-from benchmark.store import DamagedRun, verify_run
+from stairbench.analysis.figures import claims_figure, configuration_overlay, write_figures
+from stairbench.benchmark.stats import mean_ci, stratified_mean_ci
+from stairbench.analysis.generalisation import generalisation, summarise
+from stairbench.analysis.transfer import cell, write_transfer
+from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table, write_tables
+from stairbench.benchmark.conditions import PAPER_CONDITIONS, grid
+from stairbench.benchmark.evaluation import load_evaluations
+from stairbench.benchmark.store import DamagedRun, verify_run
 
 
 PAPER_SEEDS = 3  # the paper's protocol: three training repetitions per condition

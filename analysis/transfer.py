@@ -1,9 +1,9 @@
 """Sim-to-sim transfer: each final policy in every engine, against its own engine.
 
-From the runs' ``evaluation.csv`` rows (:mod:`benchmark.evaluation`).  The unit of replication is
+From the runs' ``evaluation.csv`` rows (:mod:`stairbench.benchmark.evaluation`).  The unit of replication is
 the run: each run is reduced to one number per test engine and staircase set (its success rate, or
 its mean R(tau) of Eq. 4, over that set's staircases), and intervals are 95% percentile bootstraps over
-runs (:mod:`analysis.stats`).  The loss in transfer pairs each run with itself: the same policy's
+runs (:mod:`stairbench.benchmark.stats`).  The loss in transfer pairs each run with itself: the same policy's
 figure in the other engine minus its figure in its own.
 """
 
@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis.stats import mean_ci  # noqa: E402
+from stairbench.benchmark.stats import mean_ci  # noqa: E402
 
 SETS = {"table1": "Table I", "held-out": "held-out grid"}
 FIGURES = {"success": "success rate", "progress": "mean R(tau)"}  # R(tau) of Eq. 4, on one scale for every reward

@@ -1,9 +1,9 @@
 """What a physics engine must answer for the stair-climbing task, and nothing about rewards.
 
 A backend knows physics only (dm_control's *physics* half): it builds a world from a
-:class:`~benchmark.spec.RobotSpec` and a :class:`~benchmark.spec.StairSpec`, takes flipper targets,
+:class:`~stairbench.benchmark.spec.RobotSpec` and a :class:`~stairbench.benchmark.spec.StairSpec`, takes flipper targets,
 advances one control period and answers physical queries.  Observation, reward and termination are
-the task's, in :mod:`benchmark.env`, written once above every backend.
+the task's, in :mod:`stairbench.benchmark.env`, written once above every backend.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmark.spec import RobotSpec, StairSpec
+from stairbench.benchmark.spec import RobotSpec, StairSpec
 
 
 @dataclass(frozen=True)
@@ -39,8 +39,9 @@ class Backend(ABC):
     method              contract
     ==================  ==========================================================================
     build(stair)        (re)build the world for this staircase; the robot is not yet placed
-    reset(x, phi)       place the robot at rest with centroid x and flipper angles phi; rebuilds
-                        the world so that a seeded episode is bit-identical to a previous one
+    reset(x, phi)       place the robot at rest, its chassis origin O at x and its flipper angles
+                        phi; rebuilds the world so that a seeded episode is bit-identical to a
+                        previous one
     set_flippers(psi)   flipper position targets (front, rear) in rad, inside [psi_min, psi_max]
     set_track_drive(b)  whether the tracks are driven (force-capped velocity servos) or free
     step()              advance one control period
@@ -104,13 +105,13 @@ BACKENDS: dict[str, type[Backend]] = {}
 def register_backend(name: str):
     """Class decorator: make a Backend available to the env and the runner under ``name``."""
 
-    from rewards.registry import check_name
+    from stairbench.rewards.registry import check_name
 
     check_name("backend", name)
 
     def decorate(cls: type[Backend]) -> type[Backend]:
         if name in BACKENDS and BACKENDS[name] is not cls:
-            from benchmark.provenance import origin
+            from stairbench.benchmark.provenance import origin
 
             raise ValueError(f"backend {name!r} is registered twice: by {origin(BACKENDS[name].__module__)} "
                              f"({BACKENDS[name].__qualname__}) and by {origin(cls.__module__)} ({cls.__qualname__})")

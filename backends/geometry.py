@@ -2,7 +2,7 @@
 
 Backends turn these parts into engine objects; none of them computes a dimension itself.
 
-Body tree: ``chassis`` (free, its frame is the centroid G) carries the main-track axles and two
+Body tree: ``chassis`` (free, its frame's origin O the midpoint of the main axle line) carries the main-track axles and two
 flipper pairs hinged on the main track's end axles.  Each flipper's frame sits at its pivot with x
 pointing to the tip; the rear one is turned half a turn about z, so that a positive angle about the
 frame's -y raises either tip.  Each axle is one body with a left and a right capsule wheel.
@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
-from benchmark.spec import RobotSpec
+from stairbench.benchmark.spec import RobotSpec
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,6 @@
-"""stairbench: the stair-climbing task of Mitriakov et al. (FUZZ-IEEE 2020) in several engines.
+"""The task and everything that runs it: the spec, the env, training, the runner and the run store.
 
-Importing the package registers the Gymnasium id ``StairClimb-v0``.
+Installed as ``stairbench.benchmark``; importing ``stairbench`` registers the environment.
 """
 
-import gymnasium as gym
-
-if "StairClimb-v0" not in gym.registry:
-    gym.register(id="StairClimb-v0", entry_point="benchmark.env:StairClimbEnv")
+ENV_ID = "StairClimb-v1"  # the version history is in stairbench.benchmark.env's docstring

@@ -32,9 +32,10 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from benchmark.controller import ScriptedController
-from benchmark.env import StairClimbEnv
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
+from stairbench.benchmark.controller import ScriptedController
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.stats import mean_ci
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
 
 COLUMNS = ["backend", "probe", "stair", "episode", "metric", "value"]
 METRICS = ("return", "success", "length", "progress")
@@ -140,8 +141,6 @@ def summarise(rows: pd.DataFrame) -> pd.DataFrame:
     success rate with its 95% Wilson interval, number of successes, mean length, and the episodes
     that 10,000 steps would hold at that length (reported beside the paper's ~250; not for the
     posture grid, whose successes count postures)."""
-    from analysis.stats import mean_ci
-
     wide = rows.pivot_table(index=["backend", "probe", "stair", "episode"], columns="metric", values="value")
     out = []
     for (backend, probe, stair), g in wide.groupby(level=["backend", "probe", "stair"], sort=False):

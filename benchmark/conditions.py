@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import backends
-from benchmark.noise import NOISE_LEVELS
-from rewards import REWARDS
+from stairbench import backends
+from stairbench.benchmark.noise import NOISE_LEVELS
+from stairbench.rewards import REWARDS
 
 
 @dataclass(frozen=True, order=True)

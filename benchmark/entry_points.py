@@ -2,7 +2,7 @@
 
 The groups are ``stairbench.rewards``, ``stairbench.noise`` and ``stairbench.backends``; each entry
 names a module (or ``module:attr``) whose import registers what it defines.  ``rewards``,
-``benchmark.noise`` and ``backends`` call :func:`load_entry_points` for their group at the end of
+``stairbench.benchmark.noise`` and ``backends`` call :func:`load_entry_points` for their group at the end of
 their import, so the driver, spawned pool workers and Ray workers all see the same registries.
 This module imports nothing of the package, so that every registry can use it.
 """

@@ -18,7 +18,7 @@ render_mode             None or "rgb_array" (backends that implement ``render``)
 Observation ``(p_x, p_y, phi_front, phi_rear)``: the chassis origin's distances to the next nosing
 ahead (x forward, y up; past the last nosing, the last one) and the measured flipper angles.  The
 robot's position is its chassis origin O, the pose a localisation system reports; the instability I
-is taken at the centroid G, the whole robot's centre of mass (``benchmark.metrics``).  Noise, when
+is taken at the centroid G, the whole robot's centre of mass (``stairbench.benchmark.metrics``).  Noise, when
 asked for, corrupts p_x and p_y only.  Action: ``(psi_front, psi_rear)`` normalised to [-1, 1] and
 mapped linearly to [psi_min, psi_max].
 
@@ -26,6 +26,17 @@ Episode rules (paper IV): the robot starts D1 + D2 before the first riser and ea
 within D2; success (terminated) when O is D4 beyond the last nosing on the landing; stuck
 (terminated) when the std of the last 25 x positions is below 0.01 m; tip-over or a non-finite
 state terminates with a flag in ``info``; truncation at ``max_steps``.
+
+Registered as ``StairClimb-v1`` by ``import stairbench``.  Version history (a change that can move
+learning results gets a new version, as in Gymnasium):
+
+* v1: the instability I at the centroid G, the whole robot's centre of mass in each engine (the
+  NESM reward reads it; the chassis origin's reading is reported beside it as
+  ``instability_chassis``); PyBullet's hull and flipper masses at their inertial frames, where the
+  other engines put them.
+* v0: I at the chassis origin O; PyBullet's link masses at the link frames (the hull's at O, each
+  flipper pair's at its pivot), so Bullet's centroid sat 7.6 mm lower flat.  Removed: asking for it
+  raises Gymnasium's ``DeprecatedEnv``, which names ``StairClimb-v1``.
 """
 
 from __future__ import annotations
@@ -38,11 +49,11 @@ from collections import deque
 import gymnasium as gym
 import numpy as np
 
-from backends import Pose, make_backend
-from benchmark.metrics import chassis_instability, footprint_points, footprint_ratio, instability
-from benchmark.noise import noise_xi
-from benchmark.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
-from rewards import StepMeasures, make_reward
+from stairbench.backends import Pose, make_backend
+from stairbench.benchmark.metrics import chassis_instability, footprint_points, footprint_ratio, instability
+from stairbench.benchmark.noise import noise_xi
+from stairbench.benchmark.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
+from stairbench.rewards import StepMeasures, make_reward
 
 STUCK_WINDOW = 25
 STUCK_STD = 0.01

@@ -1,7 +1,7 @@
 """A final policy, evaluated once, in every engine: the rows behind generalisation and transfer.
 
 Each trained policy runs deterministically on the three Table I staircases and on the held-out
-grid (:func:`benchmark.spec.held_out_stairs`) in every registered backend, its own included.  The
+grid (:func:`stairbench.benchmark.spec.held_out_stairs`) in every registered backend, its own included.  The
 runner does it inside the worker right after training, so the cost runs in parallel with the other
 runs and ``stairbench analyze`` only reads; ``stairbench evaluate RUNS`` fills in what is missing
 (runs made before this stage, or a backend registered after them) without retraining anything, and
@@ -19,8 +19,8 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from benchmark.conditions import RunSpec
-from benchmark.spec import HELD_OUT_GRID, TABLE_I, held_out_stairs
+from stairbench.benchmark.conditions import RunSpec
+from stairbench.benchmark.spec import HELD_OUT_GRID, TABLE_I, held_out_stairs
 
 COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric",
            "value"]
@@ -38,7 +38,7 @@ def staircases(grid: int) -> list[tuple[str, str, object]]:
 def evaluate_policy(model, spec: RunSpec, config: dict, test_backends: list[str]) -> list[tuple]:
     """Rows of the deterministic ``model`` on every evaluation staircase in each test backend; the
     held-out grid's size is the config's ``evaluation.grid``."""
-    from benchmark.training import make_env, run_test_episode
+    from stairbench.benchmark.training import make_env, run_test_episode
 
     c = spec.condition
     rows = []
@@ -68,8 +68,8 @@ def evaluated_in(manifest: dict) -> list[str]:
 
 def evaluate_run(run_dir: Path, test_backends: list[str]) -> list[tuple]:
     """Rows of a stored policy in ``test_backends``, with the config it was trained with."""
-    from benchmark.store import load_policy, load_run
-    from benchmark.training import configure_torch
+    from stairbench.benchmark.store import load_policy, load_run
+    from stairbench.benchmark.training import configure_torch
 
     configure_torch()
     spec, cfg = load_run(run_dir)
@@ -92,13 +92,13 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     manifest's ``evaluation.added`` names the backends each later evaluation added (and, under
     ``replaced``, those whose rows it replaced), with the commit and package versions that produced
     their rows (the run's own ``git_commit`` is its training's).  A run whose policy is refused
-    (:class:`benchmark.policies.UnsafePolicy`) is listed under ``refused`` with the reason, and the
+    (:class:`stairbench.benchmark.policies.UnsafePolicy`) is listed under ``refused`` with the reason, and the
     other runs go on.
     """
-    import backends
-    from benchmark.policies import UnsafePolicy
-    from benchmark.provenance import git_state, platform_record, versions
-    from benchmark.store import completed_runs, verify_run, write_files
+    from stairbench import backends
+    from stairbench.benchmark.policies import UnsafePolicy
+    from stairbench.benchmark.provenance import git_state, platform_record, versions
+    from stairbench.benchmark.store import completed_runs, verify_run, write_files
 
     if replace and not test_backends:
         raise ValueError("replacing evaluations needs the backends whose rows to replace, e.g. --backend dart")

@@ -21,9 +21,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from backends.base import Pose
-from backends.geometry import resting_centroid_height
-from benchmark.spec import Layout, RobotSpec
+from stairbench.backends.base import Pose
+from stairbench.backends.geometry import resting_centroid_height
+from stairbench.benchmark.spec import Layout, RobotSpec
 
 
 def _rectangle(length_from: float, length_to: float, half_width: float) -> np.ndarray:

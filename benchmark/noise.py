@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from rewards.registry import check_name
+from stairbench.rewards.registry import check_name
 
 NOISE_LEVELS: dict[str, float] = {}
 NOISE_ORIGINS: dict[str, str] = {}  # name -> the module that registered it
@@ -17,7 +17,7 @@ def register_noise(name: str, xi: float) -> None:
         raise ValueError(f"noise level {name!r}: xi must be a number >= 0, got {xi!r}")
     module = sys._getframe(1).f_globals.get("__name__", "?")
     if name in NOISE_LEVELS and (NOISE_LEVELS[name] != xi or NOISE_ORIGINS[name] != module):
-        from benchmark.provenance import origin
+        from stairbench.benchmark.provenance import origin
 
         raise ValueError(f"noise level {name!r} is registered twice: by {origin(NOISE_ORIGINS[name])} "
                          f"(xi={NOISE_LEVELS[name]}) and by {origin(module)} (xi={xi})")
@@ -36,7 +36,7 @@ for _name, _xi in (("none", 0.0), ("low", 0.1), ("medium", 0.3), ("high", 1.0)):
 
 
 def _load_plugins() -> None:
-    from benchmark.entry_points import load_entry_points
+    from stairbench.benchmark.entry_points import load_entry_points
 
     load_entry_points("stairbench.noise")
 

@@ -2,7 +2,7 @@
 
 Two routes, both loading code the user chose to run, never code named by a results tree:
 
-* **Entry points** of installed distributions (:mod:`benchmark.entry_points`), loaded with the
+* **Entry points** of installed distributions (:mod:`stairbench.benchmark.entry_points`), loaded with the
   registries themselves.
 * ``--plugin MODULE`` for code that is not installed: an importable module name or a ``.py``
   file.  ``stairbench run`` passes the list to every worker in the config and records it beside
@@ -20,7 +20,7 @@ import json
 import sys
 from pathlib import Path
 
-from benchmark.entry_points import GROUPS, LOADED, PluginError, load_entry_points
+from stairbench.benchmark.entry_points import GROUPS, LOADED, PluginError, load_entry_points
 
 RECORD = "plugins.json"
 
@@ -82,7 +82,7 @@ def recorded(out_root: Path) -> list[str]:
 
 def record(out_root: Path, specs: list[str]) -> list[str]:
     """Remember a sweep's plugins beside its runs, merged with those recorded before; returns all."""
-    from benchmark.store import atomic_write
+    from stairbench.benchmark.store import atomic_write
 
     merged = list(dict.fromkeys(recorded(out_root) + list(specs)))
     if merged:

@@ -29,8 +29,8 @@ from safetensors.torch import save as save_tensors
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor
 
-from benchmark.env import spaces
-from benchmark.spec import RobotSpec
+from stairbench.benchmark.env import spaces
+from stairbench.benchmark.spec import RobotSpec
 
 POLICY_FILE = "policy.safetensors"
 SB3_FILE = "policy.zip"

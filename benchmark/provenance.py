@@ -1,7 +1,7 @@
 """Where a run came from: the code's commit, the package versions and the machine.
 
-Every manifest records these beside the config (``benchmark.runner.manifest_header``), and every
-later evaluation records them for the rows it adds (``benchmark.evaluation.fill_in``).
+Every manifest records these beside the config (``stairbench.benchmark.runner.manifest_header``), and every
+later evaluation records them for the rows it adds (``stairbench.benchmark.evaluation.fill_in``).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ def versions() -> dict:
     return out
 
 
-CODE_PATHS = ("backends", "benchmark", "rewards", "pyproject.toml")  # what decides a run's numbers
+CODE_PATHS = ("stairbench", "backends", "benchmark", "rewards", "pyproject.toml")  # what decides a run's numbers
 
 
 def git_state() -> dict:

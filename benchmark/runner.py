@@ -2,7 +2,7 @@
 
 The PPO configuration comes from ``benchmark/configs`` (or a YAML file).  Workers only compute
 (:func:`execute` returns everything a run produced); the driver alone writes, one run directory at
-a time, through :mod:`benchmark.store`.  So a crash, a failed run or Ctrl-C never leaves a
+a time, through :mod:`stairbench.benchmark.store`.  So a crash, a failed run or Ctrl-C never leaves a
 half-written file, and a completed run is exactly a directory whose manifest says ``completed``
 with the config hash it was run with.
 """
@@ -27,10 +27,11 @@ import pandas as pd
 import yaml
 from tqdm import tqdm
 
-from benchmark.conditions import RunSpec
-from benchmark.provenance import git_state, module_record, platform_record, versions
-from benchmark.spec import DEFAULT_ROBOT
-from benchmark.store import DamagedRun, verify_run, write_result
+from stairbench.benchmark import ENV_ID
+from stairbench.benchmark.conditions import RunSpec
+from stairbench.benchmark.provenance import git_state, module_record, platform_record, versions
+from stairbench.benchmark.spec import DEFAULT_ROBOT
+from stairbench.benchmark.store import DamagedRun, verify_run, write_result
 
 
 
@@ -39,7 +40,7 @@ DEFAULT_CONFIG = "ppo2"
 
 def packaged_configs() -> list[str]:
     """Names of the configurations shipped in ``benchmark/configs``."""
-    return sorted(f.name[:-5] for f in resources.files("benchmark").joinpath("configs").iterdir()
+    return sorted(f.name[:-5] for f in resources.files("stairbench.benchmark").joinpath("configs").iterdir()
                   if f.name.endswith(".yaml"))
 
 
@@ -54,7 +55,7 @@ def load_config(name_or_path: str | os.PathLike | None = None) -> dict:
     """The PPO/env/test config: a packaged one by name (default ``ppo2``) or a YAML file."""
     name = DEFAULT_CONFIG if name_or_path is None else str(name_or_path)
     if name in packaged_configs():
-        text = resources.files("benchmark").joinpath("configs", f"{name}.yaml").read_text()
+        text = resources.files("stairbench.benchmark").joinpath("configs", f"{name}.yaml").read_text()
     elif Path(name).is_file():
         text = Path(name).read_text()
     else:
@@ -89,9 +90,9 @@ def config_hash(cfg: dict) -> str:
 # ---- the task function, the same for every executor ------------------------------------------
 def code_record(spec: RunSpec) -> dict:
     """Module, distribution and source hash of the run's reward, noise level and backend."""
-    import backends
-    from benchmark.noise import NOISE_ORIGINS
-    from rewards import REWARDS
+    from stairbench import backends
+    from stairbench.benchmark.noise import NOISE_ORIGINS
+    from stairbench.rewards import REWARDS
 
     modules = {"reward": getattr(REWARDS.get(spec.condition.reward), "__module__", None),
                "noise": NOISE_ORIGINS.get(spec.condition.noise),
@@ -101,7 +102,8 @@ def code_record(spec: RunSpec) -> dict:
 
 def manifest_header(spec: RunSpec, config: dict) -> dict:
     cfg = run_config(spec, config)
-    return {"run": spec.relpath, "config": cfg, "config_hash": config_hash(cfg), "config_name": config.get("name"),
+    return {"run": spec.relpath, "env_id": ENV_ID, "config": cfg, "config_hash": config_hash(cfg),
+            "config_name": config.get("name"),
             "plugins": config.get("plugins", []), "code": code_record(spec), "versions": versions(),
             "platform": platform_record(), "command": sys.argv, **git_state()}
 
@@ -109,12 +111,12 @@ def manifest_header(spec: RunSpec, config: dict) -> dict:
 def execute(spec: RunSpec, config: dict) -> dict:
     """Train one run, evaluate its final policy in the config's ``evaluation.backends`` (default:
     every registered backend), and return the products; any exception becomes a ``failed`` result."""
-    import backends
-    from benchmark.evaluation import evaluate_policy
-    from benchmark.evaluation import to_csv as evaluation_csv
-    from benchmark.plugins import load_plugins
-    from benchmark.policies import POLICY_FILE, policy_from_tensors
-    from benchmark.training import COLUMNS, train  # torch and SB3 load in the worker only
+    from stairbench import backends
+    from stairbench.benchmark.evaluation import evaluate_policy
+    from stairbench.benchmark.evaluation import to_csv as evaluation_csv
+    from stairbench.benchmark.plugins import load_plugins
+    from stairbench.benchmark.policies import POLICY_FILE, policy_from_tensors
+    from stairbench.benchmark.training import COLUMNS, train  # torch and SB3 load in the worker only
 
     load_plugins(config.get("plugins"))  # a spawned or Ray worker starts with the package's registries only
     manifest = {**manifest_header(spec, config), "started": time.time()}
@@ -138,12 +140,15 @@ def execute(spec: RunSpec, config: dict) -> dict:
 
 
 def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
-    """Completed with this config and its files intact: a damaged run is run again, not skipped."""
+    """Completed with this config, on this version of the env, and its files intact: a damaged run
+    is run again, not skipped.  Manifests made before they recorded the env's id are taken at their
+    config hash alone."""
     try:
         manifest = verify_run(out_root / spec.relpath)
     except DamagedRun:
         return False
-    return manifest.get("status") == "completed" and manifest.get("config_hash") == config_hash(run_config(spec, config))
+    return (manifest.get("status") == "completed" and manifest.get("env_id", ENV_ID) == ENV_ID
+            and manifest.get("config_hash") == config_hash(run_config(spec, config)))
 
 
 # ---- executors ----------------------------------------------------------------------------------------

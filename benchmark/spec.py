@@ -1,12 +1,12 @@
 """Backend-agnostic geometry of the task: the robot, the staircase and the paper's derived quantities.
 
 Every physics backend builds its world from these two frozen dataclasses and nothing else, so the
-MuJoCo and PyBullet worlds cannot drift apart.  Frame conventions shared by all backends:
+MuJoCo, PyBullet and DART worlds cannot drift apart.  Frame conventions shared by all backends:
 
 * x points up the staircase, z up, y to the robot's left; the robot drives along +x.
 * The robot's position is its chassis frame origin O, the midpoint of the main-track axle line:
   the observation, the progress and success are measured there.  The robot *centroid* G of the
-  instability I is the whole robot's centre of mass (``backends.geometry.centre_of_mass``).
+  instability I is the whole robot's centre of mass (``stairbench.backends.geometry.centre_of_mass``).
 * Flipper angle phi is measured in the flipper's own frame: 0 = collinear with the main track,
   positive = tip raised above the track plane, for the front and the rear flipper alike.
 * The first riser stands at x = 0; the nosing of step k (k = 1..n_steps) is at

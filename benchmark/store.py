@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmark.conditions import Condition, RunSpec
+from stairbench.benchmark.conditions import Condition, RunSpec
 
 def atomic_write(path: Path, data: bytes) -> None:
     """Write via a temporary file in the same directory and rename it into place."""
@@ -132,8 +132,8 @@ def load_run(run_dir: str | os.PathLike) -> tuple[RunSpec, dict]:
 
 def load_policy(run_dir: str | os.PathLike):
     """The stored policy of a run, rebuilt from its manifest's config and its tensors alone
-    (:mod:`benchmark.policies`)."""
-    from benchmark.policies import POLICY_FILE, SB3_FILE, policy_from_sb3_zip, policy_from_tensors
+    (:mod:`stairbench.benchmark.policies`)."""
+    from stairbench.benchmark.policies import POLICY_FILE, SB3_FILE, policy_from_sb3_zip, policy_from_tensors
 
     run_dir = Path(run_dir)
     _, config = load_run(run_dir)

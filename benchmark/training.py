@@ -13,12 +13,10 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
-from benchmark.conditions import RunSpec
-from benchmark.env import StairClimbEnv
-# BoundsScaler is not used here: the stored SB3 zips pickled it as benchmark.training.BoundsScaler,
-# and PPO.load of such a zip (a user's own, trusted file) resolves it by that name
-from benchmark.policies import BoundsScaler, policy_kwargs, policy_to_bytes  # noqa: F401
-from benchmark.spec import TABLE_I
+from stairbench.benchmark.conditions import RunSpec
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.policies import policy_kwargs, policy_to_bytes
+from stairbench.benchmark.spec import TABLE_I
 
 COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep",
            "metric", "value"]

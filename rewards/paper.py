@@ -1,6 +1,6 @@
 """The paper's three rewards (section III-B)."""
 
-from rewards.registry import StepMeasures, register_reward
+from stairbench.rewards.registry import StepMeasures, register_reward
 
 
 @register_reward("default")

@@ -46,7 +46,7 @@ def register_reward(name: str):
 
     def decorate(fn: RewardFn) -> RewardFn:
         if name in REWARDS and REWARDS[name] is not fn:
-            from benchmark.provenance import origin
+            from stairbench.benchmark.provenance import origin
 
             raise ValueError(f"reward {name!r} is registered twice: by {origin(REWARDS[name].__module__)} and by "
                              f"{origin(fn.__module__)}")

@@ -2,7 +2,7 @@ import shutil
 
 import pytest
 
-import benchmark  # noqa: F401  (registers StairClimb-v0)
+import stairbench  # noqa: F401  (registers StairClimb-v1)
 from helpers import ALL_BACKENDS, SMOKE_BACKENDS
 
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-import backends
-from benchmark.controller import ScriptedController
-from benchmark.env import StairClimbEnv
+from stairbench import backends
+from stairbench.benchmark.controller import ScriptedController
+from stairbench.benchmark.env import StairClimbEnv
 
 ALL_BACKENDS = sorted(backends.BACKENDS)
 # The engines the smoke pipeline trains and evaluates in, as `make smoke` does; every registered
@@ -39,7 +39,11 @@ def fixed(env: StairClimbEnv, front: float, rear: float):
     return lambda obs: action
 
 
-STAIRBENCH = [sys.executable, "-m", "benchmark"]
+# The distribution's one import name over the repository's folders (pyproject's package-dir)
+SOURCE_FOLDERS = {"stairbench": "stairbench", "stairbench.benchmark": "benchmark", "stairbench.backends": "backends",
+                  "stairbench.rewards": "rewards", "stairbench.analysis": "analysis"}
+
+STAIRBENCH = [sys.executable, "-m", "stairbench"]
 # one MuJoCo run of one PPO update, evaluated on a 2 x 2 grid in MuJoCo only: a CLI run that is quick
 FAST_RUN = ["--backend", "mujoco", "--seeds", "1", "--steps", "128", "--eval-grid", "2", "--eval-backends", "mujoco"]
 
@@ -53,7 +57,7 @@ def stairbench(*args, check=True):
 
 def rewrite_run_file(path: Path, text: str) -> None:
     """Replace a run's file *and* its manifest record: a genuinely different run, not a damaged one."""
-    from benchmark.store import read_manifest, write_files
+    from stairbench.benchmark.store import read_manifest, write_files
 
     manifest = read_manifest(path.parent)
     write_files(path.parent, manifest, {path.name: text.encode()})

@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.claims import CLAIMS
-from analysis.curves import ema
+from stairbench.analysis.claims import CLAIMS
+from stairbench.analysis.curves import ema
 from helpers import SMOKE_BACKENDS, rewrite_run_file, stairbench
 
 
@@ -65,7 +65,7 @@ def test_report_lists_every_claim_per_engine_with_intervals(smoke):
 
 
 def test_generalisation_uses_held_out_staircases_only(smoke):
-    from benchmark.spec import TABLE_I
+    from stairbench.benchmark.spec import TABLE_I
 
     _, report = smoke
     g = pd.read_csv(report / "generalisation.csv")
@@ -127,7 +127,7 @@ def test_transfer_matrix_covers_every_pair_and_its_diagonal_is_the_generalisatio
 
 
 def test_transfer_loss_pairs_each_run_with_itself():
-    from analysis.transfer import losses, per_run
+    from stairbench.analysis.transfer import losses, per_run
 
     rows = []
     for seed, own_success in ((0, 1.0), (1, 0.0), (2, 1.0)):
@@ -162,7 +162,7 @@ def test_a_variant_tree_puts_its_verdicts_beside_the_main_trees(smoke, mujoco_co
 
 
 def test_tolerance_mode_asks_the_new_mean_to_lie_in_the_baselines_range():
-    from analysis.compare import in_range
+    from stairbench.analysis.compare import in_range
 
     baseline = [0.2, 0.9, 0.6]
     assert in_range([0.95, 1.0, 1.0], baseline, 0.1)  # mean 0.983, within 0.9 + 0.1

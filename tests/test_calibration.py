@@ -1,6 +1,6 @@
 """The task's difficulty in every backend: untrained and fixed policies fail, flipper control climbs.
 
-One calibration per backend (``benchmark.calibrate``, 30 generator staircases) serves every test
+One calibration per backend (``stairbench.benchmark.calibrate``, 30 generator staircases) serves every test
 here.  The anchors are the paper's and are declared in REPRODUCE.md ("Calibration"); the figures on
 these 30 staircases were measured beside the 100 of `stairbench calibrate` (MuJoCo: return 0.555,
 success 4 of 30; PyBullet: 0.440, 3 of 30).
@@ -12,10 +12,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmark.calibrate import calibrate, summarise
-from benchmark.cli import main
-from benchmark.env import StairClimbEnv
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.benchmark.calibrate import calibrate, summarise
+from stairbench.cli import main
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import ALL_BACKENDS
 
 EPISODES = 30
@@ -103,7 +103,7 @@ def test_calibrate_command_prints_the_figures_and_writes_tidy_rows(tmp_path, cap
 
 
 def test_wilson_intervals_and_held_out_staircase_seeds():
-    from benchmark.calibrate import TUNING_SEEDS, plan, wilson
+    from stairbench.benchmark.calibrate import TUNING_SEEDS, plan, wilson
 
     lo, hi = wilson(15, 100)
     assert lo == pytest.approx(0.0930, abs=1e-3) and hi == pytest.approx(0.2321, abs=1e-3)

@@ -4,9 +4,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.claims import (c_nesm_not_safer, c_sp_most_traction, directional, evaluate_claims, slightly,
+from stairbench.analysis.claims import (c_nesm_not_safer, c_sp_most_traction, directional, evaluate_claims, slightly,
                              within)
-from analysis.stats import iqm, probability_of_improvement, stratified_diff_ci
+from stairbench.benchmark.stats import iqm, probability_of_improvement, stratified_diff_ci
 
 COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep", "metric", "value"]
 
@@ -154,8 +154,8 @@ def test_a_hundredfold_penalty_leaves_every_eq4_verdict_unchanged():
 def test_smoothed_claims_read_the_ema_curve_not_the_raw_episodes():
     """"0.5 at the beginning" is read off the EMA-0.95 curve, which starts at the first episode
     and lags the raw rise; convergence comes in episodes and in the steps those episodes ended at."""
-    from analysis.claims import convergence, smoothed_start
-    from analysis.curves import ema
+    from stairbench.analysis.claims import convergence, smoothed_start
+    from stairbench.analysis.curves import ema
 
     df = synthetic_tree(1.0)
     raw_first = df[(df.phase == "learn") & (df.metric == "progress") & (df.reward == "default") & (df.noise == "none")

@@ -1,7 +1,7 @@
 import subprocess
 import sys
 
-from benchmark.cli import main
+from stairbench.cli import main
 
 
 def test_play_climbs_the_big_staircase_and_reports_the_outcome(capsys):
@@ -11,7 +11,7 @@ def test_play_climbs_the_big_staircase_and_reports_the_outcome(capsys):
 
 
 def test_python_dash_m_benchmark_runs_and_is_quiet():
-    out = subprocess.run([sys.executable, "-m", "benchmark", "play", "--backend", "pybullet", "--stair", "small"],
+    out = subprocess.run([sys.executable, "-m", "stairbench", "play", "--backend", "pybullet", "--stair", "small"],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "pybullet build time" not in out.stdout + out.stderr

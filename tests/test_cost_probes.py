@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from backends.params import MUJOCO
-from benchmark.env import StairClimbEnv
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.backends.params import MUJOCO
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import run_episode, scripted
 
 sys.path.insert(0, str(Path(__file__).parent / "bench"))

@@ -5,12 +5,12 @@ import dataclasses
 import gymnasium as gym
 import pytest
 
-import backends
-from backends.mujoco import MujocoBackend
-from backends.params import MUJOCO
-from benchmark.conditions import grid
-from benchmark.env import StairClimbEnv
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench import backends
+from stairbench.backends.mujoco import MujocoBackend
+from stairbench.backends.params import MUJOCO
+from stairbench.benchmark.conditions import grid
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import ALL_BACKENDS, run_episode, scripted
 
 
@@ -57,8 +57,8 @@ def test_dart_track_servo_accelerates_the_robot_as_mujocos_velocity_actuators_do
     proportional speed controller whose loaded wheels turn slower than commanded.  With the droop
     law (``DartParams.wheel_kv``) DART's robot gains what MuJoCo's gains in its first 0.3 s from
     rest, 0.149 m against 0.150 m; with the exact servo it gains 0.158 m, 5% more."""
-    from backends.dart import DartBackend
-    from backends.params import DART
+    from stairbench.backends.dart import DartBackend
+    from stairbench.backends.params import DART
 
     mujoco = first_step_advance(MujocoBackend(DEFAULT_ROBOT, 0.3))
     drooping = first_step_advance(DartBackend(DEFAULT_ROBOT, 0.3))
@@ -94,7 +94,7 @@ def fine_mujoco():
 
 def test_a_registered_backend_is_picked_up_by_the_registry_env_and_grid(fine_mujoco):
     assert fine_mujoco in backends.BACKENDS
-    env = gym.make("StairClimb-v0", backend=fine_mujoco, stair=TABLE_I["small"])
+    env = gym.make("StairClimb-v1", backend=fine_mujoco, stair=TABLE_I["small"])
     assert env.unwrapped.backend.n_substeps == 150
     _, rewards, infos = run_episode(env.unwrapped, scripted(env.unwrapped))
     assert infos[-1]["success"]

@@ -7,14 +7,21 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from benchmark.env import StairClimbEnv
-from benchmark.spec import TABLE_I
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.spec import TABLE_I
 from helpers import run_episode
 
 
 def test_check_env_passes(backend_name):
-    env = gym.make("StairClimb-v0", backend=backend_name, reward="default", noise="none")
+    env = gym.make("StairClimb-v1", backend=backend_name, reward="default", noise="none")
     check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_the_removed_v0_names_the_version_that_replaced_it():
+    """v0 measured I at the chassis origin; nothing reproduces it now, so it is not registered."""
+    assert "StairClimb-v0" not in gym.registry
+    with pytest.raises(gym.error.DeprecatedEnv, match="StairClimb-v1"), pytest.warns(DeprecationWarning):
+        gym.make("StairClimb-v0", backend="mujoco")
 
 
 def random_policy(seed):
@@ -70,7 +77,7 @@ def test_the_episode_truncates_at_the_horizon(backend_name):
 @pytest.mark.parametrize("kind,value", [("backend", "gazebo"), ("reward", "speed"), ("noise", "extreme")])
 def test_unknown_names_list_the_valid_ones(kind, value):
     with pytest.raises(ValueError) as err:
-        gym.make("StairClimb-v0", **{kind: value})
+        gym.make("StairClimb-v1", **{kind: value})
     message = str(err.value)
     assert value in message
     expected = {"backend": "mujoco", "reward": "nesm", "noise": "medium"}[kind]
@@ -121,7 +128,7 @@ def poison(env: StairClimbEnv) -> None:
     if b.name == "mujoco":
         b.data.qvel[:] = np.nan
     elif b.name == "pybullet":
-        from backends.pybullet.quiet import pybullet as p
+        from stairbench.backends.pybullet.quiet import pybullet as p
 
         p.resetBaseVelocity(b._robot, [np.nan] * 3, [0, 0, 0], physicsClientId=b.client)
     elif b.name == "dart":
@@ -153,7 +160,7 @@ def test_a_tip_over_terminates_with_a_flag(backend_name):
         b.data.qpos[3:7] = (0.0, 1.0, 0.0, 0.0)  # upside down about x
         b.data.qpos[2] = 0.3
     elif b.name == "pybullet":
-        from backends.pybullet.quiet import pybullet as p
+        from stairbench.backends.pybullet.quiet import pybullet as p
 
         p.resetBasePositionAndOrientation(b._robot, [b.chassis_pose().pos[0], 0, 0.3], [1, 0, 0, 0],
                                           physicsClientId=b.client)

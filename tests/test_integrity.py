@@ -10,12 +10,12 @@ import shutil
 import pandas as pd
 import pytest
 
-import backends
-from analysis.report import analyze
-from backends.mujoco import MujocoBackend
-from backends.params import MUJOCO
-from benchmark.evaluation import fill_in
-from benchmark.store import DamagedRun, read_manifest, verify_run
+from stairbench import backends
+from stairbench.analysis.report import analyze
+from stairbench.backends.mujoco import MujocoBackend
+from stairbench.backends.params import MUJOCO
+from stairbench.benchmark.evaluation import fill_in
+from stairbench.benchmark.store import DamagedRun, read_manifest, verify_run
 from helpers import FAST_RUN, SMOKE_BACKENDS, stairbench
 
 RUN = "mujoco/default-none/seed0"
@@ -129,14 +129,14 @@ def mujoco_at(timestep: float):
 
 
 def test_evaluate_replace_swaps_the_rows_of_a_backend_whose_model_changed_and_resumes(copy, monkeypatch):
-    import benchmark.provenance
+    from stairbench.benchmark import provenance
 
     one = copy / "mujoco/default-none"
     monkeypatch.setitem(backends.BACKENDS, "mujoco-fine", mujoco_at(0.004))
     fill_in(one, ["mujoco-fine"], progress=False)
     before = (copy / RUN / "evaluation.csv").read_text()
     monkeypatch.setitem(backends.BACKENDS, "mujoco-fine", mujoco_at(0.002))
-    monkeypatch.setattr(benchmark.provenance, "git_state", lambda: {"git_commit": "f" * 40, "git_dirty": False})
+    monkeypatch.setattr(provenance, "git_state", lambda: {"git_commit": "f" * 40, "git_dirty": False})
     assert fill_in(one, ["mujoco-fine"], progress=False, replace=True)["evaluated"] == [RUN]
     after = (copy / RUN / "evaluation.csv").read_text()
 
@@ -170,8 +170,8 @@ def test_compare_output_is_whole_when_piped_and_json_parses(smoke):
 
 
 def test_a_damaged_run_is_not_taken_as_complete_by_the_next_sweep(copy):
-    from benchmark.runner import is_complete, load_config
-    from benchmark.store import load_run
+    from stairbench.benchmark.runner import is_complete, load_config
+    from stairbench.benchmark.store import load_run
 
     spec, cfg = load_run(copy / RUN)
     config = {k: cfg[k] for k in load_config() if k != "name"}

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from backends.base import Pose
-from benchmark.metrics import chassis_instability, footprint_points, instability, projection_ratio
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I, Layout
+from stairbench.backends.base import Pose
+from stairbench.benchmark.metrics import chassis_instability, footprint_points, instability, projection_ratio
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, Layout
 
 
 def rot_y(pitch: float) -> np.ndarray:
@@ -50,7 +50,7 @@ def test_raised_flippers_shrink_the_projection_by_their_cosine():
 def test_instability_is_the_lift_of_g_above_the_flat_riding_height():
     lay = Layout(DEFAULT_ROBOT, TABLE_I["big"])
     chassis, _, _ = robot_on_incline(lay, along=0.6)
-    from backends.geometry import centre_of_mass
+    from stairbench.backends.geometry import centre_of_mass
 
     normal = np.array([-math.sin(lay.stair.angle), 0.0, math.cos(lay.stair.angle)])
     resting = chassis.pos + chassis.rot @ np.array(centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0))
@@ -87,7 +87,7 @@ def test_the_footprint_is_not_finite_when_any_pose_component_is_not(bad):
 
 
 def test_the_centroid_rides_above_the_chassis_origin_by_the_spec_offset():
-    from backends.geometry import centre_of_mass, resting_centroid_height
+    from stairbench.backends.geometry import centre_of_mass, resting_centroid_height
 
     assert resting_centroid_height(DEFAULT_ROBOT) == pytest.approx(
         DEFAULT_ROBOT.wheel_radius + centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0)[2])
@@ -101,7 +101,7 @@ def test_the_centroid_rides_above_the_chassis_origin_by_the_spec_offset():
 
 
 def test_raising_the_flippers_lifts_the_centroid_but_not_the_chassis_origin():
-    from backends.geometry import centre_of_mass
+    from stairbench.backends.geometry import centre_of_mass
 
     lay = Layout(DEFAULT_ROBOT, TABLE_I["medium"])
     chassis, _, _ = robot_on_incline(lay, along=0.6)

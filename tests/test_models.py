@@ -7,9 +7,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from backends import geometry, make_backend
-from backends.pybullet.quiet import pybullet as p
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.backends import geometry, make_backend
+from stairbench.backends.pybullet.quiet import pybullet as p
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
 
 ROBOT = DEFAULT_ROBOT
 
@@ -166,8 +166,8 @@ def test_dart_rotor_inertia_moves_pitch_inertia_from_the_hull_to_the_axles():
     """``DartParams.wheel_rotor_inertia`` (MuJoCo's wheel armature, in DART's bodies) adds to every
     axle's spin inertia and takes the same off the hull: read back from DART's mass matrix against
     a robot without rotors, the rigid robot's pitch inertia stays the spec's."""
-    from backends.dart import DartBackend
-    from backends.params import DART
+    from stairbench.backends.dart import DartBackend
+    from stairbench.backends.params import DART
 
     rotor = DART.wheel_rotor_inertia
     assert rotor > 0
@@ -187,7 +187,7 @@ def test_dart_rotor_inertia_moves_pitch_inertia_from_the_hull_to_the_axles():
 def test_dart_world_uses_the_chosen_timestep_and_contact_solver(dt):
     import dartpy
 
-    from backends.params import DART
+    from stairbench.backends.params import DART
 
     assert dt.world.getTimeStep() == DART.timestep
     assert dt.n_substeps * DART.timestep == pytest.approx(0.2)
@@ -254,8 +254,8 @@ def place_flat_on_incline(b, along: float) -> None:
 
 @pytest.mark.parametrize("name", ["mujoco", "pybullet", "dart"])
 def test_a_flat_robot_lying_on_the_incline_has_zero_instability_in_every_engine(name):
-    from benchmark.metrics import chassis_instability, instability
-    from benchmark.spec import Layout
+    from stairbench.benchmark.metrics import chassis_instability, instability
+    from stairbench.benchmark.spec import Layout
 
     b = built(name)
     try:

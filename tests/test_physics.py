@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from benchmark.env import StairClimbEnv
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec
 from helpers import fixed, run_episode, scripted
 
 

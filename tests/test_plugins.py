@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from benchmark.noise import NOISE_LEVELS
+from stairbench.benchmark.noise import NOISE_LEVELS
 from helpers import FAST_RUN, stairbench
-from rewards import REWARDS
+from stairbench.rewards import REWARDS
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "stairbench-stay-low"
 
@@ -20,7 +20,7 @@ def plugin_file(tmp_path: Path, name: str, body: str) -> Path:
 
 
 FILE_REWARD = """
-    from rewards import StepMeasures, register_reward
+    from stairbench.rewards import StepMeasures, register_reward
 
     @register_reward("file-reward")
     def file_reward(m: StepMeasures) -> dict[str, float]:
@@ -34,7 +34,7 @@ def manifest(run_dir: Path) -> dict:
 
 def test_the_example_plugin_is_registered_through_its_entry_points():
     """`make venv` installs examples/stairbench-stay-low; importing the registries loads it."""
-    from benchmark.provenance import module_record
+    from stairbench.benchmark.provenance import module_record
 
     assert "stay-low" in REWARDS and NOISE_LEVELS["very-low"] == 0.05
     record = module_record(REWARDS["stay-low"].__module__)
@@ -56,7 +56,7 @@ def test_readmes_hyphenated_reward_runs_from_the_cli_in_a_spawned_worker(tmp_pat
 
     assert code["sha256"] == hashlib.sha256((EXAMPLE / "stairbench_stay_low.py").read_bytes()).hexdigest()
     assert m["code"]["noise"]["module"] == "stairbench_stay_low" and m["config"]["noise"] == "very-low"
-    assert m["code"]["backend"]["module"] == "backends.mujoco.backend"
+    assert m["code"]["backend"]["module"] == "stairbench.backends.mujoco.backend"
 
 
 def test_a_plugin_file_runs_on_ray_and_a_resumed_sweep_loads_it_again(tmp_path):
@@ -86,7 +86,7 @@ def test_a_name_registered_twice_names_both_origins(tmp_path):
     out = stairbench("list", "--plugin", str(clash), check=False)
     text = " ".join(out.stdout.split())
     assert out.returncode == 2 and "reward 'sp' is registered twice" in text
-    assert "rewards.paper (stairbench" in text and "by clash" in text
+    assert "stairbench.rewards.paper (stairbench" in text and "by clash" in text
 
 
 def test_a_results_tree_cannot_bring_the_code_its_resume_would_run(tmp_path):
@@ -101,11 +101,11 @@ def test_a_results_tree_cannot_bring_the_code_its_resume_would_run(tmp_path):
 def test_list_shows_where_each_name_comes_from():
     text = " ".join(stairbench("list").stdout.split())
     assert "stay-low" in text and "stairbench_stay_low (stairbench-stay-low 0.1.0)" in text
-    assert "rewards.paper (stairbench" in text and "backends.dart.backend" in text
+    assert "stairbench.rewards.paper (stairbench" in text and "stairbench.backends.dart.backend" in text
 
 
 def test_condition_names_with_hyphens_parse_longest_reward_first():
-    from benchmark.conditions import Condition, parse_condition
+    from stairbench.benchmark.conditions import Condition, parse_condition
 
     assert parse_condition("stay-low-none") == parse_condition("stay-low") == Condition("stay-low", "none")
     assert parse_condition("stay-low-very-low") == Condition("stay-low", "very-low")

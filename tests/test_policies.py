@@ -5,6 +5,7 @@ import io
 import json
 import pickle
 import shutil
+import sys
 import zipfile
 from pathlib import Path
 
@@ -12,11 +13,11 @@ import numpy as np
 import pytest
 import torch
 
-from benchmark.env import spaces
-from benchmark.policies import POLICY_FILE, UnsafePolicy
-from benchmark.spec import DEFAULT_ROBOT
-from benchmark.store import load_policy, read_manifest, write_files
-from helpers import stairbench
+from stairbench.benchmark.env import spaces
+from stairbench.benchmark.policies import POLICY_FILE, UnsafePolicy
+from stairbench.benchmark.spec import DEFAULT_ROBOT
+from stairbench.benchmark.store import load_policy, read_manifest, write_files
+from helpers import SOURCE_FOLDERS, stairbench
 
 ROOT = Path(__file__).parents[1]
 STORED = ROOT / "results" / "variants" / "ppo-sb3"
@@ -39,8 +40,21 @@ class Marker:
         return (Path.touch, (self.path,))
 
 
+@pytest.fixture
+def old_module_name(monkeypatch):
+    """The stored zips pickled their features extractor as ``benchmark.training.BoundsScaler``, the
+    package's name before it was installed as ``stairbench``; SB3's own loader, the reference here,
+    un-pickles it by that name."""
+    import types
+
+    from stairbench.benchmark.policies import BoundsScaler
+
+    monkeypatch.setitem(sys.modules, "benchmark", types.ModuleType("benchmark"))
+    monkeypatch.setitem(sys.modules, "benchmark.training", types.SimpleNamespace(BoundsScaler=BoundsScaler))
+
+
 @pytest.mark.parametrize("run", SAMPLE)
-def test_stored_sb3_policies_give_the_actions_that_ppo_load_gives(run):
+def test_stored_sb3_policies_give_the_actions_that_ppo_load_gives(run, old_module_name):
     """A sample in ``make test``; all 138 stored sb3 policies were checked the same way once."""
     from stable_baselines3 import PPO
 
@@ -51,7 +65,7 @@ def test_stored_sb3_policies_give_the_actions_that_ppo_load_gives(run):
 
 
 @pytest.mark.slow
-def test_every_stored_sb3_policy_gives_the_actions_that_ppo_load_gives():
+def test_every_stored_sb3_policy_gives_the_actions_that_ppo_load_gives(old_module_name):
     """All of them (``make test-all``): every policy.zip under results/."""
     from stable_baselines3 import PPO
 
@@ -160,9 +174,6 @@ def test_new_runs_store_tensors_and_json_only(smoke):
     assert load_policy(run).predict(observations(4), deterministic=True)[0].shape == (4, 2)
 
 
-PACKAGES = ("benchmark", "backends", "rewards", "analysis")
-
-
 def unsafe_calls(source: str) -> list[str]:
     """Calls that could execute code from a file: pickle/cloudpickle loading, torch.load without
     weights_only=True, PPO.load without custom_objects, yaml.load, eval/exec, allow_pickle=True."""
@@ -195,5 +206,5 @@ def test_the_scan_catches_each_unsafe_call():
 
 def test_no_package_code_unpickles_or_evaluates_a_file():
     found = {str(p.relative_to(ROOT)): unsafe_calls(p.read_text())
-             for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")}
+             for folder in SOURCE_FOLDERS.values() for p in (ROOT / folder).rglob("*.py")}
     assert {k: v for k, v in found.items() if v} == {}

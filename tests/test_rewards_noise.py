@@ -4,11 +4,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from benchmark.env import StairClimbEnv
-from benchmark.noise import NOISE_LEVELS, noise_xi, register_noise
-from benchmark.spec import TABLE_I, held_out_stairs
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.noise import NOISE_LEVELS, noise_xi, register_noise
+from stairbench.benchmark.spec import TABLE_I, held_out_stairs
 from helpers import run_episode, scripted
-from rewards import REWARDS, StepMeasures, register_reward
+from stairbench.rewards import REWARDS, StepMeasures, register_reward
 
 
 def test_paper_rewards_and_noise_levels_are_registered():
@@ -46,7 +46,7 @@ def test_a_new_reward_is_one_decorated_function():
         return {"progress": m.progress, "low": -10.0 * m.instability}
 
     assert "test-stay-low" in REWARDS
-    env = gym.make("StairClimb-v0", reward="test-stay-low", stair=TABLE_I["small"])
+    env = gym.make("StairClimb-v1", reward="test-stay-low", stair=TABLE_I["small"])
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(2, dtype=np.float32))
     assert "reward_low" in info
@@ -54,7 +54,7 @@ def test_a_new_reward_is_one_decorated_function():
 
 
 def test_registering_a_name_twice_for_another_function_is_refused():
-    with pytest.raises(ValueError, match="reward 'default' is registered twice: by rewards.paper .* and by test_rewards"):
+    with pytest.raises(ValueError, match="reward 'default' is registered twice: by stairbench.rewards.paper .* and by test_rewards"):
         register_reward("default")(lambda m: {"progress": 0.0})
 
 
@@ -86,10 +86,10 @@ def test_the_nesm_reward_reads_the_centroids_instability_not_the_chassis_origins
     origin is not, and the NESM term must be minus the centroid's I."""
     import math
 
-    from backends.base import BACKENDS, Backend, Contacts, Pose, register_backend
-    from backends.geometry import centre_of_mass
-    from benchmark.metrics import chassis_instability, instability
-    from benchmark.spec import DEFAULT_ROBOT, Layout
+    from stairbench.backends.base import BACKENDS, Backend, Contacts, Pose, register_backend
+    from stairbench.backends.geometry import centre_of_mass
+    from stairbench.benchmark.metrics import chassis_instability, instability
+    from stairbench.benchmark.spec import DEFAULT_ROBOT, Layout
 
     stair, raised = TABLE_I["big"], 0.8
     beta, r = stair.angle, DEFAULT_ROBOT

@@ -2,17 +2,18 @@
 
 import json
 import os
+import shutil
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
-import backends
-from benchmark.cli import main
-from benchmark.conditions import PAPER_CONDITIONS, Condition, RunSpec, grid, parse_condition
-from benchmark.runner import LocalExecutor, RayExecutor, execute, load_config, sweep
-from benchmark.store import atomic_write, load_results, verify_run
-from benchmark.training import COLUMNS
+from stairbench import backends
+from stairbench.cli import main
+from stairbench.benchmark.conditions import PAPER_CONDITIONS, Condition, RunSpec, grid, parse_condition
+from stairbench.benchmark.runner import LocalExecutor, RayExecutor, execute, is_complete, load_config, sweep
+from stairbench.benchmark.store import atomic_write, load_results, read_manifest, verify_run, write_manifest
+from stairbench.benchmark.training import COLUMNS
 
 STEPS = 300
 GOOD = [RunSpec("mujoco", Condition("default", "none"), seed, STEPS) for seed in (0, 1)]
@@ -63,7 +64,7 @@ def test_a_run_writes_a_tidy_file_a_manifest_and_a_policy(swept):
     assert {"return", "instability", "projection", "success", "length"} <= set(df.metric)
     assert df["update"].max() >= 2 and df.timestep.max() >= STEPS
     manifest = json.loads((run_dir / "manifest.json").read_text())
-    assert manifest["status"] == "completed"
+    assert manifest["status"] == "completed" and manifest["env_id"] == "StairClimb-v1"
     for key in ("config", "config_hash", "versions", "platform", "command", "wall_seconds", "physics_seconds",
                 "git_commit", "git_dirty", "evaluation", "files"):
         assert key in manifest
@@ -107,6 +108,19 @@ def test_a_second_sweep_skips_completed_runs_and_reruns_failed_ones(swept, confi
     assert sorted(summary["skipped"]) == sorted(s.relpath for s in GOOD)
     assert summary["failed"] == [BROKEN.relpath]
     assert (out / GOOD[0].relpath / "manifest.json").stat().st_mtime_ns == stamp
+
+
+def test_a_run_of_another_env_version_is_not_skipped(swept, config, tmp_path, monkeypatch):
+    out, _ = swept
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    assert is_complete(copy, GOOD[0], config)
+    manifest = read_manifest(copy / GOOD[0].relpath)
+    write_manifest(copy / GOOD[0].relpath, {**manifest, "env_id": "StairClimb-v0"})
+    assert not is_complete(copy, GOOD[0], config)
+    del manifest["env_id"]  # made before manifests recorded it: its config hash decides
+    write_manifest(copy / GOOD[0].relpath, manifest)
+    assert is_complete(copy, GOOD[0], config)
 
 
 def test_a_changed_config_is_not_skipped(swept, config, tmp_path):
@@ -185,7 +199,7 @@ def test_ctrl_c_during_a_sweep_keeps_finished_runs_whole(swept, config, tmp_path
 
 
 def test_run_evaluates_in_the_engines_it_trains_unless_told():
-    from benchmark.cli import eval_backends
+    from stairbench.cli import eval_backends
 
     specs = grid(["mujoco"], ["default"], 1, 300)
     assert eval_backends(None, specs) == ["mujoco"]
@@ -208,8 +222,8 @@ def test_cli_list_and_dry_run(capsys, tmp_path):
 def test_the_sb3_configuration_is_the_one_its_stored_runs_were_made_with():
     """``--config sb3`` names the configuration of results/variants/ppo-sb3 exactly (the same config
     hash), and the default is the PPO2 mapping, a different one."""
-    from benchmark.runner import config_hash, run_config
-    from benchmark.store import load_run
+    from stairbench.benchmark.runner import config_hash, run_config
+    from stairbench.benchmark.store import load_run
 
     stored = Path(__file__).parents[1] / "results" / "variants" / "ppo-sb3" / "mujoco" / "default-none" / "seed0"
     spec, _ = load_run(stored)

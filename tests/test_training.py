@@ -8,10 +8,10 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 
-from benchmark.conditions import Condition, RunSpec
-from benchmark.runner import load_config
-from benchmark.policies import BoundsScaler
-from benchmark.training import configure_torch, make_env, make_model
+from stairbench.benchmark.conditions import Condition, RunSpec
+from stairbench.benchmark.runner import load_config
+from stairbench.benchmark.policies import BoundsScaler
+from stairbench.benchmark.training import configure_torch, make_env, make_model
 
 SPEC = RunSpec("mujoco", Condition("default", "none"), 0, 300)
 

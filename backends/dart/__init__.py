@@ -1,5 +1,5 @@
 """DART backend: the robot and staircase built as dartpy skeletons from the spec."""
 
-from backends.dart.backend import DartBackend
+from stairbench.backends.dart.backend import DartBackend
 
 __all__ = ["DartBackend"]

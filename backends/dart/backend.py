@@ -1,6 +1,6 @@
 """The stair-climbing world in DART (dartpy), Gazebo's default physics engine.
 
-The same parts as the other engines (:mod:`backends.geometry`): a box hull, one body per axle with
+The same parts as the other engines (:mod:`stairbench.backends.geometry`): a box hull, one body per axle with
 a left and a right capsule wheel, and two flipper bodies hinged on the main track's end axles.
 DART's skeletons do not self-collide unless asked to, so wheels touch only the terrain.  Tracks
 and flippers are DART *servo* joints: a velocity command that the constraint solver meets within
@@ -8,7 +8,7 @@ the joint's force limits, solved implicitly with the contacts.  Both commands ar
 physics step: the flipper's is a gear-limited speed towards the target, the track wheel's the belt
 speed less the droop of a proportional speed controller under its last torque.  The chassis hangs from a
 planar root joint (x, z, pitch), because DART's contact solver would otherwise steer the symmetric
-robot sideways (:class:`backends.params.DartParams` has the measurements).  The world is rebuilt
+robot sideways (:class:`stairbench.backends.params.DartParams` has the measurements).  The world is rebuilt
 on every reset (about 10 ms) so that a seeded episode does not depend on what ran before.
 """
 
@@ -19,10 +19,10 @@ import math
 import dartpy as dart
 import numpy as np
 
-from backends import geometry, look
-from backends.base import Backend, Contacts, Pose, register_backend
-from backends.params import DART, DartParams
-from benchmark.spec import RobotSpec, StairSpec
+from stairbench.backends import geometry, look
+from stairbench.backends.base import Backend, Contacts, Pose, register_backend
+from stairbench.backends.params import DART, DartParams
+from stairbench.benchmark.spec import RobotSpec, StairSpec
 
 SERVO = dart.dynamics.ActuatorType.SERVO
 
@@ -72,7 +72,7 @@ def _set_inertia(body, shape, offset: np.ndarray, mass: float, rotation: np.ndar
 
 @register_backend("dart")
 class DartBackend(Backend):
-    """DART implementation of :class:`backends.base.Backend`."""
+    """DART implementation of :class:`stairbench.backends.base.Backend`."""
 
     def __init__(self, robot: RobotSpec, control_period: float, params: DartParams = DART):
         super().__init__(robot, control_period)

@@ -1,5 +1,5 @@
 """MuJoCo backend: the robot and staircase generated as MJCF from the spec."""
 
-from backends.mujoco.backend import MujocoBackend, robot_mjcf
+from stairbench.backends.mujoco.backend import MujocoBackend, robot_mjcf
 
 __all__ = ["MujocoBackend", "robot_mjcf"]

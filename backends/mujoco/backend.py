@@ -1,7 +1,7 @@
 """The stair-climbing world in MuJoCo, generated as MJCF from RobotSpec and StairSpec.
 
 Tracks are rows of overlapping capsule wheels (one body per axle carrying the left and the right
-wheel, see :mod:`backends.geometry`), each axle driven by a force-capped velocity servo aiming for
+wheel, see :mod:`stairbench.backends.geometry`), each axle driven by a force-capped velocity servo aiming for
 the same belt speed.  Wheels touch only the terrain (contype/conaffinity), never each other.
 Capsules rather than cylinders because MuJoCo has an exact capsule-box routine; cylinder-box goes
 through the general convex solver, which is slower and noisier.
@@ -17,10 +17,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless CPU rendering (Mesa); must
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from backends import geometry, look  # noqa: E402
-from backends.base import Backend, Contacts, Pose, register_backend  # noqa: E402
-from backends.params import MUJOCO, MujocoParams  # noqa: E402
-from benchmark.spec import RobotSpec, StairSpec  # noqa: E402
+from stairbench.backends import geometry, look  # noqa: E402
+from stairbench.backends.base import Backend, Contacts, Pose, register_backend  # noqa: E402
+from stairbench.backends.params import MUJOCO, MujocoParams  # noqa: E402
+from stairbench.benchmark.spec import RobotSpec, StairSpec  # noqa: E402
 
 TERRAIN = 'contype="1" conaffinity="2"'
 ROBOT = 'contype="2" conaffinity="1"'
@@ -57,7 +57,7 @@ def _flipper_body(f: geometry.Flipper, robot: RobotSpec, wheels: list[geometry.W
 
 @lru_cache(maxsize=8)  # the robot's part of the world is the same for every staircase
 def robot_mjcf(robot: RobotSpec, p: MujocoParams = MUJOCO) -> str:
-    """The robot's <body> tree; the chassis frame is the centroid G on the main axle line."""
+    """The robot's <body> tree; the chassis frame's origin O is the midpoint of the main axle line."""
     hull = geometry.chassis(robot)
     wheels = geometry.wheels(robot)
     hx, hy, hz = hull.half_extents
@@ -125,7 +125,7 @@ def ramped_steps(model: mujoco.MjModel, data: mujoco.MjData, flipper_act: tuple[
 
 @register_backend("mujoco")
 class MujocoBackend(Backend):
-    """MuJoCo implementation of :class:`backends.base.Backend`."""
+    """MuJoCo implementation of :class:`stairbench.backends.base.Backend`."""
 
     def __init__(self, robot: RobotSpec, control_period: float, params: MujocoParams = MUJOCO):
         super().__init__(robot, control_period)

@@ -1,5 +1,5 @@
 """PyBullet backend: the robot and staircase built with createMultiBody from the spec."""
 
-from backends.pybullet.backend import PybulletBackend
+from stairbench.backends.pybullet.backend import PybulletBackend
 
 __all__ = ["PybulletBackend"]

@@ -1,6 +1,6 @@
 """The stair-climbing world in PyBullet, built with ``createMultiBody`` from the shared geometry.
 
-The same parts as the MuJoCo model (:mod:`backends.geometry`): a box hull, one link per axle with
+The same parts as the MuJoCo model (:mod:`stairbench.backends.geometry`): a box hull, one link per axle with
 a left and a right capsule wheel, and two flipper links hinged on the main track's end axles.
 Links of one multibody do not collide with each other, so wheels touch only the terrain.  The world
 is rebuilt on every reset (``resetSimulation``) because Bullet's saveState/restoreState is not
@@ -13,11 +13,11 @@ import math
 
 import numpy as np
 
-from backends import geometry, look
-from backends.base import Backend, Contacts, Pose, register_backend
-from backends.params import PYBULLET, PybulletParams
-from backends.pybullet.quiet import pybullet as p
-from benchmark.spec import RobotSpec, StairSpec
+from stairbench.backends import geometry, look
+from stairbench.backends.base import Backend, Contacts, Pose, register_backend
+from stairbench.backends.params import PYBULLET, PybulletParams
+from stairbench.backends.pybullet.quiet import pybullet as p
+from stairbench.benchmark.spec import RobotSpec, StairSpec
 
 # Bullet capsules run along z; a quarter turn about x lays them along the axle (y).
 ALONG_Y = p.getQuaternionFromEuler((math.pi / 2, 0.0, 0.0))
@@ -25,7 +25,7 @@ ALONG_Y = p.getQuaternionFromEuler((math.pi / 2, 0.0, 0.0))
 
 @register_backend("pybullet")
 class PybulletBackend(Backend):
-    """PyBullet implementation of :class:`backends.base.Backend`."""
+    """PyBullet implementation of :class:`stairbench.backends.base.Backend`."""
 
     def __init__(self, robot: RobotSpec, control_period: float, params: PybulletParams = PYBULLET):
         super().__init__(robot, control_period)
@@ -119,7 +119,7 @@ class PybulletBackend(Backend):
         return body
 
     def _paint(self) -> None:
-        """The shared colours (:mod:`backends.look`); Bullet draws the collision shapes themselves."""
+        """The shared colours (:mod:`stairbench.backends.look`); Bullet draws the collision shapes themselves."""
         c = self.client
         parts = [(self._terrain[0], -1, "ground")] + [(b, -1, "stair") for b in self._terrain[1:]]
         parts += [(self._robot, -1, "chassis")] + [(self._robot, j, "flipper") for j in self._flipper_joint]
@@ -183,7 +183,7 @@ class PybulletBackend(Backend):
         return Contacts(np.array(points).reshape(-1, 3), np.array(forces))
 
     def render(self, width: int = 640, height: int = 480) -> np.ndarray:
-        """An RGB frame from the shared camera (:mod:`backends.look`), CPU tiny renderer; Bullet's
+        """An RGB frame from the shared camera (:mod:`stairbench.backends.look`), CPU tiny renderer; Bullet's
         yaw 0 puts the camera on the -y side looking along +y."""
         target = self.chassis_pose().pos.tolist()
         view = p.computeViewMatrixFromYawPitchRoll(target, look.CAMERA_DISTANCE, 0.0, -look.CAMERA_ELEVATION, 0.0, 2,

@@ -4,8 +4,8 @@ Installed (``pip install -e examples/stairbench-stay-low``), its entry points ma
 known to every stairbench command and worker: ``stairbench run --conditions stay-low-very-low``.
 """
 
-from benchmark.noise import register_noise
-from rewards import StepMeasures, register_reward
+from stairbench.benchmark.noise import register_noise
+from stairbench.rewards import StepMeasures, register_reward
 
 
 @register_reward("stay-low")

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.compare import TOLERANCE, final_metrics, in_range
-from analysis.stats import mean_ci
+from stairbench.analysis.compare import TOLERANCE, final_metrics, in_range
+from stairbench.benchmark.stats import mean_ci
 
 SETS = [(0, 1, 2), (3, 4, 5), (6, 7, 8)]
 

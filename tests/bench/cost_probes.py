@@ -35,11 +35,11 @@ from pathlib import Path
 
 sys.path[:0] = [str(Path(__file__).resolve().parents[2]), str(Path(__file__).resolve().parents[1])]
 
-from backends import geometry  # noqa: E402
-from backends.params import MUJOCO  # noqa: E402
-from benchmark.env import StairClimbEnv  # noqa: E402
-from benchmark.runner import load_config  # noqa: E402
-from benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs  # noqa: E402
+from stairbench.backends import geometry  # noqa: E402
+from stairbench.backends.params import MUJOCO  # noqa: E402
+from stairbench.benchmark.env import StairClimbEnv  # noqa: E402
+from stairbench.benchmark.runner import load_config  # noqa: E402
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs  # noqa: E402
 from helpers import run_episode, scripted  # noqa: E402
 
 CONTROL_PERIOD = load_config()["env"]["control_period"]
@@ -111,8 +111,8 @@ def probe_run(backend: str, _values: list[float]) -> None:
     from stable_baselines3.common.buffers import RolloutBuffer
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-    from benchmark import training
-    from benchmark.conditions import grid
+    from stairbench.benchmark import training
+    from stairbench.benchmark.conditions import grid
 
     totals: dict[str, float] = {}
     timed(PPO, "train", totals, "PPO's updates")

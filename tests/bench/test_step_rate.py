@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from backends.mujoco.backend import ramped_steps
-from backends.pybullet.quiet import pybullet as p
-from benchmark.calibrate import untrained
-from benchmark.env import StairClimbEnv
-from benchmark.spec import TABLE_I, Layout, sample_staircase
+from stairbench.backends.mujoco.backend import ramped_steps
+from stairbench.backends.pybullet.quiet import pybullet as p
+from stairbench.benchmark.calibrate import untrained
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.spec import TABLE_I, Layout, sample_staircase
 from helpers import ALL_BACKENDS, run_episode, scripted
 
 ROUNDS = 600

@@ -1,14 +1,36 @@
-"""The ``stairbench`` command line: play, list, calibrate, run, evaluate, analyze, compare, render."""
+"""The ``stairbench`` command line: play, list, calibrate, run, evaluate, analyze, compare, render.
+
+The face of the package: it stands above every part and may import any of them; no part imports it.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
+import pandas as pd
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+
+from stairbench import backends
+from stairbench.benchmark.conditions import grid
+from stairbench.benchmark.controller import ScriptedController
+from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.evaluation import fill_in
+from stairbench.benchmark.noise import NOISE_LEVELS, NOISE_ORIGINS
+from stairbench.benchmark.plugins import load_plugins, record, resolved
+from stairbench.benchmark.provenance import origin
+from stairbench.benchmark.runner import LocalExecutor, RayExecutor, is_complete, load_config, sweep
+from stairbench.benchmark.spec import TABLE_I, check_held_out_grid
+from stairbench.benchmark.store import load_policy, load_run, verify_run
+from stairbench.rewards import REWARDS
+
+# Imported by the verbs that need them, being slow to import (seconds on this machine) and needed
+# by no other verb: torch and SB3 (benchmark.training, benchmark.calibrate), matplotlib and seaborn
+# (analysis.report), scipy's statistics (analysis.compare), imageio (render).
 
 console = Console()
 
@@ -28,11 +50,6 @@ def print_table(df, title: str, markdown: bool = False) -> None:
 
 
 def cmd_play(args) -> int:
-    import backends
-    from benchmark.controller import ScriptedController
-    from benchmark.env import StairClimbEnv
-    from benchmark.spec import TABLE_I
-
     if args.stair not in TABLE_I:
         raise SystemExit(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
     if args.backend not in backends.BACKENDS:
@@ -63,14 +80,6 @@ def cmd_play(args) -> int:
 
 
 def cmd_list(args) -> int:
-    import pandas as pd
-
-    import backends
-    from benchmark.conditions import grid
-    from benchmark.noise import NOISE_LEVELS, NOISE_ORIGINS
-    from benchmark.provenance import origin
-    from rewards import REWARDS
-
     rows = [("reward", name, origin(fn.__module__)) for name, fn in sorted(REWARDS.items())]
     rows += [("noise", f"{name} (xi {NOISE_LEVELS[name]:g})", origin(NOISE_ORIGINS[name])) for name in sorted(NOISE_LEVELS)]
     rows += [("backend", name, origin(cls.__module__)) for name, cls in sorted(backends.BACKENDS.items())]
@@ -90,8 +99,6 @@ def cmd_list(args) -> int:
 
 def eval_backends(names: list[str] | None, specs) -> list[str]:
     """The engines every final policy is tested in: those named, or else the engines trained."""
-    import backends
-
     chosen = sorted(names) if names else sorted({s.backend for s in specs})
     unknown = [b for b in chosen if b not in backends.BACKENDS]
     if unknown:
@@ -100,12 +107,6 @@ def eval_backends(names: list[str] | None, specs) -> list[str]:
 
 
 def cmd_run(args) -> int:
-    from pathlib import Path
-
-    from benchmark.conditions import grid
-    from benchmark.runner import LocalExecutor, RayExecutor, is_complete, load_config, sweep
-    from benchmark.spec import check_held_out_grid
-
     config = load_config(args.config)
     config["plugins"] = args.plugin
     if args.eval_grid is not None:
@@ -139,10 +140,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from pathlib import Path
-
-    import backends
-    from benchmark.calibrate import calibrate, summarise
+    from stairbench.benchmark.calibrate import calibrate, summarise
 
     if args.backend not in backends.BACKENDS:
         raise ValueError(f"unknown backend {args.backend!r}; valid backends: {sorted(backends.BACKENDS)}")
@@ -161,10 +159,6 @@ def cmd_calibrate(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from pathlib import Path
-
-    from benchmark.evaluation import fill_in
-
     summary = fill_in(Path(args.runs), args.backend, replace=args.replace)
     for reason in summary["refused"]:
         console.print(f"[red]refused:[/red] {escape(reason)}", soft_wrap=True)
@@ -174,9 +168,7 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_analyze(args) -> int:
-    from pathlib import Path
-
-    from analysis.report import analyze, parse_variant
+    from stairbench.analysis.report import analyze, parse_variant
 
     variants = dict(parse_variant(v) for v in args.variant)
     report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete, variants)
@@ -186,10 +178,7 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    import json
-    from pathlib import Path
-
-    from analysis.compare import compare
+    from stairbench.analysis.compare import compare
 
     table, ok, note, missing = compare(Path(args.new), Path(args.baseline), args.allow_incomplete)
     verdict = "all metrics within tolerance" if ok else f"{(~table.ok).sum()} metrics outside tolerance"
@@ -206,13 +195,9 @@ def cmd_compare(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from pathlib import Path
-
     import imageio.v2 as imageio
 
-    from benchmark.store import load_policy, load_run, verify_run
-    from benchmark.spec import TABLE_I
-    from benchmark.training import make_env, run_test_episode
+    from stairbench.benchmark.training import make_env, run_test_episode
 
     if args.stair not in TABLE_I:
         raise ValueError(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
@@ -317,12 +302,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if hasattr(args, "plugin"):
-            from benchmark.plugins import load_plugins, resolved
-
             args.plugin = resolved(args.plugin)
             if args.command == "run":
-                from benchmark.plugins import record
-
                 args.plugin = record(Path(args.out), args.plugin)
             load_plugins(args.plugin)
         return args.func(args)

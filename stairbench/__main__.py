@@ -1,0 +1,3 @@
+from stairbench.cli import main
+
+raise SystemExit(main())
