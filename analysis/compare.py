@@ -14,13 +14,14 @@ comparisons, and outside the range of the other seven seeds ± tolerance in none
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from stairbench.benchmark.stats import mean_ci
-from stairbench.benchmark.store import DamagedRun, read_manifest, verify_run
+from stairbench.benchmark.store import DamagedRun, read_manifest, scan_tree
 
 TOLERANCE = {"test_return": 0.1, "learn_return": 0.1, "instability": 0.01, "projection": 0.02}
 WINDOW = 20
@@ -58,34 +59,76 @@ def same_platform(a: Path, b: Path) -> bool:
     return ma.get("platform") == mb.get("platform") and all(va[k] == vb[k] for k in set(va) & set(vb))
 
 
-def verified_runs(root: Path) -> tuple[dict[str, Path], list[str]]:
-    """Every completed run under ``root`` whose files match its manifest, and one line for each run
-    directory that fails verification (an unreadable manifest, a file missing, truncated or altered)."""
-    runs, damaged = {}, []
-    for path in sorted(Path(root).rglob("manifest.json")):
-        try:
-            manifest = verify_run(path.parent)
-        except DamagedRun as err:
-            damaged.append(str(err))
-            continue
-        if manifest.get("status") == "completed":
-            runs[manifest["run"]] = path.parent
-    return runs, damaged
+@dataclass
+class Comparison:
+    """What ``compare`` found: the table, whether every metric is within its rule, and what it
+    compared and what it did not."""
+
+    table: pd.DataFrame
+    ok: bool
+    mode: str                       # "exact" or "tolerance"
+    compared: list[str]             # runs of the new tree compared with the baseline
+    missing: list[str]              # baseline runs of the new tree's seeds that the new tree lacks
+    unpaired: list[str]             # new runs whose seed the baseline lacks (conditions it has)
+    others: int                     # baseline runs of other seeds (in the ranges, in tolerance mode)
+    damaged: list[str] = field(default_factory=list)   # left out under --allow-incomplete
+
+    @property
+    def missing_conditions(self) -> list[str]:
+        return sorted({r.rsplit("/", 1)[0] for r in self.missing} - {r.rsplit("/", 1)[0] for r in self.compared})
+
+    def summary(self) -> str:
+        """One line: what was compared, and what was not."""
+        conditions = sorted({r.rsplit("/", 1)[0] for r in self.compared})
+        engines = sorted({r.split("/", 1)[0] for r in self.compared})
+        line = (f"compared {plural(len(self.compared), 'run')} of {plural(len(conditions), 'condition')} in "
+                f"{', '.join(engines)} ({self.mode} mode)")
+        if self.missing_conditions:
+            line += (f"; {plural(len(self.missing_conditions), 'baseline condition')} "
+                     f"{'has' if len(self.missing_conditions) == 1 else 'have'} no new runs")
+        partly = len(self.missing) - sum(1 for r in self.missing if r.rsplit("/", 1)[0] in self.missing_conditions)
+        if partly:
+            line += f"; {plural(partly, 'baseline run')} of compared conditions without a new counterpart"
+        if self.missing:
+            line += " (--list-missing names them)"
+        if self.unpaired:
+            line += f"; {plural(len(self.unpaired), 'new run')} of seeds the baseline lacks, not compared"
+        if self.others:
+            line += (f"; the ranges include {plural(self.others, 'baseline run')} of other seeds" if self.mode == "tolerance"
+                     else f"; {plural(self.others, 'baseline run')} of other seeds not compared")
+        if self.damaged:
+            line += f"; {plural(len(self.damaged), 'damaged run')} left out: " + "; ".join(self.damaged)
+        return line
 
 
-def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> tuple[pd.DataFrame, bool, str, list[str]]:
-    """The comparison table, whether every metric is within its rule, a note on the mode, and the
-    baseline runs that have no new counterpart.  Every run of both trees is verified first: a
-    damaged one is an error that names it, unless ``allow_incomplete``, which compares the rest and
-    says what was left out."""
-    (new, damaged_new), (base, damaged_base) = verified_runs(new_root), verified_runs(base_root)
-    damaged = damaged_new + damaged_base
+def plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> Comparison:
+    """Every condition and metric of the new tree against the baseline.  Both trees are scanned
+    and verified first (:func:`stairbench.benchmark.store.scan_tree`): a run that is not its path's
+    is an error, and so is a damaged one, unless ``allow_incomplete``, which compares the rest and
+    says what was left out.  A new run of a condition the baseline does not have is an error."""
+    trees = scan_tree(new_root), scan_tree(base_root)
+    for tree in trees:
+        tree.check(allow_incomplete=True)
+    damaged = trees[0].damaged + trees[1].damaged
     if damaged and not allow_incomplete:
         raise DamagedRun(f"{len(damaged)} damaged runs; fix or rerun them, or pass --allow-incomplete:\n  "
                          + "\n  ".join(damaged))
+    new, base = trees[0].runs, trees[1].runs
+    if not new:
+        raise FileNotFoundError(f"no completed run under {new_root}")
+    base_conditions = {r.rsplit("/", 1)[0] for r in base}
+    foreign = sorted({r.rsplit("/", 1)[0] for r in new} - base_conditions)
+    if foreign:
+        raise ValueError(f"{len(foreign)} conditions of {new_root} have no run in the baseline {base_root}: "
+                         f"{', '.join(foreign)}; compare against a baseline that has them")
     common = sorted(set(new) & set(base))
     if not common:
-        raise FileNotFoundError(f"no completed run of {new_root} has a counterpart in {base_root}")
+        raise FileNotFoundError(f"no completed run of {new_root} has a counterpart in {base_root} (its seeds "
+                                f"{sorted({seed_of(r) for r in new})} are not the baseline's)")
     exact = all(same_platform(new[r], base[r]) for r in common)
     rows = []
     groups: dict[str, list[str]] = {}
@@ -109,15 +152,8 @@ def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> 
                          "new": f"{n_mean:.3f} [{n_lo:.3f}, {n_hi:.3f}]", "diff": round(n_mean - b_mean, 4),
                          "rule": "identical files" if exact else f"in range +- {tol}", "ok": bool(ok)})
     seeds = {seed_of(r) for r in new}
-    missing = sorted(r for r in set(base) - set(new) if seed_of(r) in seeds)
-    note = f"{len(common)} runs compared ({'exact' if exact else 'tolerance'} mode)"
-    if damaged:
-        note += f"; {len(damaged)} damaged runs left out: " + "; ".join(damaged)
-    if missing:
-        note += f"; {len(missing)} baseline runs of these seeds have no new counterpart (listed below)"
-    others = len({r for r in base if seed_of(r) not in seeds})
-    if others:
-        note += (f"; {others} baseline runs of other seeds not compared" if exact else
-                 f"; the ranges include {others} baseline runs of other seeds")
     table = pd.DataFrame(rows)
-    return table, bool(table.ok.all()), note, missing
+    return Comparison(table=table, ok=bool(table.ok.all()), mode="exact" if exact else "tolerance", compared=common,
+                      missing=sorted(r for r in set(base) - set(new) if seed_of(r) in seeds),
+                      unpaired=sorted(set(new) - set(base)),
+                      others=len({r for r in base if seed_of(r) not in seeds}), damaged=damaged)

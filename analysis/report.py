@@ -17,7 +17,7 @@ from stairbench.analysis.transfer import cell, write_transfer
 from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table, write_tables
 from stairbench.benchmark.conditions import PAPER_CONDITIONS, grid
 from stairbench.benchmark.evaluation import load_evaluations
-from stairbench.benchmark.store import DamagedRun, verify_run
+from stairbench.benchmark.store import scan_tree
 
 
 PAPER_SEEDS = 3  # the paper's protocol: three training repetitions per condition
@@ -33,27 +33,17 @@ def inventory(root: Path) -> tuple[dict[str, Path], list[dict], list[str]]:
     The expected grid is the paper's six conditions for every engine found, each engine with as
     many seeds as its highest seed found (DART's baselines have 3 seeds, the others 10).
     """
-    runs, manifests, problems, flagged = {}, [], [], set()
-    for path in sorted(root.rglob("manifest.json")):
-        run_dir = path.parent
-        try:
-            manifest = verify_run(run_dir)
-        except DamagedRun as err:
-            problems.append(f"damaged: {err}")
-            flagged.add(run_dir)
-            continue
-        if manifest.get("status") != "completed":
-            problems.append(f"failed: {run_dir} (status {manifest.get('status')!r}; see its manifest.json)")
-            flagged.add(run_dir)
-            continue
-        runs[manifest["run"]] = run_dir
-        manifests.append(manifest)
+    tree = scan_tree(root)
+    tree.check(allow_incomplete=True)  # a run that is not its path's is refused, whatever is allowed
+    runs, manifests = tree.runs, list(tree.manifests.values())
+    problems = [f"damaged: {p}" for p in tree.damaged] + [f"failed: {p}" for p in tree.failed]
+    flagged = {line.split(":", 1)[0] for line in tree.damaged} | {line.split(" (", 1)[0] for line in tree.failed}
     if not manifests:
         raise FileNotFoundError(f"no completed runs under {root}" + (": " + "; ".join(problems) if problems else ""))
     for backend in sorted({m["config"]["backend"] for m in manifests}):
         seeds = max(m["config"]["seed"] for m in manifests if m["config"]["backend"] == backend) + 1
         for spec in grid([backend], ["paper"], seeds, manifests[0]["config"]["steps"]):
-            if spec.relpath not in runs and root / spec.relpath not in flagged:
+            if spec.relpath not in runs and str(root / spec.relpath) not in flagged:
                 problems.append(f"missing: {root / spec.relpath}")
     return runs, manifests, problems
 

@@ -98,7 +98,7 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     from stairbench import backends
     from stairbench.benchmark.policies import UnsafePolicy
     from stairbench.benchmark.provenance import git_state, platform_record, versions
-    from stairbench.benchmark.store import completed_runs, verify_run, write_files
+    from stairbench.benchmark.store import read_run_file, scan_tree, write_files
 
     if replace and not test_backends:
         raise ValueError("replacing evaluations needs the backends whose rows to replace, e.g. --backend dart")
@@ -106,13 +106,14 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     unknown = [b for b in wanted if b not in backends.BACKENDS]
     if unknown:
         raise ValueError(f"unknown backend(s) {unknown}; valid backends: {sorted(backends.BACKENDS)}")
-    runs = completed_runs(root)
-    if not runs:
+    tree = scan_tree(root)
+    tree.check()
+    if not tree.runs:
         raise FileNotFoundError(f"no completed runs under {root}")
     state = {**git_state(), "versions": versions(), "platform": platform_record()}  # once: the same for every run
     summary: dict[str, list[str]] = {"evaluated": [], "up to date": [], "refused": []}
-    for run, run_dir in tqdm(runs.items(), desc="evaluate", unit="run", disable=not progress):
-        manifest = verify_run(run_dir)
+    for run, run_dir in tqdm(tree.runs.items(), desc="evaluate", unit="run", disable=not progress):
+        manifest = tree.manifests[run]
         done = evaluated_in(manifest)
         if replace:
             todo = [b for b in wanted if not evaluated_by(manifest, b, state)]
@@ -121,7 +122,8 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
         if not todo:
             summary["up to date"].append(run)
             continue
-        text = without_rows_of((run_dir / "evaluation.csv").read_text(), todo) if done else ""
+        text = without_rows_of(read_run_file(run_dir, "evaluation.csv", manifest["files"]["evaluation.csv"]).decode(),
+                               todo) if done else ""
         try:
             new = to_csv(evaluate_run(run_dir, todo))
         except UnsafePolicy as err:

@@ -12,7 +12,10 @@ nothing needs to be read from the policy file but tensors:
   a zip with an entry or a serialized field that SB3 does not write for PPO is refused.
 
 Either way every tensor's name and shape must be the network's, or the run is refused with an
-error that names it.  The rebuilt policy is SB3's own ``ActorCriticPolicy``: ``predict`` gives the
+error that names it.  Nothing large is built or read on a file's word: the config's network must be
+within :data:`MAX_WIDTH` and :data:`MAX_LAYERS` before it is built, a safetensors header within
+:data:`MAX_HEADER` bytes and naming the network's shapes before any tensor is read, and a zip's
+entries within :data:`MAX_ENTRY` bytes before one is decompressed.  The rebuilt policy is SB3's own ``ActorCriticPolicy``: ``predict`` gives the
 same actions as ``PPO.load`` would.
 """
 
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import io
 import json
+import struct
 import zipfile
 
 import torch
@@ -41,6 +45,14 @@ SB3_ENTRIES = {"data", "pytorch_variables.pth", "policy.pth", "policy.optimizer.
 SB3_SERIALIZED = {"policy_class", "policy_kwargs", "_last_obs", "_last_episode_starts", "_last_original_obs",
                   "ep_info_buffer", "ep_success_buffer", "observation_space", "action_space", "rollout_buffer_class",
                   "clip_range", "clip_range_vf", "lr_schedule", "learning_rate", "action_noise"}
+
+
+# Far above the paper's 2 x 32 network (a policy of 2 x 32 stores 17 kB of tensors): what a config
+# may ask for, and what a policy file may hold, before anything is built or read.
+MAX_WIDTH = 4096
+MAX_LAYERS = 16
+MAX_HEADER = 1 << 20
+MAX_ENTRY = 64 << 20
 
 
 class BoundsScaler(FlattenExtractor):
@@ -68,6 +80,11 @@ ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 def policy_kwargs(config: dict) -> dict:
     """The policy network the config's ``policy`` section describes, as SB3's ``policy_kwargs``."""
     policy = config["policy"]
+    arch = policy["net_arch"]
+    if not (isinstance(arch, list) and 1 <= len(arch) <= MAX_LAYERS
+            and all(isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_WIDTH for w in arch)):
+        raise ValueError(f"policy.net_arch must be a list of 1 to {MAX_LAYERS} layer widths from 1 to {MAX_WIDTH}, "
+                         f"got {arch!r}")
     if policy["activation"] not in ACTIVATIONS:
         raise ValueError(f"policy.activation must be one of {sorted(ACTIVATIONS)}, got {policy['activation']!r}")
     return dict(net_arch=dict(pi=list(policy["net_arch"]), vf=list(policy["net_arch"])),
@@ -80,10 +97,15 @@ class UnsafePolicy(ValueError):
     """A stored policy that is not what its run's config says: refused, nothing executed."""
 
 
-def build_policy(config: dict) -> ActorCriticPolicy:
-    """The untrained network the config describes, on the spaces of the config's robot."""
-    observation_space, action_space = spaces(RobotSpec(**config["robot"]))
-    policy = ActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **policy_kwargs(config))
+def build_policy(config: dict, where: str = "policy") -> ActorCriticPolicy:
+    """The untrained network the config describes, on the spaces of the config's robot; a config
+    that does not describe a network within the bounds is refused."""
+    try:
+        kwargs = policy_kwargs(config)
+        observation_space, action_space = spaces(RobotSpec(**config["robot"]))
+    except (KeyError, TypeError, ValueError) as err:
+        raise UnsafePolicy(f"{where}: its run's config does not describe a policy network: {err}") from None
+    policy = ActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **kwargs)
     return policy.to("cpu").eval()
 
 
@@ -111,13 +133,60 @@ def load_state(policy: ActorCriticPolicy, state: dict, where: str) -> ActorCriti
     return policy
 
 
+DTYPES = {"F32": torch.float32, "F64": torch.float64, "F16": torch.float16, "BF16": torch.bfloat16,
+          "I64": torch.int64, "I32": torch.int32, "I16": torch.int16, "I8": torch.int8, "U8": torch.uint8,
+          "BOOL": torch.bool}
+
+
+def safetensors_header(data: bytes, where: str) -> dict:
+    """The JSON header of safetensors bytes, read within :data:`MAX_HEADER` and the data's length."""
+    if len(data) < 8:
+        raise UnsafePolicy(f"{where}: not a safetensors file ({len(data)} bytes)")
+    (length,) = struct.unpack("<Q", data[:8])
+    if length > min(MAX_HEADER, len(data) - 8):
+        raise UnsafePolicy(f"{where}: its header claims {length} bytes, over the {MAX_HEADER} a policy's may have "
+                           f"or the {len(data) - 8} the file holds")
+    try:
+        header = json.loads(data[8:8 + length])
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise UnsafePolicy(f"{where}: its header is not JSON ({err})") from None
+    if not isinstance(header, dict):
+        raise UnsafePolicy(f"{where}: its header is not a JSON object")
+    return header
+
+
+def check_header(header: dict, expected: dict, where: str) -> None:
+    """The header's tensors are the network's, by name, shape and dtype, before any is read."""
+    names = set(header) - {"__metadata__"}
+    missing, extra = sorted(set(expected) - names), sorted(names - set(expected))
+    if missing or extra:
+        raise UnsafePolicy(f"{where}: the tensors are not the configured network's (missing {missing}, "
+                           f"unexpected {extra})")
+    for name in names:
+        entry = header[name]
+        shape, dtype = (entry.get("shape"), DTYPES.get(entry.get("dtype"))) if isinstance(entry, dict) else (None, None)
+        if shape != list(expected[name].shape) or dtype != expected[name].dtype:
+            raise UnsafePolicy(f"{where}: tensor {name} is recorded as {entry!r}; the configured network has "
+                               f"{tuple(expected[name].shape)} and {expected[name].dtype}")
+
+
 def policy_from_tensors(data: bytes, config: dict, where: str = "policy") -> ActorCriticPolicy:
     """A policy from ``policy.safetensors`` bytes."""
+    policy = build_policy(config, where)
+    check_header(safetensors_header(data, where), policy.state_dict(), where)
     try:
         state = load_tensors(data)
     except (SafetensorError, ValueError, OSError) as err:
         raise UnsafePolicy(f"{where}: not a readable safetensors file ({err})") from None
-    return load_state(build_policy(config), state, where)
+    return load_state(policy, state, where)
+
+
+def read_entry(archive: zipfile.ZipFile, name: str, where: str) -> bytes:
+    """One entry of a zip, refused unread if it would decompress to more than :data:`MAX_ENTRY`."""
+    size = archive.getinfo(name).file_size
+    if size > MAX_ENTRY:
+        raise UnsafePolicy(f"{where}: its {name} entry decompresses to {size} bytes, over the {MAX_ENTRY} a policy's may")
+    return archive.read(name)
 
 
 def policy_from_sb3_zip(data: bytes, config: dict, where: str = "policy.zip") -> ActorCriticPolicy:
@@ -133,7 +202,7 @@ def policy_from_sb3_zip(data: bytes, config: dict, where: str = "policy.zip") ->
                            + f"; stable-baselines3 writes {sorted(SB3_ENTRIES)}")
     if "data" in names:
         try:
-            fields = json.loads(archive.read("data"))
+            fields = json.loads(read_entry(archive, "data", where))
         except (json.JSONDecodeError, UnicodeDecodeError) as err:
             raise UnsafePolicy(f"{where}: its data entry is not JSON ({err})") from None
         serialized = {k for k, v in fields.items() if isinstance(v, dict) and ":serialized:" in v}
@@ -141,10 +210,10 @@ def policy_from_sb3_zip(data: bytes, config: dict, where: str = "policy.zip") ->
             raise UnsafePolicy(f"{where}: unexpected serialized objects {sorted(serialized - SB3_SERIALIZED)} in its "
                                "data entry (never un-pickled)")
     try:
-        state = torch.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
+        state = torch.load(io.BytesIO(read_entry(archive, "policy.pth", where)), map_location="cpu", weights_only=True)
     except Exception as err:  # torch's restricted unpickler raises several types; each means "not just tensors"
         raise UnsafePolicy(f"{where}: policy.pth holds more than tensors, refused by torch.load(weights_only=True): "
                            f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}") from None
     if not isinstance(state, dict):
         raise UnsafePolicy(f"{where}: policy.pth holds a {type(state).__name__}, not a dict of tensors")
-    return load_state(build_policy(config), state, where)
+    return load_state(build_policy(config, where), state, where)

@@ -31,7 +31,7 @@ from stairbench.benchmark import ENV_ID
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.provenance import git_state, module_record, platform_record, versions
 from stairbench.benchmark.spec import DEFAULT_ROBOT
-from stairbench.benchmark.store import DamagedRun, verify_run, write_result
+from stairbench.benchmark.store import DamagedRun, run_directory, verify_run, write_result
 
 
 
@@ -144,7 +144,7 @@ def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
     is run again, not skipped.  Manifests made before they recorded the env's id are taken at their
     config hash alone."""
     try:
-        manifest = verify_run(out_root / spec.relpath)
+        manifest = verify_run(out_root / spec.relpath, spec.relpath)
     except DamagedRun:
         return False
     return (manifest.get("status") == "completed" and manifest.get("env_id", ENV_ID) == ENV_ID
@@ -230,6 +230,8 @@ def sweep(specs: Iterable[RunSpec], out_root: str | os.PathLike, config: dict | 
     summary = {"skipped": [s.relpath for s in specs if s not in todo], "completed": [], "failed": []}
     if not todo:
         return summary
+    for spec in todo:  # before any training: a run is written only inside the tree
+        run_directory(out_root, spec.relpath)
     executor = executor or LocalExecutor()
     bar = tqdm(total=len(todo), desc="runs", unit="run", disable=not progress)
     try:

@@ -6,19 +6,48 @@ instead) and ``manifest.json``.  The manifest records every other file with its 
 the config and the provenance of the code that made the run, and is written last, so it marks a
 complete directory.  Every file goes through a temporary name and ``os.replace``: a crash never
 leaves a half-written file, and one run's failure never touches another's directory.
+
+A tree may come from someone else, so reading one trusts nothing in it:
+
+* **A run is its path.**  Its identity is ``backend/condition/seedK`` under the tree's root; a
+  manifest whose ``run`` field, or whose config, says otherwise is refused, and so is every
+  directory of a run that two directories claim.
+* **Names stay inside the run.**  A manifest may record only the files a run can have
+  (:data:`MAX_BYTES`), by plain name; each is opened without following a symbolic link and must be
+  a regular file, so nothing outside the run directory, no device and no FIFO is ever read.
+* **Reads are bounded.**  Each kind of file has a maximum far above what any run writes; a
+  recorded size above it is refused unread, and a file is hashed as a stream that stops one byte
+  past its recorded size.
+
+Anything else is a :class:`DamagedRun` that names the run directory and the entry.
 """
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
+import re
+import stat
 import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
 from stairbench.benchmark.conditions import Condition, RunSpec
+
+MANIFEST = "manifest.json"
+RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv")  # what a failed run must not keep
+# The largest file of each kind that a run may have.  The stored baselines' largest are 144 kB
+# (metrics.csv), 45 kB (evaluation.csv), 65 kB (a policy) and 4 kB (a manifest); a run of a
+# hundred times the paper's budget stays far below these.
+MAX_BYTES = {MANIFEST: 4 << 20, "metrics.csv": 256 << 20, "evaluation.csv": 64 << 20,
+             "policy.safetensors": 64 << 20, "policy.zip": 64 << 20}
+CHUNK = 1 << 20
+RUN_PATH = re.compile(r"[A-Za-z0-9_.+-]+/[A-Za-z0-9_.+-]+/seed[0-9]+")
+
 
 def atomic_write(path: Path, data: bytes) -> None:
     """Write via a temporary file in the same directory and rename it into place."""
@@ -35,15 +64,12 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv")  # what a failed run must not keep
-
-
 def file_record(data: bytes) -> dict:
     return {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
 
 
 def write_manifest(run_dir: Path, manifest: dict) -> None:
-    atomic_write(run_dir / "manifest.json", json.dumps(manifest, indent=2, default=str).encode())
+    atomic_write(run_dir / MANIFEST, json.dumps(manifest, indent=2, default=str).encode())
 
 
 def write_files(run_dir: Path, manifest: dict, files: dict[str, bytes]) -> None:
@@ -54,10 +80,21 @@ def write_files(run_dir: Path, manifest: dict, files: dict[str, bytes]) -> None:
     write_manifest(run_dir, manifest)
 
 
+def run_directory(out_root: Path, run: str) -> Path:
+    """Where ``run`` lives under ``out_root``, refused if any part of the way is a symbolic link: a
+    resumed sweep writes into the tree, and must not write through a link to somewhere else."""
+    run_dir = out_root / run
+    for part in [out_root / Path(*Path(run).parts[:i]) for i in range(1, len(Path(run).parts) + 1)]:
+        if part.is_symlink():
+            raise DamagedRun(f"{part}: a symbolic link inside the results tree; a run's directory must be a "
+                             "directory of the tree")
+    return run_dir
+
+
 def write_result(out_root: Path, result: dict) -> Path:
     """Persist one run; the manifest goes last so that it marks a complete directory."""
     manifest = result["manifest"]
-    run_dir = out_root / manifest["run"]
+    run_dir = run_directory(out_root, manifest["run"])
     run_dir.mkdir(parents=True, exist_ok=True)
     if manifest["status"] == "completed":
         write_files(run_dir, manifest, result["files"])
@@ -69,48 +106,235 @@ def write_result(out_root: Path, result: dict) -> Path:
 
 
 class DamagedRun(ValueError):
-    """A run directory whose manifest cannot be read or whose files do not match their record."""
+    """A run directory whose manifest cannot be read, whose files do not match their record or lie
+    outside it, or which claims to be another run."""
 
 
-def verify_run(run_dir: Path) -> dict:
-    """The run's manifest, after checking every file it records for size and sha256."""
-    manifest = read_manifest(run_dir)
-    if manifest is None:
-        raise DamagedRun(f"{run_dir}: manifest.json is missing or not valid JSON")
+# ---- reading one run's files, within bounds ---------------------------------------------------------
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "directory"), (stat.S_ISFIFO, "FIFO"), (stat.S_ISCHR, "character device"),
+                       (stat.S_ISBLK, "block device"), (stat.S_ISSOCK, "socket")):
+        if test(mode):
+            return name
+    return "special file"
+
+
+def open_run_file(run_dir: Path, name: str) -> tuple[int, int]:
+    """A read-only descriptor of a run's file and its size, after checking that ``name`` is a file a
+    run can have and that it is a regular file in ``run_dir`` itself."""
+    if name not in MAX_BYTES:
+        raise DamagedRun(f"{run_dir}: {name!r} is not a file a run has (valid names: {', '.join(sorted(MAX_BYTES))})")
+    try:
+        fd = os.open(run_dir / name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except FileNotFoundError:
+        raise DamagedRun(f"{run_dir}: {name} is missing") from None
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise DamagedRun(f"{run_dir}: {name} is a symbolic link; a run's files are regular files in its "
+                             "directory") from None
+        raise DamagedRun(f"{run_dir}: {name} cannot be opened ({err.strerror})") from None
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode):
+        os.close(fd)
+        raise DamagedRun(f"{run_dir}: {name} is a {_kind(info.st_mode)}, not a regular file")
+    return fd, info.st_size
+
+
+def read_run_file(run_dir: Path, name: str, record: dict | None = None) -> bytes:
+    """A run's file, read whole within its bound; with its manifest ``record``, checked against it."""
+    fd, size = open_run_file(run_dir, name)
+    limit = MAX_BYTES[name] if record is None else checked_size(run_dir, name, record)
+    with os.fdopen(fd, "rb") as f:
+        if size > limit:
+            raise DamagedRun(f"{run_dir}: {name} has {size} bytes, " + (
+                f"over the {limit} that a run's {name} may have" if record is None else
+                f"its manifest records {limit} (altered)"))
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise DamagedRun(f"{run_dir}: {name} grew past {limit} bytes while it was read")
+    if record is not None:
+        check_record(run_dir, name, record, len(data), hashlib.sha256(data).hexdigest())
+    return data
+
+
+def checked_size(run_dir: Path, name: str, record) -> int:
+    """The size a manifest records for ``name``, if it is a plausible record of a plausible file."""
+    if not (isinstance(record, dict) and isinstance(record.get("bytes"), int) and isinstance(record.get("sha256"), str)):
+        raise DamagedRun(f"{run_dir}: the manifest's record of {name} is not {{bytes, sha256}}")
+    if not 0 <= record["bytes"] <= MAX_BYTES[name]:
+        raise DamagedRun(f"{run_dir}: the manifest records {record['bytes']} bytes for {name}, outside the 0 to "
+                         f"{MAX_BYTES[name]} that a run's {name} may have; not read")
+    return record["bytes"]
+
+
+def check_record(run_dir: Path, name: str, record: dict, size: int, digest: str) -> None:
+    if size != record["bytes"]:
+        raise DamagedRun(f"{run_dir}: {name} has {size}{'+' if size > record['bytes'] else ''} bytes, its manifest "
+                         f"records {record['bytes']} (truncated or altered)")
+    if digest != record["sha256"]:
+        raise DamagedRun(f"{run_dir}: {name} does not match the sha256 in its manifest (altered)")
+
+
+def hash_run_file(run_dir: Path, name: str, record) -> None:
+    """Check a recorded file as a stream, reading at most one byte past its recorded size."""
+    expected = checked_size(run_dir, name, record)
+    fd, _ = open_run_file(run_dir, name)
+    digest, size = hashlib.sha256(), 0
+    with os.fdopen(fd, "rb") as f:
+        while size <= expected:
+            chunk = f.read(min(CHUNK, expected + 1 - size))
+            if not chunk:
+                break
+            digest.update(chunk)
+            size += len(chunk)
+    check_record(run_dir, name, record, size, digest.hexdigest())
+
+
+# ---- one run ----------------------------------------------------------------------------------------
+def load_manifest(run_dir: Path) -> dict:
+    """A run's manifest as a JSON object, read within its bound; anything else is a DamagedRun."""
+    try:
+        manifest = json.loads(read_run_file(run_dir, MANIFEST))
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise DamagedRun(f"{run_dir}: {MANIFEST} is not valid JSON ({err})") from None
+    if not isinstance(manifest, dict):
+        raise DamagedRun(f"{run_dir}: {MANIFEST} is not a JSON object")
+    return manifest
+
+
+def read_manifest(run_dir: Path) -> dict | None:
+    """A run's manifest, or None where there is no readable one."""
+    try:
+        return load_manifest(Path(run_dir))
+    except DamagedRun:
+        return None
+
+
+def claimed_run(run_dir: Path, manifest: dict) -> str:
+    """The run a manifest says it is, if that names a run and agrees with the manifest's config."""
+    run = manifest.get("run")
+    if not isinstance(run, str) or not RUN_PATH.fullmatch(run) or ".." in run.split("/"):
+        raise DamagedRun(f"{run_dir}: its manifest's run {run!r} is not backend/reward-noise/seedK")
+    cfg = manifest.get("config")
+    if isinstance(cfg, dict) and {"backend", "reward", "noise", "seed"} <= set(cfg):
+        from_config = f"{cfg['backend']}/{Condition(cfg['reward'], cfg['noise']).name}/seed{cfg['seed']}"
+        if from_config != run:
+            raise DamagedRun(f"{run_dir}: its manifest's run {run!r} disagrees with its config, which is {from_config}")
+    return run
+
+
+def check_identity(run_dir: Path, run: str) -> None:
+    """A run is its path: the last components of ``run_dir`` must be the run it claims."""
+    parts = Path(run).parts
+    if Path(run_dir).absolute().parts[-len(parts):] != parts:
+        raise DamagedRun(f"{run_dir}: its manifest says it is {run}, which is not its path; a run's identity is its "
+                         "path under the tree (backend/reward-noise/seedK)")
+
+
+def verify_run(run_dir: Path, run: str | None = None) -> dict:
+    """The run's manifest, after checking that the directory is the run it claims (``run``, where
+    the caller knows which run it should be) and every file it records, for size and sha256."""
+    run_dir = Path(run_dir)
+    manifest = load_manifest(run_dir)
+    claimed = claimed_run(run_dir, manifest)
+    if run is not None and claimed != run:
+        raise DamagedRun(f"{run_dir}: its manifest says it is {claimed}, not {run}")
+    check_identity(run_dir, claimed)
     if manifest.get("status") != "completed":
         return manifest
     records = manifest.get("files")
     if not records:
         raise DamagedRun(f"{run_dir}: manifest.json records no file sizes and hashes (made before they existed); "
                          "regenerate the run with `stairbench run`")
+    if not isinstance(records, dict):
+        raise DamagedRun(f"{run_dir}: the manifest's files are not a mapping of names to records")
     for name, record in records.items():
-        path = run_dir / name
-        if not path.exists():
-            raise DamagedRun(f"{run_dir}: {name} is missing")
-        data = path.read_bytes()
-        if len(data) != record["bytes"]:
-            raise DamagedRun(f"{run_dir}: {name} has {len(data)} bytes, its manifest records {record['bytes']} "
-                             "(truncated or altered)")
-        if hashlib.sha256(data).hexdigest() != record["sha256"]:
-            raise DamagedRun(f"{run_dir}: {name} does not match the sha256 in its manifest (altered)")
+        if name == MANIFEST or name not in MAX_BYTES:
+            raise DamagedRun(f"{run_dir}: the manifest records {name!r}, which is not a file a run has (valid "
+                             f"names: {', '.join(RUN_FILES)})")
+        hash_run_file(run_dir, name, record)
     return manifest
 
 
-def read_manifest(run_dir: Path) -> dict | None:
-    try:
-        return json.loads((run_dir / "manifest.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        return None
+# ---- a whole tree -----------------------------------------------------------------------------------
+@dataclass
+class Tree:
+    """What a tree holds: its verified runs by path, and one line for each run that is not one."""
+
+    root: Path
+    runs: dict[str, Path] = field(default_factory=dict)          # completed and verified
+    manifests: dict[str, dict] = field(default_factory=dict)
+    failed: list[str] = field(default_factory=list)              # status other than completed
+    damaged: list[str] = field(default_factory=list)             # unreadable, altered, outside itself
+    conflicts: list[str] = field(default_factory=list)           # a manifest that is not its path's run
+
+    def check(self, allow_incomplete: bool = False) -> None:
+        """Refuse a tree whose runs are not their paths' (always), or that has damaged runs (unless
+        ``allow_incomplete``, which goes on with the verified ones)."""
+        if self.conflicts:
+            raise DamagedRun(f"{self.root}: {len(self.conflicts)} run directories are not the runs they claim; a run's "
+                             "identity is its path:\n  " + "\n  ".join(self.conflicts))
+        if self.damaged and not allow_incomplete:
+            raise DamagedRun(f"{len(self.damaged)} damaged runs; fix or rerun them, or pass --allow-incomplete:\n  "
+                             + "\n  ".join(self.damaged))
+
+
+def run_directories(root: Path) -> tuple[list[Path], list[str]]:
+    """Every directory under ``root`` with a manifest entry, and a line for each symbolic link met
+    on the way (never followed: a tree's runs are inside it)."""
+    found, links = [], []
+    for dirpath, dirnames, filenames in os.walk(root, followlinks=False):
+        here = Path(dirpath)
+        links += [f"{here / d}: a symbolic link inside the tree, not followed" for d in sorted(dirnames)
+                  if (here / d).is_symlink()]
+        if MANIFEST in filenames or MANIFEST in dirnames:
+            found.append(here)
+    return sorted(found), links
+
+
+def scan_tree(root: str | os.PathLike) -> Tree:
+    """Every run under ``root``, verified, each at the path it claims."""
+    tree = Tree(Path(root))
+    if not tree.root.is_dir():
+        raise FileNotFoundError(f"{root} is not a directory")
+    directories, links = run_directories(tree.root)
+    tree.damaged += links
+    claims: dict[str, list[Path]] = {}
+    for run_dir in directories:
+        try:
+            manifest = load_manifest(run_dir)
+            run = claimed_run(run_dir, manifest)
+        except DamagedRun as err:
+            tree.damaged.append(str(err))
+            continue
+        claims.setdefault(run, []).append(run_dir)
+    for run, dirs in sorted(claims.items()):
+        if len(dirs) > 1:
+            tree.conflicts.append(f"{run} is claimed by {len(dirs)} directories: " + ", ".join(map(str, dirs)))
+            continue
+        try:
+            check_identity(dirs[0], run)
+        except DamagedRun as err:
+            tree.conflicts.append(str(err))
+            continue
+        try:
+            manifest = verify_run(dirs[0], run)
+        except DamagedRun as err:
+            tree.damaged.append(str(err))
+            continue
+        if manifest.get("status") != "completed":
+            tree.failed.append(f"{dirs[0]} (status {manifest.get('status')!r}; see its manifest.json)")
+            continue
+        tree.runs[run], tree.manifests[run] = dirs[0], manifest
+    return tree
 
 
 def completed_runs(out_root: str | os.PathLike) -> dict[str, Path]:
-    """Run path (``backend/condition/seedK``) to directory, for every completed run under ``out_root``."""
-    out = {}
-    for m in sorted(Path(out_root).rglob("manifest.json")):
-        manifest = read_manifest(m.parent)
-        if manifest is not None and manifest.get("status") == "completed":
-            out[manifest["run"]] = m.parent
-    return out
+    """Run path (``backend/condition/seedK``) to directory, for every verified completed run under
+    ``out_root``; a tree with runs that are not their paths' is refused."""
+    tree = scan_tree(out_root)
+    tree.check(allow_incomplete=True)
+    return tree.runs
 
 
 def load_results(out_root: str | os.PathLike) -> pd.DataFrame:
@@ -131,14 +355,14 @@ def load_run(run_dir: str | os.PathLike) -> tuple[RunSpec, dict]:
 
 
 def load_policy(run_dir: str | os.PathLike):
-    """The stored policy of a run, rebuilt from its manifest's config and its tensors alone
-    (:mod:`stairbench.benchmark.policies`)."""
+    """The stored policy of a verified run, rebuilt from its manifest's config and its tensors alone
+    (:mod:`stairbench.benchmark.policies`); only a policy file its manifest records is read."""
     from stairbench.benchmark.policies import POLICY_FILE, SB3_FILE, policy_from_sb3_zip, policy_from_tensors
 
     run_dir = Path(run_dir)
-    _, config = load_run(run_dir)
-    if (run_dir / POLICY_FILE).exists():
-        return policy_from_tensors((run_dir / POLICY_FILE).read_bytes(), config, str(run_dir / POLICY_FILE))
-    if (run_dir / SB3_FILE).exists():
-        return policy_from_sb3_zip((run_dir / SB3_FILE).read_bytes(), config, str(run_dir / SB3_FILE))
-    raise FileNotFoundError(f"{run_dir}: no {POLICY_FILE} or {SB3_FILE}")
+    manifest = load_manifest(run_dir)
+    records = manifest.get("files") or {}
+    for name, rebuild in ((POLICY_FILE, policy_from_tensors), (SB3_FILE, policy_from_sb3_zip)):
+        if name in records:
+            return rebuild(read_run_file(run_dir, name, records[name]), manifest["config"], str(run_dir / name))
+    raise FileNotFoundError(f"{run_dir}: its manifest records no {POLICY_FILE} or {SB3_FILE}")

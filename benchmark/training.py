@@ -6,12 +6,16 @@ function serves a local process pool and a Ray cluster, and only the driver touc
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
 import time
 
 import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.env import StairClimbEnv
@@ -30,8 +34,12 @@ def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = 
 
 
 def make_model(spec: RunSpec, env: StairClimbEnv, config: dict) -> PPO:
-    return PPO("MlpPolicy", env, seed=spec.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs(config),
-               **config["ppo"])
+    """PPO with a logger that writes nothing: SB3's default one makes an ``SB3-<date>`` directory in
+    the temporary directory for every run, and the run's numbers are in its metrics already."""
+    model = PPO("MlpPolicy", env, seed=spec.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs(config),
+                **config["ppo"])
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def run_test_episode(model: PPO, env: StairClimbEnv, seed: int, on_state=None, stair=None) -> dict:
@@ -115,6 +123,25 @@ def configure_torch() -> None:
     NaN in the policy still fails its run, with the env's error for a non-finite action)."""
     torch.set_num_threads(1)
     torch.distributions.Distribution.set_default_validate_args(False)
+    import_torch_compiler_in_scratch()
+
+
+def import_torch_compiler_in_scratch() -> None:
+    """torch's optimisers import ``torch._dynamo`` on their first step, and its import makes an
+    inductor cache directory, ``torchinductor_<user>``, in the temporary directory.  Nothing here
+    compiles, so it is imported once with that cache in a scratch directory, removed right after."""
+    if "torch._dynamo" in sys.modules:
+        return
+    previous = os.environ.get("TORCHINDUCTOR_CACHE_DIR")
+    with tempfile.TemporaryDirectory(prefix="stairbench-torch-") as scratch:
+        os.environ["TORCHINDUCTOR_CACHE_DIR"] = scratch
+        try:
+            import torch._dynamo  # noqa: F401
+        finally:
+            if previous is None:
+                os.environ.pop("TORCHINDUCTOR_CACHE_DIR", None)
+            else:
+                os.environ["TORCHINDUCTOR_CACHE_DIR"] = previous
 
 
 def train(spec: RunSpec, config: dict) -> dict:

@@ -180,16 +180,25 @@ def cmd_analyze(args) -> int:
 def cmd_compare(args) -> int:
     from stairbench.analysis.compare import compare
 
-    table, ok, note, missing = compare(Path(args.new), Path(args.baseline), args.allow_incomplete)
-    verdict = "all metrics within tolerance" if ok else f"{(~table.ok).sum()} metrics outside tolerance"
+    result = compare(Path(args.new), Path(args.baseline), args.allow_incomplete)
+    table = result.table
+    verdict = "all metrics within tolerance" if result.ok else f"{(~table.ok).sum()} metrics outside tolerance"
+    incomplete = args.require_all and bool(result.missing)
+    if incomplete:
+        verdict += f"; --require-all: {len(result.missing)} baseline runs have no new counterpart"
+    ok = result.ok and not incomplete
     if args.format == "json":
-        print(json.dumps({"new": args.new, "baseline": args.baseline, "note": note, "ok": ok, "verdict": verdict,
-                          "missing": missing, "rows": table.to_dict(orient="records")}, indent=2))
+        print(json.dumps({"new": args.new, "baseline": args.baseline, "summary": result.summary(), "mode": result.mode,
+                          "ok": ok, "verdict": verdict, "compared": result.compared, "missing": result.missing,
+                          "unpaired": result.unpaired, "damaged": result.damaged,
+                          "rows": table.to_dict(orient="records")}, indent=2))
         return 0 if ok else 1
     shown = table.assign(diff=table["diff"].map("{:+.4f}".format), ok=table.ok.map({True: "ok", False: "OUT"}))
-    print_table(shown, f"{args.new} against {args.baseline}: {note}", markdown=args.format == "markdown")
-    for run in missing:
-        print(f"baseline run without a new counterpart: {run}")
+    print_table(shown, f"{args.new} against {args.baseline}", markdown=args.format == "markdown")
+    print(result.summary())
+    if args.list_missing or incomplete:
+        for run in result.missing:
+            print(f"  no new run: {run}")
     print(verdict)
     return 0 if ok else 1
 
@@ -201,7 +210,7 @@ def cmd_render(args) -> int:
 
     if args.stair not in TABLE_I:
         raise ValueError(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
-    verify_run(Path(args.run_dir))
+    verify_run(Path(args.run_dir))  # a run directory is its path's run, its files its manifest's
     spec, cfg = load_run(args.run_dir)
     model = load_policy(args.run_dir)
     env = make_env(spec, cfg, TABLE_I[args.stair], render_mode="rgb_array")
@@ -286,6 +295,10 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--baseline", default="results/baselines")
     cmp_.add_argument("--allow-incomplete", action="store_true",
                       help="compare the verified runs when some are damaged, and list those left out")
+    cmp_.add_argument("--list-missing", action="store_true",
+                      help="name every baseline run of the new tree's seeds that the new tree lacks")
+    cmp_.add_argument("--require-all", action="store_true",
+                      help="fail when a baseline run of the new tree's seeds has no new counterpart (whole sweeps in CI)")
     cmp_.add_argument("--format", choices=["table", "markdown", "json"], default="table",
                       help="table (whole cells when not a terminal), markdown, or json for scripts")
     cmp_.set_defaults(func=cmd_compare)

@@ -204,7 +204,7 @@ def test_compare_fails_on_a_damaged_tree_and_names_each_run(damaged):
         out = stairbench("compare", str(new), "--baseline", str(base), check=False)
         text = " ".join(out.stdout.split())
         assert out.returncode != 0 and "3 damaged runs" in text
-        assert "mujoco/default-none/seed0: manifest.json is missing or not valid JSON" in text
+        assert "mujoco/default-none/seed0: manifest.json is not valid JSON" in text
         assert "pybullet/sp-none/seed0: metrics.csv has" in text and "pybullet/nesm-none/seed0: policy.safetensors" in text
     allowed = stairbench("compare", str(tree), "--baseline", str(runs), "--allow-incomplete")
     assert "3 damaged runs left out" in " ".join(allowed.stdout.split())
