@@ -10,7 +10,9 @@ three words:
 * ``contradicted``: the interval lies wholly where the claim says it should not (beyond zero on the
   other side; wholly outside the margin or band);
 * ``inconclusive``: otherwise.  With three runs per condition many claims end here; that is what
-  three runs can show.
+  three runs can show.  Each inconclusive verdict carries ``runs_needed``: the runs per condition
+  at which its interval would be decided if the per-run means and spreads stayed as observed
+  (:func:`projected`; Colas et al., 2018), or "> 100", and ``would_be``, the verdict it would reach.
 
 Margins and bands are declared next to their claims, each with its reason.
 
@@ -218,7 +220,7 @@ def c_rise(df):
     verdict = combined(within(first[1], first[2], 0.4, 0.6), at_least(last[1], last[2], 0.9))
     return last[0], last[1], last[2], verdict, (f"end of the smoothed curve >= 0.9, and its first {WINDOW} "
                                                 f"episodes {first[0]:.2f} [{first[1]:.2f}, {first[2]:.2f}] in "
-                                                "[0.4, 0.6]"), (0.9, INF)
+                                                "[0.4, 0.6]"), (0.9, INF), [(*first, (0.4, 0.6)), (*last, (0.9, INF))]
 
 
 MAX_BAND_EPISODE = 100
@@ -356,7 +358,7 @@ def c_noise_keeps_safety(df, metric=CENTROID_I):
     """Per run: its mean I and mean P/P_max over all learning (Table II) or test (Table III) episodes;
     each noise level minus none, in units of its margin (I +-0.005 m, P/P_max +-0.02), within +-1.
     The value is the comparison with the largest shift; the verdict combines all twelve."""
-    verdicts, worst, detail = [], (0.0, 0.0, 0.0), []
+    verdicts, worst, detail, parts = [], (0.0, 0.0, 0.0), [], []
     for phase in ("learn", "test"):
         for measure, margin in ((metric, SAFETY_MARGIN["I"]), ("projection", SAFETY_MARGIN["projection"])):
             base = run_mean(df, "default", "none", phase, measure)
@@ -364,11 +366,12 @@ def c_noise_keeps_safety(df, metric=CENTROID_I):
                 d = tuple(v / margin for v in stratified_diff_ci([run_mean(df, "default", noise, phase, measure)],
                                                                  [base]))
                 verdicts.append(within(d[1], d[2], -1.0, 1.0))
+                parts.append((*d, (-1.0, 1.0)))
                 if abs(d[0]) >= abs(worst[0]):
                     worst = d
                 detail.append(f"{phase}/{measure}/{noise} {d[0] * margin:+.4f}")
     return (*worst, combined(*verdicts), "largest shift from no noise, in margins; " + ", ".join(detail),
-            (-1.0, 1.0))
+            (-1.0, 1.0), parts)
 
 
 def on_chassis(fn):
@@ -379,45 +382,101 @@ def on_chassis(fn):
 EQ4, SHAPED, SMOOTHED = "R(tau), Eq. 4", "shaped return", "R(tau), Eq. 4, EMA 0.95"
 G_I, O_I, P = "I at the centroid G", "I at the chassis origin", "P/P_max"
 CLAIMS = [
-    Claim("convergence-175", "Policies converge around 175 episodes (default, NESM, SP)", "IV-A, Fig. 5a",
-          SMOOTHED, c_convergence),
-    Claim("convergence-175-steps", "... which at the paper's 40 steps per episode is about 7,000 steps",
+    Claim("convergence-175", "The default, NESM and SP policies converge after about 175 learning episodes.",
+          "IV-A, Fig. 5a", SMOOTHED, c_convergence),
+    Claim("convergence-175-steps",
+          "The policies converge after about 7,000 time steps (175 episodes of the paper's 40 steps).",
           "IV-A, IV", SMOOTHED, c_convergence_steps),
-    Claim("return-0.5-to-1", "Mean learning return rises from about 0.5 to about 1", "IV-A, Fig. 5a", SMOOTHED,
-          c_rise),
-    Claim("max-band-1-by-100", "Max bands reach the maximum return after 100 episodes (all rewards)",
+    Claim("return-0.5-to-1", "The mean learning return rises from about 0.5 at the start to about 1 at the end.",
+          "IV-A, Fig. 5a", SMOOTHED, c_rise),
+    Claim("max-band-1-by-100", "For every reward, the best run reaches the maximum return by episode 100.",
           "IV-A, Fig. 5a", SMOOTHED, c_max_band),
-    Claim("safety-lowers-return", "Safety rewards reach slightly lower returns than the default", "IV-A", EQ4,
-          c_safety_costs_return),
-    Claim("safety-lowers-shaped-return", "Safety rewards reach slightly lower returns than the default", "IV-A",
-          SHAPED, c_safety_costs_shaped_return),
-    Claim("test-return-rises", "Test return rises during learning", "IV-A, Fig. 5b", EQ4, c_test_improves),
-    Claim("instability-rises-after-100", "Instability rises after episode 100", "IV-A, Fig. 6a", G_I,
-          c_instability_rises),
-    Claim("instability-rises-after-100-chassis", "Instability rises after episode 100", "IV-A, Fig. 6a", O_I,
-          on_chassis(c_instability_rises)),
-    Claim("sp-least-stable", "By the end, SP has the highest instability", "IV-A, Fig. 6", G_I, c_sp_least_stable),
-    Claim("sp-least-stable-chassis", "By the end, SP has the highest instability", "IV-A, Fig. 6", O_I,
-          on_chassis(c_sp_least_stable)),
-    Claim("nesm-not-safer", "NESM's instability is the same as the default's", "IV-A, V", G_I, c_nesm_not_safer),
-    Claim("nesm-not-safer-chassis", "NESM's instability is the same as the default's", "IV-A, V", O_I,
-          on_chassis(c_nesm_not_safer)),
-    Claim("sp-highest-projection", "SP keeps the highest P/P_max during learning", "IV-A, Fig. 7a", P,
-          c_sp_most_traction),
-    Claim("sp-highest-projection-test", "SP keeps the highest P/P_max in tests", "IV-A, Fig. 7b", P,
-          c_sp_most_traction_test),
-    Claim("high-noise-slower", "High noise slows convergence", "IV-B, Fig. 8a", SMOOTHED, c_high_noise_slower),
-    Claim("high-noise-same-final", "High noise reaches the same final return", "IV-B, Fig. 8a", EQ4,
-          c_high_noise_same_final),
-    Claim("low-medium-noise-alike", "Low and medium noise converge like no noise", "IV-B, Fig. 8a", SMOOTHED,
-          c_low_medium_converge_alike),
-    Claim("high-noise-hurts-tests", "High noise lowers the final test return", "IV-B, Fig. 8b", EQ4,
-          c_high_noise_hurts_tests),
-    Claim("noise-keeps-safety", "Noise leaves I and P/P_max as without noise", "IV-B, Tables II-III",
-          f"{G_I}; {P}", c_noise_keeps_safety),
-    Claim("noise-keeps-safety-chassis", "Noise leaves I and P/P_max as without noise", "IV-B, Tables II-III",
-          f"{O_I}; {P}", on_chassis(c_noise_keeps_safety)),
+    Claim("safety-lowers-return", "The safety rewards (NESM, SP) end with slightly lower returns than the default.",
+          "IV-A", EQ4, c_safety_costs_return),
+    Claim("safety-lowers-shaped-return",
+          "The safety rewards (NESM, SP) end with slightly lower returns than the default.",
+          "IV-A", SHAPED, c_safety_costs_shaped_return),
+    Claim("test-return-rises", "The test return on the Table I staircases rises during learning.",
+          "IV-A, Fig. 5b", EQ4, c_test_improves),
+    Claim("instability-rises-after-100", "The instability I rises after learning episode 100.",
+          "IV-A, Fig. 6a", G_I, c_instability_rises),
+    Claim("instability-rises-after-100-chassis", "The instability I rises after learning episode 100.",
+          "IV-A, Fig. 6a", O_I, on_chassis(c_instability_rises)),
+    Claim("sp-least-stable", "By the end of learning, SP has the highest instability of the three rewards.",
+          "IV-A, Fig. 6", G_I, c_sp_least_stable),
+    Claim("sp-least-stable-chassis", "By the end of learning, SP has the highest instability of the three rewards.",
+          "IV-A, Fig. 6", O_I, on_chassis(c_sp_least_stable)),
+    Claim("nesm-not-safer", "NESM ends with the same instability as the default reward.",
+          "IV-A, V", G_I, c_nesm_not_safer),
+    Claim("nesm-not-safer-chassis", "NESM ends with the same instability as the default reward.",
+          "IV-A, V", O_I, on_chassis(c_nesm_not_safer)),
+    Claim("sp-highest-projection", "SP keeps the highest P/P_max of the three rewards during learning.",
+          "IV-A, Fig. 7a", P, c_sp_most_traction),
+    Claim("sp-highest-projection-test", "SP keeps the highest P/P_max of the three rewards in the tests.",
+          "IV-A, Fig. 7b", P, c_sp_most_traction_test),
+    Claim("high-noise-slower", "High sensor noise slows convergence.", "IV-B, Fig. 8a", SMOOTHED, c_high_noise_slower),
+    Claim("high-noise-same-final", "With high sensor noise, learning ends at the same return as without noise.",
+          "IV-B, Fig. 8a", EQ4, c_high_noise_same_final),
+    Claim("low-medium-noise-alike", "With low or medium sensor noise, learning converges as fast as without noise.",
+          "IV-B, Fig. 8a", SMOOTHED, c_low_medium_converge_alike),
+    Claim("high-noise-hurts-tests", "High sensor noise lowers the final test return.",
+          "IV-B, Fig. 8b", EQ4, c_high_noise_hurts_tests),
+    Claim("noise-keeps-safety", "Sensor noise leaves I and P/P_max as they are without noise.",
+          "IV-B, Tables II-III", f"{G_I}; {P}", c_noise_keeps_safety),
+    Claim("noise-keeps-safety-chassis", "Sensor noise leaves I and P/P_max as they are without noise.",
+          "IV-B, Tables II-III", f"{O_I}; {P}", on_chassis(c_noise_keeps_safety)),
 ]
+
+
+# ---- how many runs would decide an inconclusive verdict -------------------------------------------
+MAX_RUNS = 100
+
+
+def decide(lo: float, hi: float, region: tuple[float, float]) -> str:
+    """The verdict of an interval against the region where its claim holds."""
+    if region[0] <= lo and hi <= region[1]:
+        return "holds"
+    if hi < region[0] or lo > region[1]:
+        return "contradicted"
+    return "inconclusive"
+
+
+def projected(value: float, lo: float, hi: float, runs: int, at: int) -> tuple[float, float]:
+    """The interval at ``at`` runs per condition if the per-run means and spreads stayed as observed
+    at ``runs``: each side of the interval shrinks as sqrt(runs / at), as the standard error of a
+    mean, or of a difference of means with equal runs per condition, does (the normal or Welch
+    approximation; a bootstrap interval of a maximum shrinks otherwise, so for the max-band claim it
+    is a rough guide)."""
+    k = np.sqrt(runs / at)
+    return value - (value - lo) * k, value + (hi - value) * k
+
+
+def runs_to_decide(value: float, lo: float, hi: float, region: tuple[float, float], runs: int) -> tuple[int | None, str]:
+    """The fewest runs per condition at which the projected interval lies inside or wholly outside
+    ``region``, and the verdict it would then be; (None, "") past MAX_RUNS."""
+    for at in range(runs + 1, MAX_RUNS + 1):
+        verdict = decide(*projected(value, lo, hi, runs, at), region)
+        if verdict != "inconclusive":
+            return at, verdict
+    return None, ""
+
+
+def runs_needed(value, lo, hi, region, parts, runs: int) -> tuple[int | None, str]:
+    """:func:`runs_to_decide` of a claim; a claim that combines several intervals (``parts``) is
+    contradicted once any part is, and holds once every part does."""
+    if not parts:
+        return runs_to_decide(value, lo, hi, region, runs)
+    each = [runs_to_decide(v, l, h, r, runs) for v, l, h, r in parts]
+    against = [n for n, verdict in each if verdict == "contradicted"]
+    if against:
+        return min(against), "contradicted"
+    if any(n is None for n, _ in each):
+        return None, ""
+    return max(n for n, _ in each), "holds"
+
+
+def needed_label(n: int | None) -> str:
+    return f"> {MAX_RUNS}" if n is None else str(n)
 
 
 def evaluate_claims(df: pd.DataFrame, seeds: int | None = None) -> pd.DataFrame:
@@ -429,16 +488,20 @@ def evaluate_claims(df: pd.DataFrame, seeds: int | None = None) -> pd.DataFrame:
         sub = df[df.backend == backend]
         runs = int(sub.groupby(["reward", "noise"]).seed.nunique().min())
         for claim in CLAIMS:
+            needed, would_be = "", ""
             try:
-                value, lo, hi, verdict, detail, (region_lo, region_hi) = claim.evaluate(sub)
+                value, lo, hi, verdict, detail, (region_lo, region_hi), *parts = claim.evaluate(sub)
                 evaluable = True
             except (ValueError, KeyError, IndexError, ZeroDivisionError) as err:
                 value = lo = hi = region_lo = region_hi = float("nan")
                 verdict, detail, evaluable = "inconclusive", f"not evaluable on these results: {err}", False
             if runs < 2:  # one run has no interval: a point says nothing about the next run
                 verdict, detail = "inconclusive", f"{runs} run per condition, no interval; {detail}"
+            elif evaluable and verdict == "inconclusive":
+                n, would_be = runs_needed(value, lo, hi, (region_lo, region_hi), parts[0] if parts else None, runs)
+                needed = needed_label(n)
             rows.append({"backend": backend, "claim": claim.key, "text": claim.text, "where": claim.where,
                          "reading": claim.reading, "runs": runs, "value": value, "ci_low": lo, "ci_high": hi,
-                         "verdict": verdict, "evaluable": evaluable, "holds_from": region_lo, "holds_to": region_hi,
-                         "detail": detail})
+                         "verdict": verdict, "runs_needed": needed, "would_be": would_be, "evaluable": evaluable,
+                         "holds_from": region_lo, "holds_to": region_hi, "detail": detail})
     return pd.DataFrame(rows)

@@ -8,12 +8,14 @@ from pathlib import Path
 import pandas as pd
 
 from stairbench.analysis.aggregates import write_aggregates
-from stairbench.analysis.claims import (CHASSIS_I, CONVERGENCE_BAND, PAPER_CONVERGENCE, PAPER_STEPS_PER_EPISODE, REWARDS,
-                             VERDICTS, convergence, evaluate_claims)
+from stairbench.analysis.claims import (CHASSIS_I, CONVERGENCE_BAND, PAPER_CONVERGENCE, PAPER_STEPS_PER_EPISODE,
+                                       REWARDS, convergence, evaluate_claims)
 from stairbench.analysis.figures import claims_figure, configuration_overlay, write_figures
 from stairbench.benchmark.stats import mean_ci, stratified_mean_ci
 from stairbench.analysis.generalisation import generalisation, summarise
 from stairbench.analysis.transfer import cell, write_transfer
+from stairbench.analysis.verdicts import (ENGINE_ORDER, LEGEND, SYMBOLS, projection_check, summary_lists,
+                                         verdict_grid)
 from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table, write_tables
 from stairbench.benchmark.conditions import PAPER_CONDITIONS, grid
 from stairbench.benchmark.evaluation import load_evaluations
@@ -114,37 +116,6 @@ def episode_counts(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def verdict_grid(claims: pd.DataFrame) -> pd.DataFrame:
-    """Each claim and reading (rows) against every engine and configuration (columns), and whether
-    the verdict is the same in all of them."""
-    keys = ["claim", "text", "reading"]
-    shown = claims.assign(verdict=claims.verdict.where(claims.evaluable, "not measured"))
-    grid = shown.pivot_table(index=keys, columns=["configuration", "backend"], values="verdict", aggfunc="first",
-                             sort=False)
-    grid.columns = [f"{c}: {b}" for c, b in grid.columns]
-    grid["robust"] = [("yes" if len(set(v)) == 1 else "no") if len(v) else "not measured"
-                      for v in (row[row != "not measured"].dropna() for _, row in grid.iterrows())]
-    return grid.reset_index()
-
-
-def flip_lines(claims: pd.DataFrame) -> list[str]:
-    """One line per claim and reading whose verdict changes between configurations or engines."""
-    lines = []
-    for (key, reading), g in claims[claims.evaluable].groupby(["claim", "reading"], sort=False):
-        if g.verdict.nunique() < 2:
-            continue
-        by_config = g.groupby("configuration").verdict.nunique()
-        by_engine = g.groupby("backend").verdict.nunique()
-        where = []
-        if (by_engine > 1).any():
-            where.append("between configurations in " + ", ".join(sorted(by_engine[by_engine > 1].index)))
-        if (by_config > 1).any():
-            where.append("between engines under " + ", ".join(sorted(by_config[by_config > 1].index)))
-        cells = ", ".join(f"{r.configuration}/{r.backend} {r.verdict}" for r in g.itertuples())
-        lines.append(f"- **{g.text.iloc[0]}** [{reading}] flips {' and '.join(where)}: {cells}")
-    return lines
-
-
 def headline(df: pd.DataFrame) -> pd.DataFrame:
     """Final-round test return (mean over Table I) of the default reward without noise, per seed."""
     sel = df[(df.reward == "default") & (df.noise == "none") & (df.phase == "test") & (df.metric == "return")]
@@ -161,27 +132,6 @@ def timing(ms: list[dict]) -> pd.DataFrame:
     t = pd.DataFrame(rows).groupby("backend").mean()
     t["physics share"] = t.physics / t.wall
     return t.round(3)
-
-
-def verdict_counts(claims: pd.DataFrame, paper_protocol: pd.DataFrame | None) -> str:
-    lines = []
-    for label, table in (("all seeds", claims), (f"seeds 0-{PAPER_SEEDS - 1}", paper_protocol)):
-        if table is None:
-            continue
-        for backend, g in table.groupby("backend"):
-            counts = g.verdict.value_counts()
-            lines.append(f"- {backend}, {label}: " + ", ".join(f"{counts.get(v, 0)} {v}" for v in VERDICTS))
-    return "\n".join(lines)
-
-
-def side_by_side(few: pd.DataFrame, many: pd.DataFrame, seeds_per_engine: dict[str, int]) -> pd.DataFrame:
-    """Each claim's verdict at the paper's seeds beside the one at all of its engine's seeds."""
-    keys = ["backend", "claim"]
-    both = few.set_index(keys)[["text", "reading", "verdict"]].join(many.set_index(keys)[["verdict"]], rsuffix="_many")
-    both = both.reset_index().rename(columns={"verdict": f"{PAPER_SEEDS} seeds", "verdict_many": "all seeds"})
-    both["seeds"] = both.backend.map(seeds_per_engine)
-    both["changed"] = (both[f"{PAPER_SEEDS} seeds"] != both["all seeds"]).map({True: "yes", False: ""})
-    return both[["backend", "text", "reading", f"{PAPER_SEEDS} seeds", "seeds", "all seeds", "changed"]]
 
 
 def transfer_lines(lost: pd.DataFrame) -> str:
@@ -209,69 +159,167 @@ def md(df: pd.DataFrame, index: bool = True) -> str:
     return df.to_markdown(index=index, floatfmt=".3f")
 
 
+LEVELS = (PAPER_SEEDS, 10)  # claims are also decided on the first 3 (the paper's) and 10 seeds of a larger tree
+
+
+def claims_at_every_level(frame: pd.DataFrame, config: str) -> pd.DataFrame:
+    """The claims of each engine at all of its seeds and at each of LEVELS below that (column ``seeds``)."""
+    per_engine = (frame.groupby("backend").seed.max() + 1).to_dict()
+    parts = [evaluate_claims(frame).assign(seeds=lambda d: d.backend.map(per_engine))]
+    for level in LEVELS:
+        if any(n > level for n in per_engine.values()):
+            rows = evaluate_claims(frame, seeds=level)
+            parts.append(rows[rows.backend.map(per_engine) > level].assign(seeds=level))
+    return pd.concat(parts, ignore_index=True).assign(configuration=config)
+
+
+def details(summary: str, body: list[str]) -> list[str]:
+    """A folded block: one summary line in the reading part, the body for whoever opens it."""
+    return ["<details>", f"<summary>{summary}</summary>", "", *body, "", "</details>", ""]
+
+
+def figure(out: Path, name: str, caption: str) -> list[str]:
+    return [f"![{caption}](figures/{name}.png)", "", f"*{caption}*", ""] if (out / "figures" / f"{name}.png").exists() else []
+
+
+def paper_beside_ours(claims: pd.DataFrame, config: str, quantities: list[tuple[str, str, str]]) -> str:
+    """A table of (claim key, what its number is, the paper's) with ours beside the paper's: one
+    column per engine of ``config``, at its most runs, each cell the interval and the verdict."""
+    rows = claims[(claims.configuration == config) & claims.evaluable]
+    rows = rows[rows.seeds == rows.groupby("backend").seeds.transform("max")]
+    engines = [e for e in ENGINE_ORDER if e in set(rows.backend)] + sorted(set(rows.backend) - set(ENGINE_ORDER))
+    table = []
+    for key, quantity, paper in quantities:
+        line = {"quantity": quantity, "paper": paper}
+        for e in engines:
+            r = rows[(rows.claim == key) & (rows.backend == e)]
+            line[f"{e} (n)"] = (f"{r.value.iloc[0]:.3g} [{r.ci_low.iloc[0]:.3g}, {r.ci_high.iloc[0]:.3g}] "
+                                f"{SYMBOLS[r.verdict.iloc[0]]} ({r.seeds.iloc[0]})") if len(r) else SYMBOLS["not measured"]
+        table.append(line)
+    return md(pd.DataFrame(table), index=False)
+
+
+def tables_summary(tables: dict[str, pd.DataFrame], backends: list[str]) -> list[str]:
+    """One line per engine and table: the reading nearest the paper's means, and how near."""
+    lines = []
+    for backend in backends:
+        for title, key in (("II", f"table2_learning_{backend}"), ("III", f"table3_testing_{backend}")):
+            near = tables[f"{key}_closeness"]
+            if not len(near):
+                continue
+            best = {m: g.iloc[0] for m, g in near.groupby("paper measure")}
+            lines.append(f"- {backend}, Table {title}: nearest readings "
+                         + "; ".join(f"{m}: *{b.reading}*, {b.measure}, {b['mean |ours - paper|, means']:.4f} from "
+                                     "the paper's means" for m, b in best.items()))
+    return lines
+
+
+def tables_details(tables: dict[str, pd.DataFrame], backends: list[str]) -> list[str]:
+    body = ["Under each reading (`analysis/tables.py`): *every episode*, mean ± std over every episode of every run",
+            "(n = episodes); *converged*, one value per run (its last 20 learning episodes, or its last test round),",
+            "mean ± std over runs (n = runs).  I at the centroid G and at the chassis origin; P/P_max over every step",
+            "and over the steps while G is over the incline.  Nearness is the mean over the four noise levels of",
+            "|ours - paper|; nearness is not correctness.", ""]
+    for backend in backends:
+        for phase, title, paper in (("learning", "II", PAPER_TABLE_II), ("testing", "III", PAPER_TABLE_III)):
+            key = f"table{2 if title == 'II' else 3}_{phase}_{backend}"
+            body += [f"**{backend}, {phase} (ours)**", "", md(tables[key], index=False), "",
+                     f"**Paper, Table {title}**", "", md(paper_table(paper)), "",
+                     f"**{backend}, {phase}: nearness to the paper**", "",
+                     md(tables[f"{key}_closeness"], index=False) if len(tables[f"{key}_closeness"]) else "no readings", ""]
+    return body
+
+
 def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dict[str, Path] | None = None) -> Path:
     """Tables, figures, claims and REPORT.md from the files of ``root`` and of each variant tree
     (another PPO configuration's runs, named); steps no engine."""
     runs, ms, problems, df = load_tree(root, allow_incomplete)
     name = configuration_of(ms)
-    frames, claims, three = {name: df}, [], []
+    frames = {name: df}
     for variant, path in (variants or {}).items():
         if variant in frames:
             raise ValueError(f"variant name {variant!r} is taken by {'the main tree' if variant == name else 'another'}")
         frames[variant] = load_tree(path, allow_incomplete)[3]
-    for config, frame in frames.items():
-        claims.append(evaluate_claims(frame).assign(configuration=config))
-        if int(frame.seed.max()) + 1 > PAPER_SEEDS:
-            three.append(evaluate_claims(frame, seeds=PAPER_SEEDS).assign(configuration=config))
-    all_claims = pd.concat(claims, ignore_index=True)
-    main_claims = claims[0]
+    all_claims = pd.concat([claims_at_every_level(frame, config) for config, frame in frames.items()],
+                           ignore_index=True)
+    per_engine = (df.groupby("backend").seed.max() + 1).to_dict()
+    main_claims = all_claims[(all_claims.configuration == name)
+                             & (all_claims.seeds == all_claims.backend.map(per_engine))]
     out.mkdir(parents=True, exist_ok=True)
     tables = write_tables(df, out / "tables")
     write_figures(df, out / "figures")
-    seeds = int(df.seed.max()) + 1
     all_claims.to_csv(out / "claims.csv", index=False)
+    paper_protocol = pd.concat([evaluate_claims(frame, seeds=PAPER_SEEDS).assign(configuration=config)
+                                for config, frame in frames.items() if int(frame.seed.max()) + 1 > PAPER_SEEDS],
+                               ignore_index=True) if int(df.seed.max()) + 1 > PAPER_SEEDS else None
+    if paper_protocol is not None:
+        paper_protocol.to_csv(out / f"claims_{PAPER_SEEDS}seeds.csv", index=False)
     claims_figure(main_claims, out / "figures" / "claims.png")
     configuration_overlay(frames, out / "figures" / "fig5a_configurations.png")
-    paper_protocol = three[0] if three and seeds > PAPER_SEEDS else None
-    if three:
-        pd.concat(three, ignore_index=True).to_csv(out / f"claims_{PAPER_SEEDS}seeds.csv", index=False)
     aggregate, improvement = write_aggregates(df, out / "tables", out / "figures")
     evaluations = load_evaluations(root, runs)
     general = generalisation(evaluations)
     general.to_csv(out / "generalisation.csv", index=False)
     transfer, lost = write_transfer(evaluations, out / "tables", out / "figures")
-    head = headline(df)
-    flips = flip_lines(all_claims)
+    grid = verdict_grid(all_claims)
+    grid.to_csv(out / "tables" / "verdicts.csv", index=False)
+    check = projection_check(all_claims)
+    if len(check):
+        check.to_csv(out / "tables" / "projection_check.csv", index=False)
+    backends = sorted(df.backend.unique())
+    report = out / "REPORT.md"
+    report.write_text("\n".join(report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid,
+                                               check, tables, backends, aggregate, improvement, general, transfer,
+                                               lost)) + "\n")
+    return report
 
+
+def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid, check, tables, backends,
+                 aggregate, improvement, general, transfer, lost) -> list[str]:
+    """REPORT.md: the verdicts first, then each part of the paper with its figure, the long tables folded."""
     versions = ms[0].get("versions", {})
     commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
-    lines = ["# stairbench report", ""]
+    seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
+    lines = ["# stairbench report: which of the paper's claims hold, where, and how sure we are", ""]
     if problems:
         lines += [f"**Incomplete: {len(problems)} runs of the grid are missing, failed or damaged; every figure "
                   "below is computed without them.**", ""] + [f"- {p}" for p in problems] + [""]
+    lines += [f"`stairbench analyze {root}`: {len(ms)} completed runs of the PPO configuration `{name}` "
+              f"(seeds per condition: {seeds}),",
+              f"made at commit {', '.join(commits)}"
+              + ("; beside them the variant trees " + ", ".join(f"`{v}` ({p})" for v, p in variants.items())
+                 if variants else "") + ".",
+              "The run (seed) is the unit: every interval is a 95% bootstrap over runs, stratified by condition.", ""]
     others = sorted({f"{r}-{n}" for r, n in df[["reward", "noise"]].drop_duplicates().itertuples(index=False)}
                     - {c.name for c in PAPER_CONDITIONS})
     if others:
-        lines += [f"Conditions beyond the paper's six: {', '.join(others)}.  They appear in the learning-curve "
-                  "figures and the aggregates (IQM, probability of improvement over `default` at the same noise); "
+        lines += [f"Conditions beyond the paper's six: {', '.join(others)}.  They appear in the learning-curve",
+                  "figures and the aggregates (IQM, probability of improvement over `default` at the same noise);",
                   "they enter no claim, which are the paper's.", ""]
-    lines += [
-        f"Generated by `stairbench analyze {root}` from {len(ms)} completed runs of the PPO configuration "
-        f"`{name}`, made at commit {', '.join(commits)}"
-        + (", with the variant trees " + ", ".join(f"`{v}` ({p})" for v, p in (variants or {}).items()) if variants else "")
-        + ".",
-        f"Machine: {platform.platform()}, {platform.machine()}; packages: "
-        + ", ".join(f"{k} {v}" for k, v in versions.items()), "",
-        "## Summary", "",
-        f"{len(set(all_claims.claim))} claim readings in {all_claims.backend.nunique()} engines under "
-        f"{len(frames)} PPO configuration(s) ({', '.join(frames)}); "
-        f"{int((verdict_grid(all_claims).robust == 'yes').sum())} have the same verdict everywhere "
-        "(section \"Sensitivity\").  The verdicts that flip:", "",
-        *(flips or ["- none"]), "",
-        "## Headline: final test return of the default reward without noise", "",
-        "Mean over the three Table I staircases at the last test round, per seed (target: >= 0.9 in at least "
-        "2 of the paper's 3 seeds, 0-2, per engine).", "", md(head, index=False), "",
-    ]
+    lines += ["## The verdicts", "", LEGEND + ".", "", md(grid, index=False), ""]
+    lines += ["Each engine and configuration at its most runs:", ""]
+    for title, items in summary_lists(all_claims).items():
+        lines += [f"**What {title}:**", ""]
+        lines += [f"- {item}" for item in items] or ["- none"]
+        lines.append("")
+    lines += ["How a verdict is reached: each run is reduced to one number per claim (its docstring in",
+              "`analysis/claims.py` says which); **holds** when the 95% interval over runs lies where the claim says,",
+              "**contradicted** when it lies wholly where the claim says it should not, **inconclusive** otherwise.",
+              "*Runs needed* assumes the per-run means and spreads stay as observed: each side of the interval",
+              "shrinks as the square root of the runs (the normal, or Welch, approximation; Colas et al., 2018),",
+              "and the count is the fewest runs per condition at which it would lie inside or wholly outside the",
+              "claim's region.  `claims.csv` has every cell (`seeds`, `runs_needed`, `would_be`).", ""]
+    lines += figure(out, "claims", "Every claim's interval at each engine's most runs, against the region where it holds")
+    if len(check):
+        counts = check.outcome.str.split(" [(]").str[0].value_counts()
+        lines += [f"**The projection, checked** ({', '.join(sorted(set(check.engine + ' ' + check.configuration)))}):",
+                  f"the runs needed as projected from 10 seeds, beside what {check.columns[5]} then decided: "
+                  + ", ".join(f"{n} {outcome}" for outcome, n in counts.items()) + ".", ""]
+        lines += details("Claim by claim", [md(check, index=False)])
+    head = headline(df)
+    lines += ["## Headline: the final test return of the default reward without noise", "",
+              "Mean over the Table I staircases at the last test round, per seed; the paper's target: at least 0.9 in",
+              "2 of its 3 seeds (0-2).", ""]
     for backend, g in head.groupby("backend"):
         first = g[g.seed < PAPER_SEEDS]
         n = int((first["final test return"] >= 0.9).sum())
@@ -279,73 +327,74 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
                      f"**{'holds' if n >= 2 else 'does not hold'}**"
                      + (f"; {int((g['final test return'] >= 0.9).sum())} of all {len(g)} seeds" if len(g) > len(first)
                         else ""))
-    lines += ["", "## Table I: evaluation staircases for this robot", "", md(tables["table1_staircases"], index=False)]
-    for backend in sorted(df.backend.unique()):
-        lines += ["", f"## Tables II and III ({backend}): I [m] and P/P_max of the default reward", "",
-                  "Under each reading (`analysis/tables.py`): *every episode*, mean ± std over every episode "
-                  "of every run (n = episodes); *converged*, one value per run (its last 20 learning episodes, "
-                  "or its last test round), mean ± std over runs (n = runs).  I at the centroid G and at the "
-                  "chassis origin; P/P_max over every step and over the steps while G is over the incline.", ""]
-        for phase, title, paper in (("learning", "II", PAPER_TABLE_II), ("testing", "III", PAPER_TABLE_III)):
-            key = f"table{2 if title == 'II' else 3}_{phase}_{backend}"
-            near = tables[f"{key}_closeness"]
-            lines += [f"{phase.capitalize()} (ours):", "", md(tables[key], index=False), "",
-                      f"{phase.capitalize()} (paper, Table {title}):", "", md(paper_table(paper)), "",
-                      "How near each reading's means and spreads lie to the paper's (mean over the four noise "
-                      "levels of the absolute difference; nearest first; nearness is not correctness):", "",
-                      md(near, index=False) if len(near) else "no readings", ""]
-            for measure, g in near.groupby("paper measure") if len(near) else []:
-                best = g.iloc[0]
-                lines.append(f"- Table {title}, {measure}: nearest is *{best.reading}*, {best.measure}, "
-                             f"{best['mean |ours - paper|, means']:.4f} from the paper's means on average"
-                             + (f" (next: *{g.iloc[1].reading}*, {g.iloc[1].measure}, "
-                                f"{g.iloc[1]['mean |ours - paper|, means']:.4f})" if len(g) > 1 else ""))
-            lines.append("")
-    lines += ["", "## The paper's claims", "",
-              "Each run is reduced to one number per claim (its docstring in `analysis/claims.py` says which); "
-              "values are 95% percentile bootstraps over runs, stratified by condition (rliable's method, "
-              "scipy.stats.bootstrap).  **holds**: the interval lies where the claim says; **contradicted**: "
-              "wholly where it says it should not; **inconclusive**: otherwise.  `figures/claims.png` plots them.",
-              f"Configuration `{name}` below; every configuration's rows are in `claims.csv` (column "
-              "`configuration`).", "",
-              md(main_claims[["backend", "text", "reading", "where", "runs", "value", "ci_low", "ci_high", "verdict",
-                              "detail"]], index=False), "", verdict_counts(main_claims, paper_protocol)]
-    lines += ["", "## Convergence in episodes and in time steps", "",
-              f"Per run, the episode from which its EMA-0.95 R(tau) stays at or above 95% of its final smoothed "
-              f"value, and the time step at which that episode ended; mean [95% interval] over runs.  Paper: "
-              f"~{PAPER_CONVERGENCE} episodes (band {list(CONVERGENCE_BAND)}), which at its "
-              f"{PAPER_STEPS_PER_EPISODE} steps per episode (10,000 steps ~ 250 episodes) is "
-              f"~{PAPER_CONVERGENCE * PAPER_STEPS_PER_EPISODE:,} steps.", "",
-              md(convergence_table(frames), index=False), "",
-              "Learning episodes per 10,000-step run (paper: ~250) and steps per learning episode (paper: ~40), "
-              "mean [95% interval] over every run of the six conditions.  The count follows from the robot's "
-              "speed and the policy's exploration, which the paper does not give; it is reported, not an anchor.",
-              "", md(episode_counts(frames), index=False)]
-    lines += ["", "## Sensitivity: every claim under every engine and PPO configuration", "",
-              "`robust`: the same verdict in every column.  `figures/fig5a_configurations.png` overlays Fig. 5a "
-              "of the configurations.", "", md(verdict_grid(all_claims), index=False)]
-    if paper_protocol is not None:
-        per_engine = (df.groupby("backend").seed.max() + 1).to_dict()
-        lines += ["", f"### The claims at the paper's {PAPER_SEEDS} seeds and at all of each engine's seeds", "",
-                  md(side_by_side(paper_protocol, main_claims, per_engine), index=False)]
-    lines += ["", "## Aggregates (rliable): final test return per run", "",
-              "IQM and mean over runs with 95% bootstrap intervals; probability that a run of reward X ends "
-              "with a higher final test return than a run of reward Y (`tables/aggregates.md`, "
-              "`figures/aggregates.png`).", "", md(aggregate, index=False), "", md(improvement, index=False)]
-    lines += ["", "## Generalisation to unseen staircases", "",
-              "Each final policy (deterministic) on the held-out grid spanning the generator's rise and angle "
-              "ranges, none of them a Table I staircase, in its own engine.", "",
-              md(summarise(general).reset_index(), index=False) if len(general) else "no policies", "",
-              "## Sim-to-sim transfer", "",
-              "Each final policy, deterministic, on Table I and on the held-out grid in every engine "
-              "(`tables/transfer.md`, `figures/transfer.png`).  Each run is one sample: its success rate or "
-              "mean return over the set's staircases; intervals are 95% bootstraps over runs.  The change is "
-              "the same policy's figure in the other engine minus its figure in its own, paired by run and "
-              "pooled over the conditions.", "", transfer_lines(lost), "",
-              "Default reward without noise:", "", transfer_default(transfer),
-              "", "## Wall time per run", "", md(timing(ms)) if ms else "", "",
-              "## Figures", ""]
-    lines += [f"- `{p.relative_to(out)}`" for p in sorted((out / "figures").glob("*.png"))]
-    report = out / "REPORT.md"
-    report.write_text("\n".join(lines) + "\n")
-    return report
+    lines += [""] + details("Per seed", [md(head, index=False)])
+    lines += ["## Table I: the evaluation staircases for this robot", "", md(tables["table1_staircases"], index=False), ""]
+    lines += ["## Learning and testing (Figs. 5 and 8)", "",
+              f"Paper: the policies converge around {PAPER_CONVERGENCE} episodes, the mean return rising from about 0.5",
+              "to about 1, the max bands at the maximum return after 100 episodes (Fig. 5a); test returns rise (Fig. 5b).",
+              f"Ours under `{name}`, each engine at its most runs:", "",
+              paper_beside_ours(all_claims, name, [
+                  ("convergence-175", "convergence [episodes]", f"~{PAPER_CONVERGENCE}"),
+                  ("return-0.5-to-1", "end of the smoothed learning R(tau)", "~1 (from ~0.5)"),
+                  ("max-band-1-by-100", "lowest max band at episode 100", "~1"),
+                  ("test-return-rises", "test R(tau), last minus first round", "rises")]), ""]
+    lines += figure(out, "fig5_return", "Fig. 5: R(tau) of Eq. 4 in learning (EMA 0.95) and testing (EMA 0.8), "
+                                        "mean and min-max band over runs")
+    lines += figure(out, "fig5a_configurations", "Fig. 5a under each PPO configuration")
+    lines += figure(out, "fig5_shaped_return", "The shaped return each policy was trained on")
+    lines += ["Paper: high noise slows convergence but reaches the same return; low and medium noise converge",
+              "like no noise; high noise lowers the test return (Fig. 8).  Ours:", "",
+              paper_beside_ours(all_claims, name, [
+                  ("high-noise-slower", "convergence, high minus no noise [episodes]", "> 0"),
+                  ("high-noise-same-final", "final learning R(tau), high minus no noise", "~0"),
+                  ("low-medium-noise-alike", "convergence, low/medium minus no noise [episodes]", "~0"),
+                  ("high-noise-hurts-tests", "final test R(tau), high minus no noise", "< 0")]), ""]
+    lines += figure(out, "fig8_return_noise", "Fig. 8: R(tau) under the four noise levels")
+    lines += ["### Convergence in episodes and in time steps", "",
+              f"Paper: ~{PAPER_CONVERGENCE} episodes (band {list(CONVERGENCE_BAND)}), at its {PAPER_STEPS_PER_EPISODE} "
+              f"steps per episode ~{PAPER_CONVERGENCE * PAPER_STEPS_PER_EPISODE:,} steps.  Ours, mean [95% interval] "
+              "over runs:", "", md(convergence_table(frames)[["backend", "configuration", "runs per reward",
+                                                               "episodes, pooled", "steps, pooled"]], index=False), ""]
+    lines += details("Per reward, and the episodes per run (paper: ~250 of ~40 steps)",
+                     [md(convergence_table(frames), index=False), "", md(episode_counts(frames), index=False)])
+    lines += ["## Safety and traction (Figs. 6 and 7, Tables II and III)", "",
+              "Paper: instability rises after episode 100; by the end SP is the least stable and NESM no safer than",
+              "the default (Fig. 6); SP keeps the highest P/P_max (Fig. 7).  Ours:", "",
+              paper_beside_ours(all_claims, name, [
+                  ("instability-rises-after-100", "I after minus before episode 100 [m], at G", "> 0"),
+                  ("instability-rises-after-100-chassis", "the same at the chassis origin [m]", "> 0"),
+                  ("sp-least-stable", "final I, SP minus the others [m]", "> 0"),
+                  ("nesm-not-safer", "final I, NESM minus default [m]", "~0"),
+                  ("sp-highest-projection", "final P/P_max in learning, SP minus the others", "> 0"),
+                  ("sp-highest-projection-test", "final P/P_max in tests, SP minus the others", "> 0")]), ""]
+    lines += figure(out, "fig6_instability", "Fig. 6: instability I at the centroid G")
+    lines += figure(out, "fig6_instability_chassis", "Fig. 6 on the chassis origin's I")
+    lines += figure(out, "fig7_projection", "Fig. 7: projection P/P_max")
+    lines += ["Tables II and III under eight readings per engine (`tables/table2_*`, `tables/table3_*`):", ""]
+    lines += tables_summary(tables, backends) + [""]
+    lines += details("Tables II and III, every reading, beside the paper's", tables_details(tables, backends))
+    lines += ["## Aggregates (rliable): the final test return per run", ""]
+    lines += [f"{len(aggregate)} engine and condition cells; IQM and mean over runs with 95% bootstrap intervals",
+              "(`tables/aggregates.md`); the probability that a run of reward X ends higher than a run of Y",
+              "(`tables/improvement.csv`).", ""]
+    lines += figure(out, "aggregates", "IQM and mean of the final test return, with 95% intervals over runs")
+    lines += details("The aggregates and the probabilities of improvement", [md(aggregate, index=False), "",
+                                                                              md(improvement, index=False)])
+    lines += ["## Generalisation and sim-to-sim transfer", "",
+              "Each final policy, deterministic, on the held-out grid (none of it a Table I staircase) and in every",
+              "engine.  The loss in transfer pairs each run with itself: the same policy's figure in the other",
+              "engine minus its figure in its own.", ""]
+    lines += figure(out, "transfer", "Success rate of each engine's policies in every engine")
+    lines += details("Generalisation to unseen staircases, per engine",
+                     [md(summarise(general).reset_index(), index=False) if len(general) else "no policies"])
+    lines += details("Transfer: the change in each pair of engines, and the default reward's matrix",
+                     [transfer_lines(lost), "", transfer_default(transfer)])
+    lines += ["## Wall time per run", "", md(timing(ms)) if ms else "", "",
+              f"Machine: {platform.platform()}, {platform.machine()}.", ""]
+    lines += details("Package versions", [", ".join(f"{k} {v}" for k, v in versions.items())])
+    lines += details(f"Every claim of `{name}` at each engine's most runs", [md(
+        all_claims[(all_claims.configuration == name)
+                   & (all_claims.seeds == all_claims.groupby(["configuration", "backend"]).seeds.transform("max"))]
+        [["backend", "text", "reading", "where", "runs", "value", "ci_low", "ci_high", "verdict", "runs_needed",
+          "detail"]], index=False)])
+    return lines

@@ -11,11 +11,13 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+from rich import box
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
 from stairbench import backends
+from stairbench.analysis.verdicts import LEGEND, verdict_grid
 from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.controller import ScriptedController
 from stairbench.benchmark.env import StairClimbEnv
@@ -173,8 +175,24 @@ def cmd_analyze(args) -> int:
     variants = dict(parse_variant(v) for v in args.variant)
     report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete, variants)
     out = Path(args.out).resolve()
-    console.print(f"tables in {out / 'tables'}, figures in {out / 'figures'}, report at {report.resolve()}")
+    print_grid(pd.read_csv(out / "claims.csv"))
+    console.print(f"tables in {out / 'tables'}, figures in {out / 'figures'}, report at {report.resolve()}",
+                  soft_wrap=True)
     return 0
+
+
+def print_grid(claims: pd.DataFrame) -> None:
+    """The verdict grid of ``claims.csv`` as REPORT.md opens with it, compact for a terminal: each
+    claim by its key (REPORT.md has its sentence), each column headed engine, configuration, runs."""
+    grid = verdict_grid(claims).drop(columns=["claim", "interval at the most runs", "paper: holds when"])
+    table = Table(title="the paper's claims (REPORT.md has each one's sentence and interval)", caption=LEGEND,
+                  box=box.SIMPLE_HEAD, pad_edge=False)
+    table.add_column("claim", no_wrap=True)
+    for col in grid.columns:
+        table.add_column(col.replace(" ", "\n"), justify="center", no_wrap=True)
+    for key, row in zip(claims.drop_duplicates("claim").claim, grid.itertuples(index=False)):
+        table.add_row(key, *map(str, row))
+    console.print(table)
 
 
 def cmd_compare(args) -> int:

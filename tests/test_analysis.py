@@ -155,7 +155,8 @@ def test_a_variant_tree_puts_its_verdicts_beside_the_main_trees(smoke, mujoco_co
     assert set(claims.configuration) == {"ppo2", "again"}
     assert len(claims) == 2 * len(CLAIMS)
     text = (out / "REPORT.md").read_text()
-    assert "ppo2: mujoco" in text and "again: mujoco" in text and "| robust" in text
+    grid = text.split("## The verdicts", 1)[1].split("\n## ", 1)[0]
+    assert "| mujoco ppo2 n=1 " in grid and "| mujoco again n=1 " in grid
     assert (out / "figures/fig5a_configurations.png").stat().st_size > 0
     bad = stairbench("analyze", str(runs), "--out", str(out), "--variant", str(runs), check=False)
     assert bad.returncode != 0 and "NAME=DIR" in bad.stderr + bad.stdout

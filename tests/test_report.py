@@ -1,0 +1,113 @@
+"""REPORT.md reads in one screen: the verdict grid first, every figure shown, long tables folded;
+each inconclusive verdict says how many runs would decide it."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from stairbench.analysis.claims import CLAIMS, evaluate_claims, runs_needed, runs_to_decide
+from stairbench.analysis.verdicts import SYMBOLS, column_name, columns, verdict_grid
+
+STORED = Path(__file__).parents[1] / "results"
+
+
+def test_every_claim_text_is_a_sentence_that_reads_alone():
+    for claim in CLAIMS:
+        text = claim.text
+        assert text[0].isupper() and text.endswith(".") and "..." not in text, text
+        assert len(text.split()) >= 5 and text.count(". ") == 0, text  # one sentence, not a fragment
+
+
+def test_runs_to_decide_shrinks_the_interval_as_the_square_root_of_the_runs():
+    # half-width 0.04 at 10 runs; inside [-0.05, 0.05] once 0.04 * sqrt(10 / N) <= 0.02, at N = 40
+    assert runs_to_decide(0.03, -0.01, 0.07, (-0.05, 0.05), 10) == (40, "holds")
+    # a point estimate outside the region: wholly outside once 0.1 * sqrt(10 / N) < 0.02, at N = 251 (past 100)
+    assert runs_to_decide(0.07, -0.03, 0.17, (-0.05, 0.05), 10) == (None, "")
+    assert runs_to_decide(0.2, 0.1, 0.3, (-0.05, 0.05), 10)[1] == "contradicted"
+    # a claim of several intervals holds when the last of them does, is contradicted when the first one is
+    parts = [(0.03, -0.01, 0.07, (-0.05, 0.05)), (0.03, 0.0, 0.06, (-0.05, 0.05))]
+    assert runs_needed(0, 0, 0, (0, 0), parts, 10) == (40, "holds")
+    parts.append((0.2, 0.1, 0.3, (-0.05, 0.05)))
+    assert runs_needed(0, 0, 0, (0, 0), parts, 10)[1] == "contradicted"
+
+
+def synthetic_tree(difference: float, spread: float, runs: int) -> pd.DataFrame:
+    """Final test returns of default/none and default/high whose per-run means and spreads are
+    exactly ``difference`` apart and ``spread`` wide (a fixed standardised draw, scaled)."""
+    z = np.random.default_rng(0).standard_normal(runs)
+    z = (z - z.mean()) / z.std(ddof=1)
+    rows = []
+    for noise, centre in (("none", 0.9), ("high", 0.9 + difference)):
+        for seed, value in enumerate(centre + spread * z):
+            for stair in ("small", "medium", "big"):
+                rows.append(("mujoco", "default", noise, seed, "test", stair, 0, 1, 128, "progress", value))
+    return pd.DataFrame(rows, columns=["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update",
+                                       "timestep", "metric", "value"])
+
+
+def test_the_runs_needed_on_a_synthetic_tree_match_welchs_answer():
+    difference, spread, runs = -0.02, 0.05, 10
+    claims = evaluate_claims(synthetic_tree(difference, spread, runs))
+    row = claims[claims.claim == "high-noise-hurts-tests"].iloc[0]
+    assert row.verdict == "inconclusive" and row.would_be == "holds"
+    # Welch: the 95% interval of a difference of two means of N runs each is d +- 1.96 sqrt(2 s^2 / N),
+    # with s the bootstrap's plug-in spread; it clears zero once N > (1.96 sqrt(2) s / |d|)^2 (about 43)
+    plug_in = spread * np.sqrt((runs - 1) / runs)
+    welch = (1.96 * np.sqrt(2) * plug_in / abs(difference)) ** 2
+    assert int(row.runs_needed) == pytest.approx(welch, rel=0.2)
+    # and at that many runs the claim is decided
+    more = evaluate_claims(synthetic_tree(difference, spread, int(row.runs_needed) + 5))
+    assert more[more.claim == "high-noise-hurts-tests"].iloc[0].verdict == "holds"
+
+
+def test_the_grid_cells_are_the_verdicts_of_claims_csv(smoke):
+    _, report = smoke
+    claims = pd.read_csv(report / "claims.csv")
+    grid = verdict_grid(claims)
+    assert len(grid) == len(CLAIMS)
+    for config, backend, seeds in columns(claims):
+        rows = claims[(claims.configuration == config) & (claims.backend == backend) & (claims.seeds == seeds)]
+        for cell, (_, row) in zip(grid[column_name(config, backend, seeds)], rows.iterrows()):
+            verdict = row.verdict if row.evaluable else "not measured"
+            assert cell.split()[0] == SYMBOLS[verdict]
+
+
+def reading_part(text: str) -> list[str]:
+    """REPORT.md's lines outside folded <details> blocks."""
+    out, folded = [], False
+    for line in text.splitlines():
+        if line.startswith("<details>"):
+            folded = True
+        if not folded:
+            out.append(line)
+        if line.startswith("</details>"):
+            folded = False
+    return out
+
+
+def check_report(report: Path) -> None:
+    text = report.read_text()
+    sections = [line for line in text.splitlines() if line.startswith("## ")]
+    assert sections[0] == "## The verdicts"
+    verdicts = text.split("## The verdicts", 1)[1]
+    assert verdicts.lstrip().split("\n", 2)[1].strip() == "" and "\n| claim " in verdicts.split("\n## ", 1)[0]
+    long = [line for line in text.splitlines() if len(line) > 200 and not line.startswith("|")]
+    assert long == []
+    shown = set(re.findall(r"!\[[^\]]*\]\(figures/([^)]+)\)", text))
+    assert {p.name for p in (report.parent / "figures").glob("*.png")} <= shown
+    assert len(reading_part(text)) <= 250
+
+
+def test_the_smoke_report_reads_in_one_screen(smoke):
+    check_report(smoke[1] / "REPORT.md")
+
+
+def test_the_stored_report_reads_in_one_screen():
+    check_report(STORED / "REPORT.md")
+    claims = pd.read_csv(STORED / "claims.csv")
+    assert {"seeds", "runs_needed", "would_be"} <= set(claims.columns)
+    undecided = claims[(claims.verdict == "inconclusive") & claims.evaluable & (claims.runs > 1)]
+    assert undecided.runs_needed.notna().all()
