@@ -100,6 +100,12 @@ def convergence_table(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def pooled_convergence(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The pooled columns of :func:`convergence_table` (none where no engine has all three rewards)."""
+    table = convergence_table(frames)
+    return table[["backend", "configuration", "runs per reward", "episodes, pooled", "steps, pooled"]] if len(table) else table
+
+
 def episode_counts(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
     """Per engine and configuration: learning episodes per run and steps per learning episode."""
     rows = []
@@ -353,8 +359,7 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
     lines += ["### Convergence in episodes and in time steps", "",
               f"Paper: ~{PAPER_CONVERGENCE} episodes (band {list(CONVERGENCE_BAND)}), at its {PAPER_STEPS_PER_EPISODE} "
               f"steps per episode ~{PAPER_CONVERGENCE * PAPER_STEPS_PER_EPISODE:,} steps.  Ours, mean [95% interval] "
-              "over runs:", "", md(convergence_table(frames)[["backend", "configuration", "runs per reward",
-                                                               "episodes, pooled", "steps, pooled"]], index=False), ""]
+              "over runs:", "", md(pooled_convergence(frames), index=False), ""]
     lines += details("Per reward, and the episodes per run (paper: ~250 of ~40 steps)",
                      [md(convergence_table(frames), index=False), "", md(episode_counts(frames), index=False)])
     lines += ["## Safety and traction (Figs. 6 and 7, Tables II and III)", "",

@@ -46,7 +46,7 @@ def test_tables_hold_the_expected_rows(smoke):
             near = pd.read_csv(report / f"tables/{table}_{backend}_closeness.csv")
             assert set(near["paper measure"]) == {"I", "P/P_max"}
     text = (report / "REPORT.md").read_text()
-    assert "nearest is" in text and "nearness is not correctness" in text
+    assert "nearest readings" in text and "nearness is not correctness" in text
 
 
 def test_report_lists_every_claim_per_engine_with_intervals(smoke):
@@ -123,7 +123,7 @@ def test_transfer_matrix_covers_every_pair_and_its_diagonal_is_the_generalisatio
     own = t[(t.train == t.test) & (t.set == "held-out")].set_index(["train", "condition"]).success
     general = g.assign(condition=g.reward + "-" + g.noise).groupby(["backend", "condition"]).success.mean()
     assert own.sort_index().values == pytest.approx(general.sort_index().values)
-    assert "## Sim-to-sim transfer" in (report / "REPORT.md").read_text()
+    assert "## Generalisation and sim-to-sim transfer" in (report / "REPORT.md").read_text()
 
 
 def test_transfer_loss_pairs_each_run_with_itself():
