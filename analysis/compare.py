@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from stairbench.benchmark.stats import mean_ci
-from stairbench.benchmark.store import DamagedRun, read_manifest, scan_tree
+from stairbench.benchmark.store import DamagedRun, scan_tree
 
 TOLERANCE = {"test_return": 0.1, "learn_return": 0.1, "instability": 0.01, "projection": 0.02}
 WINDOW = 20
@@ -50,11 +50,10 @@ def seed_of(run: str) -> int:
     return int(run.rsplit("/seed", 1)[1])
 
 
-def same_platform(a: Path, b: Path) -> bool:
+def same_platform(ma: dict, mb: dict) -> bool:
     """Same machine and the same version of every package both manifests record.  A package one of
     them does not record (an engine added to PACKAGES after the baseline was made) is not compared:
     a run's metrics depend only on the packages that existed when it trained."""
-    ma, mb = read_manifest(a), read_manifest(b)
     va, vb = ma.get("versions", {}), mb.get("versions", {})
     return ma.get("platform") == mb.get("platform") and all(va[k] == vb[k] for k in set(va) & set(vb))
 
@@ -129,7 +128,7 @@ def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> 
     if not common:
         raise FileNotFoundError(f"no completed run of {new_root} has a counterpart in {base_root} (its seeds "
                                 f"{sorted({seed_of(r) for r in new})} are not the baseline's)")
-    exact = all(same_platform(new[r], base[r]) for r in common)
+    exact = all(same_platform(trees[0].manifests[r], trees[1].manifests[r]) for r in common)
     rows = []
     groups: dict[str, list[str]] = {}
     for r in common:

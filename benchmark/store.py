@@ -231,6 +231,17 @@ def check_identity(run_dir: Path, run: str) -> None:
                          "path under the tree (backend/reward-noise/seedK)")
 
 
+def check_fields(run_dir: Path, manifest: dict) -> None:
+    """The fields that readers of a completed run rely on, of the types they expect."""
+    cfg = manifest.get("config")
+    if not isinstance(cfg, dict) or not {"backend", "reward", "noise", "seed", "steps", "robot", "env"} <= set(cfg):
+        raise DamagedRun(f"{run_dir}: its manifest's config is not a run's (backend, reward, noise, seed, steps, "
+                         "robot, env and the configuration's sections)")
+    for key in ("versions", "platform", "evaluation"):
+        if key in manifest and not isinstance(manifest[key], dict):
+            raise DamagedRun(f"{run_dir}: its manifest's {key} is not a mapping")
+
+
 def verify_run(run_dir: Path, run: str | None = None) -> dict:
     """The run's manifest, after checking that the directory is the run it claims (``run``, where
     the caller knows which run it should be) and every file it records, for size and sha256."""
@@ -242,6 +253,7 @@ def verify_run(run_dir: Path, run: str | None = None) -> dict:
     check_identity(run_dir, claimed)
     if manifest.get("status") != "completed":
         return manifest
+    check_fields(run_dir, manifest)
     records = manifest.get("files")
     if not records:
         raise DamagedRun(f"{run_dir}: manifest.json records no file sizes and hashes (made before they existed); "

@@ -186,6 +186,16 @@ def test_a_run_field_that_disagrees_with_the_config_is_refused(tree):
     assert scan.runs == {} and "disagrees with its config" in scan.damaged[0]
 
 
+def test_a_manifest_whose_fields_are_not_a_runs_is_refused_without_a_traceback(tree, capsys):
+    manifest = json.loads((tree / RUN / "manifest.json").read_text())
+    (tree / RUN / "manifest.json").write_text(json.dumps({**manifest, "versions": 5}))
+    assert main(["compare", str(tree), "--baseline", str(BASELINES)]) == 2
+    assert "its manifest's versions is not a mapping" in " ".join(capsys.readouterr().out.split())
+    (tree / RUN / "manifest.json").write_text(json.dumps({**manifest, "config": {"backend": "mujoco"}}))
+    with pytest.raises(DamagedRun, match="config is not a run's"):
+        verify_run(tree / RUN)
+
+
 def test_a_policy_file_that_the_manifest_does_not_record_is_never_read(tree):
     (tree / RUN / "policy.safetensors").symlink_to("/dev/zero")
     with within(20):
