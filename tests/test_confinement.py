@@ -143,16 +143,17 @@ def test_the_refusal_shows_no_traceback_from_the_command_line(tree):
     assert "metrics.csv is a FIFO" in " ".join(out.stdout.split())
 
 
-def test_an_untouched_copy_compares_clean_in_a_handful_of_lines(tree):
-    out = stairbench("compare", str(tree), "--baseline", str(BASELINES))
-    lines = out.stdout.strip().splitlines()
-    assert len(lines) <= 12, out.stdout
-    assert "compared 1 run of 1 condition in mujoco" in out.stdout and "17 baseline conditions have no new runs" in out.stdout
+def test_an_untouched_copy_compares_clean_in_a_handful_of_lines(tree, capsys):
+    assert main(["compare", str(tree), "--baseline", str(BASELINES)]) == 0
+    out = capsys.readouterr().out
+    lines = out.strip().splitlines()
+    assert len(lines) <= 12, out
+    assert "compared 1 run of 1 condition in mujoco" in out and "17 baseline conditions have no new runs" in out
     assert lines[-1] == "all metrics within tolerance"
-    listed = stairbench("compare", str(tree), "--baseline", str(BASELINES), "--list-missing")
-    assert "  no new run: pybullet/sp-none/seed0" in listed.stdout.splitlines()
-    required = stairbench("compare", str(tree), "--baseline", str(BASELINES), "--require-all", check=False)
-    assert required.returncode == 1 and "--require-all: 17 baseline runs have no new counterpart" in required.stdout
+    assert main(["compare", str(tree), "--baseline", str(BASELINES), "--list-missing"]) == 0
+    assert "  no new run: pybullet/sp-none/seed0" in capsys.readouterr().out.splitlines()
+    assert main(["compare", str(tree), "--baseline", str(BASELINES), "--require-all"]) == 1
+    assert "--require-all: 17 baseline runs have no new counterpart" in capsys.readouterr().out
 
 
 def test_a_condition_the_baseline_lacks_is_an_error(tree, tmp_path, capsys):
