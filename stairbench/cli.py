@@ -185,13 +185,16 @@ def print_grid(claims: pd.DataFrame) -> None:
     """The verdict grid of ``claims.csv`` as REPORT.md opens with it, compact for a terminal: each
     claim by its key (REPORT.md has its sentence), each column headed engine, configuration, runs."""
     grid = verdict_grid(claims).drop(columns=["claim", "interval at the most runs", "paper: holds when"])
+    grid.insert(0, "claim", list(claims.drop_duplicates("claim").claim))
+    if not console.is_terminal:  # a log or a pipe has no width to squeeze the columns into
+        print(f"the paper's claims\n\n{grid.to_markdown(index=False)}\n\n{LEGEND}")
+        return
     table = Table(title="the paper's claims (REPORT.md has each one's sentence and interval)", caption=LEGEND,
                   box=box.SIMPLE_HEAD, pad_edge=False)
-    table.add_column("claim", no_wrap=True)
     for col in grid.columns:
-        table.add_column(col.replace(" ", "\n"), justify="center", no_wrap=True)
-    for key, row in zip(claims.drop_duplicates("claim").claim, grid.itertuples(index=False)):
-        table.add_row(key, *map(str, row))
+        table.add_column(col.replace(" ", "\n"), justify="left" if col == "claim" else "center", no_wrap=True)
+    for row in grid.itertuples(index=False):
+        table.add_row(*map(str, row))
     console.print(table)
 
 
