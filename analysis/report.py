@@ -255,10 +255,11 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
     tables = write_tables(df, out / "tables")
     write_figures(df, out / "figures")
     all_claims.to_csv(out / "claims.csv", index=False)
-    paper_protocol = pd.concat([evaluate_claims(frame, seeds=PAPER_SEEDS).assign(configuration=config)
-                                for config, frame in frames.items() if int(frame.seed.max()) + 1 > PAPER_SEEDS],
-                               ignore_index=True) if int(df.seed.max()) + 1 > PAPER_SEEDS else None
-    if paper_protocol is not None:
+    if int(df.seed.max()) + 1 > PAPER_SEEDS:  # the paper's protocol: every engine at its first 3 seeds
+        paper_protocol = all_claims[all_claims.seeds == PAPER_SEEDS].drop(columns="seeds")
+        order = {config: i for i, config in enumerate(frames)}
+        paper_protocol = paper_protocol.sort_values(["configuration", "backend"], kind="stable",
+                                                    key=lambda c: c.map(order) if c.name == "configuration" else c)
         paper_protocol.to_csv(out / f"claims_{PAPER_SEEDS}seeds.csv", index=False)
     claims_figure(main_claims, out / "figures" / "claims.png")
     configuration_overlay(frames, out / "figures" / "fig5a_configurations.png")
