@@ -6,8 +6,8 @@ task-difficulty anchors are checked against (REPRODUCE.md, "Calibration"):
 ==================  ==================================================================================
 probe               what it runs
 ==================  ==================================================================================
-untrained           PPO's initial policy: actions ~ N(0, 1) in the normalised action space, clipped
-                    to [-1, 1] (log_std_init 0 and a near-zero initial mean), on ``episodes``
+untrained           the learner's initial behaviour (its ``explore``; PPO's: actions ~ N(0, 1) in the
+                    normalised action space, clipped to [-1, 1]; SAC's and TD3's: uniform), on ``episodes``
                     generator staircases (``stair`` "generator"); episode ``i`` is staircase seed
                     ``seed + i``, by default 1000-1499, and again on the staircase seeds 0-99 on
                     which the robot model was swept (``stair`` "tuning")
@@ -57,8 +57,12 @@ class Episode:
     policy: object  # (obs, env, rng) -> normalised action
 
 
-def untrained(obs, env, rng) -> np.ndarray:
-    return np.clip(rng.normal(0.0, 1.0, size=2), -1.0, 1.0)
+def untrained_policy(explore):
+    """A probe policy from a learner's ``explore(rng) -> action``."""
+    def policy(obs, env, rng) -> np.ndarray:
+        return explore(rng)
+
+    return policy
 
 
 def mid_posture(obs, env, rng) -> np.ndarray:
@@ -76,8 +80,13 @@ def scripted(obs, env, rng) -> np.ndarray:
     return ScriptedController()(obs, env)
 
 
-def plan(episodes: int, seed: int, robot: RobotSpec, grid: int, tuning: bool = True) -> list[Episode]:
-    """Every episode the four probes run, in a fixed order."""
+def plan(episodes: int, seed: int, robot: RobotSpec, grid: int, tuning: bool = True, explore=None) -> list[Episode]:
+    """Every episode the four probes run, in a fixed order; ``explore`` is the learner's (default PPO's)."""
+    if explore is None:
+        from stairbench.benchmark.learners import get_learner
+
+        explore = get_learner("ppo").explore
+    untrained = untrained_policy(explore)
     overlap = set(TUNING_SEEDS) & set(range(seed, seed + episodes))
     if tuning and overlap:
         raise ValueError(f"the generator staircases (seeds {seed}-{seed + episodes - 1}) must not overlap the tuning "
@@ -108,12 +117,12 @@ def run(env: StairClimbEnv, ep: Episode) -> dict:
 
 
 def calibrate(backend: str, episodes: int = EPISODES, seed: int = SEED, robot: RobotSpec = DEFAULT_ROBOT,
-              grid: int = 4, progress: bool = True, tuning: bool = True) -> pd.DataFrame:
+              grid: int = 4, progress: bool = True, tuning: bool = True, explore=None) -> pd.DataFrame:
     """Tidy rows of every probe for one backend (see the module docstring); ``tuning=False`` leaves
-    out the untrained policy on the tuning seeds."""
+    out the untrained policy on the tuning seeds; ``explore`` is the untrained learner's (default PPO's)."""
     if not (isinstance(episodes, int) and episodes >= 1):
         raise ValueError(f"calibrate needs episodes >= 1, got {episodes!r}")
-    episodes_plan = plan(episodes, seed, robot, grid, tuning)
+    episodes_plan = plan(episodes, seed, robot, grid, tuning, explore)
     env = StairClimbEnv(backend=backend, robot=robot)
     rows = []
     try:

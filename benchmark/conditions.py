@@ -1,4 +1,4 @@
-"""The experiment grid: conditions (reward x noise), seeds and backends, from the registries.
+"""The experiment grid: conditions (reward x noise), seeds, backends and a learner, from the registries.
 
 The paper's six conditions: the three rewards without noise, and the default reward under the
 three noise levels.  Any registered reward or noise level joins the grid by name,
@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from stairbench import backends
+from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.noise import NOISE_LEVELS
 from stairbench.rewards import REWARDS
 
@@ -69,26 +70,37 @@ def resolve_backends(names: list[str] | None) -> list[str]:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One training run: everything that decides its results, so its hash names its config."""
+    """One training run: everything that decides its results, so its hash names its config.
+
+    Its path in a results tree is ``backend/condition/seedK`` for the paper's learner, PPO, and
+    ``backend/condition/learner/seedK`` for any other.
+    """
 
     backend: str
     condition: Condition
     seed: int
     steps: int
+    learner: str = DEFAULT_LEARNER
 
     @property
     def relpath(self) -> str:
-        return f"{self.backend}/{self.condition.name}/seed{self.seed}"
+        return run_path(self.backend, self.condition, self.seed, self.learner)
+
+
+def run_path(backend: str, condition: Condition, seed: int, learner: str = DEFAULT_LEARNER) -> str:
+    learner_part = "" if learner == DEFAULT_LEARNER else f"{learner}/"
+    return f"{backend}/{condition.name}/{learner_part}seed{seed}"
 
 
 def grid(backend_names: list[str] | None = None, conditions: list[str] = ("paper",),
-         seeds: int = 3, steps: int = 10_000) -> list[RunSpec]:
+         seeds: int = 3, steps: int = 10_000, learner: str = DEFAULT_LEARNER) -> list[RunSpec]:
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds}")
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
+    get_learner(learner)
     return [
-        RunSpec(b, c, s, steps)
+        RunSpec(b, c, s, steps, learner)
         for b in resolve_backends(list(backend_names or []))
         for c in resolve_conditions(list(conditions))
         for s in range(seeds)

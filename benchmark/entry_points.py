@@ -1,6 +1,7 @@
 """Entry points of installed plugins, loaded when a registry's package is first imported.
 
-The groups are ``stairbench.rewards``, ``stairbench.noise`` and ``stairbench.backends``; each entry
+The groups are ``stairbench.rewards``, ``stairbench.noise``, ``stairbench.backends`` and
+``stairbench.learners``; each entry
 names a module (or ``module:attr``) whose import registers what it defines.  ``rewards``,
 ``stairbench.benchmark.noise`` and ``backends`` call :func:`load_entry_points` for their group at the end of
 their import, so the driver, spawned pool workers and Ray workers all see the same registries.
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 from importlib import metadata
 
-GROUPS = ("stairbench.rewards", "stairbench.noise", "stairbench.backends")
+GROUPS = ("stairbench.rewards", "stairbench.noise", "stairbench.backends", "stairbench.learners")
 LOADED: dict[str, str] = {}  # plugin key (an entry point, or a --plugin spec) -> what was loaded
 
 

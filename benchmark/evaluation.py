@@ -38,12 +38,12 @@ def staircases(grid: int) -> list[tuple[str, str, object]]:
 def evaluate_policy(model, spec: RunSpec, config: dict, test_backends: list[str]) -> list[tuple]:
     """Rows of the deterministic ``model`` on every evaluation staircase in each test backend; the
     held-out grid's size is the config's ``evaluation.grid``."""
-    from stairbench.benchmark.training import make_env, run_test_episode
+    from stairbench.benchmark.learners.protocol import make_env, run_test_episode
 
     c = spec.condition
     rows = []
     for test_backend in test_backends:
-        test_spec = RunSpec(test_backend, c, spec.seed, spec.steps)
+        test_spec = RunSpec(test_backend, c, spec.seed, spec.steps, spec.learner)
         env = make_env(test_spec, config)
         try:
             for i, (group, name, stair) in enumerate(staircases(config["evaluation"]["grid"])):

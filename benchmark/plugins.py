@@ -1,4 +1,4 @@
-"""Plugins: rewards, noise levels and backends from code outside the package.
+"""Plugins: rewards, noise levels, backends and learners from code outside the package.
 
 Two routes, both loading code the user chose to run, never code named by a results tree:
 

@@ -1,7 +1,8 @@
 """The policy network a config describes, and a stored policy read back as data: its tensors.
 
-A run's ``manifest.json`` holds the config (JSON) that fixes the policy network: its layers, its
-activation, the observation scaler, and the robot whose observation and action spaces it maps.  So
+A run's ``manifest.json`` holds the config (JSON) that fixes the policy network: its learner, its
+layers, its activation, the observation scaler, and the robot whose observation and action spaces
+it maps.  So
 nothing needs to be read from the policy file but tensors:
 
 * ``policy.safetensors`` (what runs write): the policy network's tensors in the safetensors format,
@@ -15,8 +16,9 @@ Either way every tensor's name and shape must be the network's, or the run is re
 error that names it.  Nothing large is built or read on a file's word: the config's network must be
 within :data:`MAX_WIDTH` and :data:`MAX_LAYERS` before it is built, a safetensors header within
 :data:`MAX_HEADER` bytes and naming the network's shapes before any tensor is read, and a zip's
-entries within :data:`MAX_ENTRY` bytes before one is decompressed.  The rebuilt policy is SB3's own ``ActorCriticPolicy``: ``predict`` gives the
-same actions as ``PPO.load`` would.
+entries within :data:`MAX_ENTRY` bytes before one is decompressed.  The rebuilt policy is the
+learner's own network (:mod:`stairbench.benchmark.learners`; for PPO, SB3's ``ActorCriticPolicy``),
+so ``predict`` gives the same actions as the trained one did.
 """
 
 from __future__ import annotations
@@ -30,7 +32,6 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load as load_tensors
 from safetensors.torch import save as save_tensors
-from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor
 
 from stairbench.benchmark.env import spaces
@@ -77,35 +78,38 @@ class BoundsScaler(FlattenExtractor):
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 
 
-def policy_kwargs(config: dict) -> dict:
-    """The policy network the config's ``policy`` section describes, as SB3's ``policy_kwargs``."""
-    policy = config["policy"]
+def checked_arch(policy: dict) -> list[int]:
+    """The ``policy`` section's layer widths, refused unless within :data:`MAX_LAYERS` and :data:`MAX_WIDTH`."""
     arch = policy["net_arch"]
     if not (isinstance(arch, list) and 1 <= len(arch) <= MAX_LAYERS
             and all(isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_WIDTH for w in arch)):
         raise ValueError(f"policy.net_arch must be a list of 1 to {MAX_LAYERS} layer widths from 1 to {MAX_WIDTH}, "
                          f"got {arch!r}")
+    return list(arch)
+
+
+def activation(policy: dict) -> type[torch.nn.Module]:
     if policy["activation"] not in ACTIVATIONS:
         raise ValueError(f"policy.activation must be one of {sorted(ACTIVATIONS)}, got {policy['activation']!r}")
-    return dict(net_arch=dict(pi=list(policy["net_arch"]), vf=list(policy["net_arch"])),
-                activation_fn=ACTIVATIONS[policy["activation"]], ortho_init=policy["ortho_init"],
-                log_std_init=policy["log_std_init"],
-                features_extractor_class=BoundsScaler if policy["scale_observations"] else FlattenExtractor)
+    return ACTIVATIONS[policy["activation"]]
 
 
 class UnsafePolicy(ValueError):
     """A stored policy that is not what its run's config says: refused, nothing executed."""
 
 
-def build_policy(config: dict, where: str = "policy") -> ActorCriticPolicy:
-    """The untrained network the config describes, on the spaces of the config's robot; a config
-    that does not describe a network within the bounds is refused."""
+def build_policy(config: dict, where: str = "policy") -> torch.nn.Module:
+    """The untrained network the config describes, built by the config's learner (``ppo`` where the
+    config names none) on the spaces of the config's robot; a config that does not describe a
+    network within the bounds, or names no registered learner, is refused."""
+    from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
+
     try:
-        kwargs = policy_kwargs(config)
+        learner = get_learner(config.get("learner", DEFAULT_LEARNER))
         observation_space, action_space = spaces(RobotSpec(**config["robot"]))
+        policy = learner.build_policy(config, observation_space, action_space)
     except (KeyError, TypeError, ValueError) as err:
         raise UnsafePolicy(f"{where}: its run's config does not describe a policy network: {err}") from None
-    policy = ActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **kwargs)
     return policy.to("cpu").eval()
 
 
@@ -116,7 +120,7 @@ def policy_to_bytes(policy: torch.nn.Module) -> bytes:
     return save_tensors(state, metadata={"format": FORMAT})
 
 
-def load_state(policy: ActorCriticPolicy, state: dict, where: str) -> ActorCriticPolicy:
+def load_state(policy: torch.nn.Module, state: dict, where: str) -> torch.nn.Module:
     """Copy ``state`` into ``policy`` after checking that it holds exactly the network's tensors."""
     expected = policy.state_dict()
     missing, extra = sorted(set(expected) - set(state)), sorted(set(state) - set(expected))
@@ -170,7 +174,7 @@ def check_header(header: dict, expected: dict, where: str) -> None:
                                f"{tuple(expected[name].shape)} and {expected[name].dtype}")
 
 
-def policy_from_tensors(data: bytes, config: dict, where: str = "policy") -> ActorCriticPolicy:
+def policy_from_tensors(data: bytes, config: dict, where: str = "policy") -> torch.nn.Module:
     """A policy from ``policy.safetensors`` bytes."""
     policy = build_policy(config, where)
     check_header(safetensors_header(data, where), policy.state_dict(), where)
@@ -189,7 +193,7 @@ def read_entry(archive: zipfile.ZipFile, name: str, where: str) -> bytes:
     return archive.read(name)
 
 
-def policy_from_sb3_zip(data: bytes, config: dict, where: str = "policy.zip") -> ActorCriticPolicy:
+def policy_from_sb3_zip(data: bytes, config: dict, where: str = "policy.zip") -> torch.nn.Module:
     """A policy from stable-baselines3's ``policy.zip``, reading its tensors only (see the module docstring)."""
     try:
         archive = zipfile.ZipFile(io.BytesIO(data))

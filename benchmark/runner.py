@@ -1,6 +1,7 @@
 """Execute a grid of runs, resumably, on a local process pool or a Ray cluster.
 
-The PPO configuration comes from ``benchmark/configs`` (or a YAML file).  Workers only compute
+The learner's configuration comes from its registration (the built-in ones from
+``benchmark/configs``) or a YAML file.  Workers only compute
 (:func:`execute` returns everything a run produced); the driver alone writes, one run directory at
 a time, through :mod:`stairbench.benchmark.store`.  So a crash, a failed run or Ctrl-C never leaves a
 half-written file, and a completed run is exactly a directory whose manifest says ``completed``
@@ -18,7 +19,6 @@ import traceback
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict
-from importlib import resources
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Callable, Iterable, Iterator
@@ -29,50 +29,70 @@ from tqdm import tqdm
 
 from stairbench.benchmark import ENV_ID
 from stairbench.benchmark.conditions import RunSpec
+from stairbench.benchmark.learners import DEFAULT_LEARNER, LEARNERS, check_config, get_learner
 from stairbench.benchmark.provenance import git_state, module_record, platform_record, versions
 from stairbench.benchmark.spec import DEFAULT_ROBOT
 from stairbench.benchmark.store import DamagedRun, run_directory, verify_run, write_result
 
 
 
-DEFAULT_CONFIG = "ppo2"
+def packaged_configs(learner: str | None = None) -> list[str]:
+    """Names of the configurations a learner (default: every registered one) ships."""
+    learners = [get_learner(learner)] if learner else LEARNERS.values()
+    return sorted(name for lrn in learners for name in lrn.configs)
 
 
-def packaged_configs() -> list[str]:
-    """Names of the configurations shipped in ``benchmark/configs``."""
-    return sorted(f.name[:-5] for f in resources.files("stairbench.benchmark").joinpath("configs").iterdir()
-                  if f.name.endswith(".yaml"))
+def learner_of_config(name: str) -> str | None:
+    """The learner whose configuration ``name`` is, if one's is."""
+    return next((lrn.name for lrn in LEARNERS.values() if name in lrn.configs), None)
 
 
-def config_name(name_or_path: str | os.PathLike | None = None) -> str:
-    """What a configuration is called in manifests and reports: a packaged name, or a file's stem."""
+def config_name(name_or_path: str | os.PathLike | None = None, learner: str | None = None) -> str:
+    """What a configuration is called in manifests and reports: a registered name, or a file's stem."""
     if name_or_path is None:
-        return DEFAULT_CONFIG
-    return str(name_or_path) if str(name_or_path) in packaged_configs() else Path(name_or_path).stem
+        return get_learner(learner or DEFAULT_LEARNER).default_config
+    return str(name_or_path) if learner_of_config(str(name_or_path)) else Path(name_or_path).stem
 
 
-def load_config(name_or_path: str | os.PathLike | None = None) -> dict:
-    """The PPO/env/test config: a packaged one by name (default ``ppo2``) or a YAML file."""
-    name = DEFAULT_CONFIG if name_or_path is None else str(name_or_path)
-    if name in packaged_configs():
-        text = resources.files("stairbench.benchmark").joinpath("configs", f"{name}.yaml").read_text()
+def load_config(name_or_path: str | os.PathLike | None = None, learner: str | None = None) -> dict:
+    """A run's configuration: one a learner registered, by name (default: ``learner``'s default,
+    ``ppo2`` for ``ppo``), or a YAML file.  A file names its learner under ``learner:`` (``ppo``
+    when it names none).  Returned with its ``name``, and its ``learner`` unless that is ``ppo``."""
+    name = None if name_or_path is None else str(name_or_path)
+    if name is None:
+        lrn = get_learner(learner or DEFAULT_LEARNER)
+        config, owner = lrn.config(), lrn.name
+    elif learner_of_config(name):
+        owner = learner_of_config(name)
+        config = get_learner(owner).config(name)
     elif Path(name).is_file():
-        text = Path(name).read_text()
+        config = yaml.safe_load(Path(name).read_text())
+        if not isinstance(config, dict):
+            raise ValueError(f"config {name!r} must be a mapping with the sections env, test and the learner's own")
+        owner = config.pop("learner", DEFAULT_LEARNER)
+        check_config(get_learner(owner).name, name, config)
     else:
-        raise FileNotFoundError(f"no config {name!r}: neither a packaged configuration ({', '.join(packaged_configs())}) "
-                                "nor a YAML file")
-    config = yaml.safe_load(text)
-    if not isinstance(config, dict) or not {"policy", "ppo", "env", "test"} <= set(config):
-        raise ValueError(f"config {name!r} must be a mapping with the sections policy, ppo, env and test")
-    return {**config, "name": config_name(name_or_path)}
+        known = "; ".join(f"{lrn.name}: {', '.join(lrn.configs)}" for lrn in LEARNERS.values())
+        raise FileNotFoundError(f"no config {name!r}: neither a registered configuration ({known}) nor a YAML file")
+    if learner and owner != learner:
+        raise ValueError(f"config {name!r} is learner {owner!r}'s, not {learner!r}'s; {learner}'s configurations: "
+                         f"{', '.join(packaged_configs(learner))}")
+    config = {**config, "name": config_name(name_or_path, owner)}
+    if owner != DEFAULT_LEARNER:
+        config["learner"] = owner
+    return config
 
 
 def run_config(spec: RunSpec, config: dict) -> dict:
     """Everything that decides a run's numbers.  The configuration's name and the plugins to load
-    are not among them (the manifest records them apart, and the code of each reward, noise level
-    and backend by its hash), nor are the engines its final policy is evaluated in
+    are not among them (the manifest records them apart, and the code of each reward, noise level,
+    backend and learner by its hash), nor are the engines its final policy is evaluated in
     (``evaluation.backends``): they decide which rows ``evaluation.csv`` holds, the manifest records
-    them, and ``stairbench evaluate`` adds more later."""
+    them, and ``stairbench evaluate`` adds more later.  The learner is named unless it is ``ppo``,
+    so that a PPO run's hash is what it was before learners were a choice."""
+    if spec.learner != config.get("learner", DEFAULT_LEARNER):
+        raise ValueError(f"run {spec.relpath} is learner {spec.learner!r}'s, but its configuration "
+                         f"{config.get('name')!r} is {config.get('learner', DEFAULT_LEARNER)!r}'s")
     cfg = {
         "backend": spec.backend, "reward": spec.condition.reward, "noise": spec.condition.noise,
         "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT),
@@ -89,14 +109,15 @@ def config_hash(cfg: dict) -> str:
 
 # ---- the task function, the same for every executor ------------------------------------------
 def code_record(spec: RunSpec) -> dict:
-    """Module, distribution and source hash of the run's reward, noise level and backend."""
+    """Module, distribution and source hash of the run's reward, noise level, backend and learner."""
     from stairbench import backends
     from stairbench.benchmark.noise import NOISE_ORIGINS
     from stairbench.rewards import REWARDS
 
     modules = {"reward": getattr(REWARDS.get(spec.condition.reward), "__module__", None),
                "noise": NOISE_ORIGINS.get(spec.condition.noise),
-               "backend": getattr(backends.BACKENDS.get(spec.backend), "__module__", None)}
+               "backend": getattr(backends.BACKENDS.get(spec.backend), "__module__", None),
+               "learner": getattr(LEARNERS.get(spec.learner), "module", None)}
     return {kind: module_record(m) if m else None for kind, m in modules.items()}
 
 

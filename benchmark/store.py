@@ -9,7 +9,7 @@ leaves a half-written file, and one run's failure never touches another's direct
 
 A tree may come from someone else, so reading one trusts nothing in it:
 
-* **A run is its path.**  Its identity is ``backend/condition/seedK`` under the tree's root; a
+* **A run is its path.**  Its identity is ``backend/condition/[learner/]seedK`` under the tree's root; a
   manifest whose ``run`` field, or whose config, says otherwise is refused, and so is every
   directory of a run that two directories claim.
 * **Names stay inside the run.**  A manifest may record only the files a run can have
@@ -36,7 +36,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from stairbench.benchmark.conditions import Condition, RunSpec
+from stairbench.benchmark.conditions import Condition, RunSpec, run_path
+from stairbench.benchmark.learners import DEFAULT_LEARNER
 
 MANIFEST = "manifest.json"
 RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv")  # what a failed run must not keep
@@ -46,7 +47,7 @@ RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv"
 MAX_BYTES = {MANIFEST: 4 << 20, "metrics.csv": 256 << 20, "evaluation.csv": 64 << 20,
              "policy.safetensors": 64 << 20, "policy.zip": 64 << 20}
 CHUNK = 1 << 20
-RUN_PATH = re.compile(r"[A-Za-z0-9_.+-]+/[A-Za-z0-9_.+-]+/seed[0-9]+")
+RUN_PATH = re.compile(r"[A-Za-z0-9_.+-]+/[A-Za-z0-9_.+-]+/([A-Za-z0-9_.+-]+/)?seed[0-9]+")
 
 
 def atomic_write(path: Path, data: bytes) -> None:
@@ -214,10 +215,11 @@ def claimed_run(run_dir: Path, manifest: dict) -> str:
     """The run a manifest says it is, if that names a run and agrees with the manifest's config."""
     run = manifest.get("run")
     if not isinstance(run, str) or not RUN_PATH.fullmatch(run) or ".." in run.split("/"):
-        raise DamagedRun(f"{run_dir}: its manifest's run {run!r} is not backend/reward-noise/seedK")
+        raise DamagedRun(f"{run_dir}: its manifest's run {run!r} is not backend/reward-noise/[learner/]seedK")
     cfg = manifest.get("config")
     if isinstance(cfg, dict) and {"backend", "reward", "noise", "seed"} <= set(cfg):
-        from_config = f"{cfg['backend']}/{Condition(cfg['reward'], cfg['noise']).name}/seed{cfg['seed']}"
+        from_config = run_path(cfg["backend"], Condition(cfg["reward"], cfg["noise"]), cfg["seed"],
+                               cfg.get("learner", DEFAULT_LEARNER))
         if from_config != run:
             raise DamagedRun(f"{run_dir}: its manifest's run {run!r} disagrees with its config, which is {from_config}")
     return run
@@ -228,7 +230,7 @@ def check_identity(run_dir: Path, run: str) -> None:
     parts = Path(run).parts
     if Path(run_dir).absolute().parts[-len(parts):] != parts:
         raise DamagedRun(f"{run_dir}: its manifest says it is {run}, which is not its path; a run's identity is its "
-                         "path under the tree (backend/reward-noise/seedK)")
+                         "path under the tree (backend/reward-noise/[learner/]seedK)")
 
 
 def check_fields(run_dir: Path, manifest: dict) -> None:
@@ -342,7 +344,7 @@ def scan_tree(root: str | os.PathLike) -> Tree:
 
 
 def completed_runs(out_root: str | os.PathLike) -> dict[str, Path]:
-    """Run path (``backend/condition/seedK``) to directory, for every verified completed run under
+    """Run path (``backend/condition/[learner/]seedK``) to directory, for every verified completed run under
     ``out_root``; a tree with runs that are not their paths' is refused."""
     tree = scan_tree(out_root)
     tree.check(allow_incomplete=True)
@@ -363,7 +365,8 @@ def load_run(run_dir: str | os.PathLike) -> tuple[RunSpec, dict]:
     if manifest is None:
         raise FileNotFoundError(f"no readable manifest.json in {run_dir}")
     cfg = manifest["config"]
-    return RunSpec(cfg["backend"], Condition(cfg["reward"], cfg["noise"]), cfg["seed"], cfg["steps"]), cfg
+    return RunSpec(cfg["backend"], Condition(cfg["reward"], cfg["noise"]), cfg["seed"], cfg["steps"],
+                   cfg.get("learner", DEFAULT_LEARNER)), cfg
 
 
 def load_policy(run_dir: str | os.PathLike):

@@ -22,6 +22,7 @@ from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.controller import ScriptedController
 from stairbench.benchmark.env import StairClimbEnv
 from stairbench.benchmark.evaluation import fill_in
+from stairbench.benchmark.learners import LEARNERS, get_learner
 from stairbench.benchmark.noise import NOISE_LEVELS, NOISE_ORIGINS
 from stairbench.benchmark.plugins import load_plugins, record, resolved
 from stairbench.benchmark.provenance import origin
@@ -85,9 +86,12 @@ def cmd_list(args) -> int:
     rows = [("reward", name, origin(fn.__module__)) for name, fn in sorted(REWARDS.items())]
     rows += [("noise", f"{name} (xi {NOISE_LEVELS[name]:g})", origin(NOISE_ORIGINS[name])) for name in sorted(NOISE_LEVELS)]
     rows += [("backend", name, origin(cls.__module__)) for name, cls in sorted(backends.BACKENDS.items())]
+    rows += [("learner", f"{name} (configurations {', '.join(lrn.configs)})", origin(lrn.module))
+             for name, lrn in sorted(LEARNERS.items())]
     print_table(pd.DataFrame(rows, columns=["kind", "name", "from"]), "registered names")
-    specs = grid(args.backend, args.conditions, args.seeds, args.steps)
-    table = Table(title=f"{len(specs)} runs")
+    learner = args.learner or "ppo"
+    specs = grid(args.backend, args.conditions, args.seeds, args.steps, learner)
+    table = Table(title=f"{len(specs)} runs of learner {learner}")
     for col in ("backend", "reward", "noise", "seeds", "steps"):
         table.add_column(col)
     seen = {}
@@ -109,12 +113,12 @@ def eval_backends(names: list[str] | None, specs) -> list[str]:
 
 
 def cmd_run(args) -> int:
-    config = load_config(args.config)
+    config = load_config(args.config, args.learner)
     config["plugins"] = args.plugin
     if args.eval_grid is not None:
         config["evaluation"]["grid"] = args.eval_grid
     check_held_out_grid(config["evaluation"]["grid"])  # before any training, not in every worker
-    specs = grid(args.backend, args.conditions, args.seeds, args.steps)
+    specs = grid(args.backend, args.conditions, args.seeds, args.steps, config.get("learner", "ppo"))
     config["evaluation"]["backends"] = eval_backends(args.eval_backends, specs)
     out = Path(args.out)
     todo = [s for s in specs if not is_complete(out, s, config)]
@@ -146,12 +150,14 @@ def cmd_calibrate(args) -> int:
 
     if args.backend not in backends.BACKENDS:
         raise ValueError(f"unknown backend {args.backend!r}; valid backends: {sorted(backends.BACKENDS)}")
-    rows = calibrate(args.backend, args.episodes, args.seed, tuning=not args.no_tuning)
+    explore = get_learner(args.learner).explore
+    rows = calibrate(args.backend, args.episodes, args.seed, tuning=not args.no_tuning, explore=explore)
     summary = summarise(rows)
     print_table(summary.drop(columns="backend"),
                 f"task difficulty, {args.backend} ({args.episodes} generator staircases from seed {args.seed}"
-                + ("" if args.no_tuning else "; tuning: seeds 0-99") + ")")
-    out = Path(args.out or f"results/calibration/{args.backend}.csv")
+                + ("" if args.no_tuning else "; tuning: seeds 0-99") + f"; untrained: {args.learner}'s)")
+    suffix = "" if args.learner == "ppo" else f"-{args.learner}"
+    out = Path(args.out or f"results/calibration/{args.backend}{suffix}.csv")
     summary_path = out.with_name(out.stem + "_summary.csv")
     out.parent.mkdir(parents=True, exist_ok=True)
     rows.to_csv(out, index=False, float_format="%.17g")
@@ -227,7 +233,7 @@ def cmd_compare(args) -> int:
 def cmd_render(args) -> int:
     import imageio.v2 as imageio
 
-    from stairbench.benchmark.training import make_env, run_test_episode
+    from stairbench.benchmark.learners.protocol import make_env, run_test_episode
 
     if args.stair not in TABLE_I:
         raise ValueError(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
@@ -249,7 +255,9 @@ def add_grid_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--conditions", nargs="+", default=["paper"],
                    help="'paper' for the paper's six, or reward[-noise] names")
     p.add_argument("--seeds", type=int, default=3)
-    p.add_argument("--steps", type=int, default=10_000, help="PPO time steps per run (paper: 10,000)")
+    p.add_argument("--steps", type=int, default=10_000, help="environment steps per run (paper: 10,000)")
+    p.add_argument("--learner", default=None,
+                   help="a registered learner (ppo, the default, sac, td3, or a plugin's); see 'stairbench list'")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -278,7 +286,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--executor", choices=["local", "ray"], default="local")
     run.add_argument("--address", default=None, help="Ray cluster address (default: start a local one)")
     run.add_argument("--out", default="results/runs")
-    run.add_argument("--config", default=None, help="a packaged PPO configuration by name (ppo2, the default; sb3) or a YAML file")
+    run.add_argument("--config", default=None,
+                     help="a registered configuration by name (default: the learner's own; ppo's are ppo2 and sb3) "
+                          "or a YAML file")
     run.add_argument("--eval-grid", type=int, default=None,
                      help="side of the held-out evaluation grid (default: the config's, 4)")
     run.add_argument("--eval-backends", nargs="+", default=None,
@@ -288,6 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     cal = sub.add_parser("calibrate", parents=[plugins], help="task difficulty without training: untrained, fixed and scripted policies")
     cal.add_argument("--backend", default="mujoco")
+    cal.add_argument("--learner", default="ppo", help="whose untrained policy the 'untrained' probe runs")
     cal.add_argument("--episodes", type=int, default=500, help="generator staircases for the untrained policy")
     cal.add_argument("--seed", type=int, default=1000,
                      help="the first generator staircase seed (past the tuning seeds 0-99)")

@@ -9,11 +9,18 @@ import torch
 from stable_baselines3 import PPO
 
 from stairbench.benchmark.conditions import Condition, RunSpec
-from stairbench.benchmark.runner import load_config
+from stairbench.benchmark.learners.protocol import make_env
+from stairbench.benchmark.learners.sb3 import ppo_kwargs
 from stairbench.benchmark.policies import BoundsScaler
-from stairbench.benchmark.training import configure_torch, make_env, make_model
+from stairbench.benchmark.runner import load_config
+from stairbench.benchmark.training import configure_torch
 
 SPEC = RunSpec("mujoco", Condition("default", "none"), 0, 300)
+
+
+def make_model(spec, env, config) -> PPO:
+    """PPO as the ``ppo`` learner builds it."""
+    return PPO("MlpPolicy", env, seed=spec.seed, device="cpu", policy_kwargs=ppo_kwargs(config), **config["ppo"])
 
 
 @pytest.fixture(scope="module")

@@ -113,12 +113,13 @@ def probe_run(backend: str, _values: list[float]) -> None:
 
     from stairbench.benchmark import training
     from stairbench.benchmark.conditions import grid
+    from stairbench.benchmark.learners.protocol import Protocol
 
     totals: dict[str, float] = {}
     timed(PPO, "train", totals, "PPO's updates")
     timed(ActorCriticPolicy, "forward", totals, "policy inference in the rollouts")
     timed(RolloutBuffer, "add", totals, "rollout buffer")
-    timed(training.PaperMetrics, "_test", totals, "test episodes, physics included")
+    timed(Protocol, "_test", totals, "test episodes, physics included")
     spec = grid([backend], ["default"], seeds=1)[0]
     training.configure_torch()
     started = time.perf_counter()

@@ -1,0 +1,125 @@
+"""The learner registry: every algorithm that can train a policy under the paper's protocol.
+
+A learner is a name, its configurations, and two functions:
+
+* ``train(env, protocol, config, seed) -> policy`` learns on ``env`` until ``protocol.budget``
+  environment steps are spent and returns the final policy.  ``protocol``
+  (:class:`stairbench.benchmark.learners.protocol.Protocol`) records every learning episode and runs
+  the test rounds at fixed time steps; the learner reports each step to it
+  (:meth:`~Protocol.after_step`), offers it the current policy between updates
+  (:meth:`~Protocol.between_updates`), and ends with :meth:`~Protocol.finish`.
+* ``build_policy(config, observation_space, action_space) -> policy``: the untrained network the
+  config describes, into which a stored policy's tensors are read back (never un-pickled).
+
+A policy is a ``torch.nn.Module`` with ``predict(obs, deterministic=True) -> (action, state)``, as
+stable-baselines3's policies have.  ``explore(rng) -> action`` is what the learner does before it
+has learned anything, which ``stairbench calibrate --learner`` measures.
+
+The built-in learners are ``ppo`` (configurations ``ppo2``, the default, and ``sb3``), ``sac`` and
+``td3`` (:mod:`stairbench.benchmark.learners.sb3`); plugins add more through the entry-point group
+``stairbench.learners`` or ``--plugin`` (see ``examples/stairbench-cem``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from stairbench.rewards.registry import check_name
+
+DEFAULT_LEARNER = "ppo"
+
+
+def uniform_actions(rng: np.random.Generator) -> np.ndarray:
+    """Uniform over the normalised action box, as off-policy learners act before ``learning_starts``."""
+    return rng.uniform(-1.0, 1.0, size=2)
+
+
+@dataclass(frozen=True)
+class Learner:
+    """A registered learner (see the module docstring)."""
+
+    name: str
+    train: Callable
+    build_policy: Callable
+    configs: dict[str, dict] = field(default_factory=dict)
+    default_config: str | None = None
+    explore: Callable[[np.random.Generator], np.ndarray] = uniform_actions
+    module: str = ""
+
+    def config(self, name: str | None = None) -> dict:
+        """A copy of one of the learner's configurations (default: its default one)."""
+        name = name or self.default_config
+        if name not in self.configs:
+            raise ValueError(f"learner {self.name!r} has no configuration {name!r}; its configurations: "
+                             f"{sorted(self.configs)}")
+        return {**self.configs[name]}
+
+
+LEARNERS: dict[str, Learner] = {}
+
+
+def register_learner(name: str, *, configs: dict[str, dict], build_policy: Callable, default_config: str | None = None,
+                     explore: Callable = uniform_actions):
+    """Function decorator: make ``train`` available to the runner under ``name``.
+
+    ``configs`` maps configuration names to config mappings with the sections ``env``, ``test`` and
+    one named after the learner (its hyperparameters); ``default_config`` defaults to the first.
+    """
+    check_name("learner", name)
+    if not configs:
+        raise ValueError(f"learner {name!r} needs at least one configuration")
+    for config_name, config in configs.items():
+        check_config(name, config_name, config)
+
+    def decorate(train: Callable) -> Callable:
+        learner = Learner(name, train, build_policy, dict(configs), default_config or next(iter(configs)), explore,
+                          train.__module__)
+        if name in LEARNERS and LEARNERS[name].train is not train:
+            from stairbench.benchmark.provenance import origin
+
+            raise ValueError(f"learner {name!r} is registered twice: by {origin(LEARNERS[name].module)} and by "
+                             f"{origin(learner.module)}")
+        LEARNERS[name] = learner
+        return train
+
+    return decorate
+
+
+def check_config(learner: str, name: str, config: dict) -> None:
+    """A configuration has the sections every run reads, and a test schedule the protocol knows."""
+    if not isinstance(config, dict) or not {"env", "test", learner} <= set(config):
+        raise ValueError(f"configuration {name!r} of learner {learner!r} must be a mapping with the sections env, "
+                         f"test and {learner} (its hyperparameters), got "
+                         f"{sorted(config) if isinstance(config, dict) else type(config).__name__}")
+    check_schedule(config["test"], f"configuration {name!r} of learner {learner!r}")
+
+
+SCHEDULES = ({"first_timestep", "every_timesteps"}, {"first_update", "every_updates"})
+
+
+def check_schedule(test: dict, where: str) -> None:
+    """A ``test`` section names exactly one schedule, of positive whole numbers."""
+    keys = set(test) if isinstance(test, dict) else set()
+    if keys not in SCHEDULES or not all(isinstance(test[k], int) and not isinstance(test[k], bool) and test[k] >= 1
+                                        for k in keys):
+        raise ValueError(f"{where}: its test section must be {{first_timestep, every_timesteps}} or "
+                         f"{{first_update, every_updates}}, whole numbers >= 1; got {test!r}")
+
+
+def get_learner(name: str) -> Learner:
+    if name not in LEARNERS:
+        raise ValueError(f"unknown learner {name!r}; valid learners: {sorted(LEARNERS)}")
+    return LEARNERS[name]
+
+
+def _load_builtins_and_plugins() -> None:
+    from stairbench.benchmark.entry_points import load_entry_points
+    from stairbench.benchmark.learners import sb3  # noqa: F401  (registers ppo, sac and td3)
+
+    load_entry_points("stairbench.learners")
+
+
+_load_builtins_and_plugins()

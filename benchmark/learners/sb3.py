@@ -1,0 +1,133 @@
+"""The built-in learners, from stable-baselines3: ``ppo`` (the paper's), ``sac`` and ``td3``.
+
+Each trains SB3's algorithm with a logger that writes nothing (SB3's default one makes an
+``SB3-<date>`` directory in the temporary directory for every run, and the run's numbers are in its
+metrics already) and a callback that hands every step and every pause between updates to the
+protocol.  Their configurations are the YAML files of ``benchmark/configs``, each value commented
+with its source.  stable-baselines3 and torch are imported only when a learner is used, so the
+registry itself loads quickly.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+
+import numpy as np
+import yaml
+
+from stairbench.benchmark.learners import register_learner
+
+
+def packaged(name: str) -> dict:
+    """A configuration shipped in ``benchmark/configs``, by name."""
+    text = resources.files("stairbench.benchmark").joinpath("configs", f"{name}.yaml").read_text()
+    return yaml.safe_load(text)
+
+
+def ppo_explore(rng: np.random.Generator) -> np.ndarray:
+    """PPO's initial policy: N(0, 1) in the normalised action space (log_std_init 0 and a near-zero
+    initial mean), clipped to the action box as the env clips it."""
+    return np.clip(rng.normal(0.0, 1.0, size=2), -1.0, 1.0)
+
+
+def protocol_callback(protocol, updates):
+    """An SB3 callback that reports to ``protocol``; ``updates(model)`` counts the policy updates."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class ProtocolCallback(BaseCallback):
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                protocol.after_step(info, updates(self.model))
+            return True
+
+        def _on_rollout_start(self) -> None:
+            protocol.between_updates(self.model.policy, updates(self.model))
+
+        def _on_training_end(self) -> None:
+            protocol.finish(self.model.policy, updates(self.model))
+
+    return ProtocolCallback()
+
+
+def learn(algorithm, env, protocol, config: dict, seed: int, section: str, policy_kwargs: dict, updates):
+    """Train SB3's ``algorithm`` with the config's ``section`` of hyperparameters; return its policy."""
+    from stable_baselines3.common.logger import Logger
+
+    model = algorithm("MlpPolicy", env, seed=seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs,
+                      **config[section])
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    model.learn(total_timesteps=protocol.budget, callback=protocol_callback(protocol, updates))
+    return model.policy
+
+
+def observation_extractor(policy: dict):
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    from stairbench.benchmark.policies import BoundsScaler
+
+    return BoundsScaler if policy["scale_observations"] else FlattenExtractor
+
+
+def ppo_kwargs(config: dict) -> dict:
+    from stairbench.benchmark.policies import activation, checked_arch
+
+    policy = config["policy"]
+    arch = checked_arch(policy)
+    return dict(net_arch=dict(pi=arch, vf=arch), activation_fn=activation(policy), ortho_init=policy["ortho_init"],
+                log_std_init=policy["log_std_init"], features_extractor_class=observation_extractor(policy))
+
+
+def off_policy_kwargs(config: dict) -> dict:
+    """The actor and each critic get the configured layers (SB3's ``net_arch`` for pi and qf)."""
+    from stairbench.benchmark.policies import activation, checked_arch
+
+    policy = config["policy"]
+    arch = checked_arch(policy)
+    return dict(net_arch=dict(pi=arch, qf=arch), activation_fn=activation(policy),
+                features_extractor_class=observation_extractor(policy))
+
+
+def build_ppo(config, observation_space, action_space):
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    return ActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **ppo_kwargs(config))
+
+
+def build_sac(config, observation_space, action_space):
+    from stable_baselines3.sac.policies import SACPolicy
+
+    return SACPolicy(observation_space, action_space, lambda _: 0.0, **off_policy_kwargs(config))
+
+
+def build_td3(config, observation_space, action_space):
+    from stable_baselines3.td3.policies import TD3Policy
+
+    return TD3Policy(observation_space, action_space, lambda _: 0.0, **off_policy_kwargs(config))
+
+
+@register_learner("ppo", configs={"ppo2": packaged("ppo2"), "sb3": packaged("sb3")}, build_policy=build_ppo,
+                  explore=ppo_explore)
+def train_ppo(env, protocol, config: dict, seed: int):
+    """PPO: a policy update after every ``n_steps`` of data, each of ``n_epochs`` passes."""
+    from stable_baselines3 import PPO
+
+    return learn(PPO, env, protocol, config, seed, "ppo", ppo_kwargs(config),
+                 updates=lambda model: model._n_updates // model.n_epochs)
+
+
+@register_learner("sac", configs={"sac": packaged("sac")}, build_policy=build_sac)
+def train_sac(env, protocol, config: dict, seed: int):
+    """SAC: one gradient step per environment step after ``learning_starts``; an update is one step."""
+    from stable_baselines3 import SAC
+
+    return learn(SAC, env, protocol, config, seed, "sac", off_policy_kwargs(config),
+                 updates=lambda model: model._n_updates)
+
+
+@register_learner("td3", configs={"td3": packaged("td3")}, build_policy=build_td3)
+def train_td3(env, protocol, config: dict, seed: int):
+    """TD3: as SAC, with the actor updated every ``policy_delay`` critic steps; an update is a critic step."""
+    from stable_baselines3 import TD3
+
+    return learn(TD3, env, protocol, config, seed, "td3", off_policy_kwargs(config),
+                 updates=lambda model: model._n_updates)
