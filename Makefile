@@ -11,19 +11,22 @@ OUT ?= results/runs
 REPORT_DIR ?= results
 BASELINE ?= results/baselines
 EVAL_GRID ?= 4
+# the learners to train: ppo (the paper's) alone by default; LEARNERS="ppo sac td3" adds the others
+LEARNERS ?= ppo
 # other PPO configurations' trees, analysed beside the runs (the claims under SB3's defaults too)
 VARIANTS ?= ppo-sb3=results/variants/ppo-sb3
 
 .PHONY: venv test test-all bench reproduce smoke clean
 
-EXAMPLE_PLUGIN := examples/stairbench-stay-low
+# the example plugins, which the tests load: a reward and a noise level, and a learner
+EXAMPLE_PLUGINS := examples/stairbench-stay-low examples/stairbench-cem
 
-$(STAMP): pyproject.toml $(EXAMPLE_PLUGIN)/pyproject.toml
+$(STAMP): pyproject.toml $(addsuffix /pyproject.toml,$(EXAMPLE_PLUGINS))
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (pybullet 3.2.7 has wheels only up to CPython 3.11)"; exit 1; }
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e ".[test,ray]"
-	$(BIN)/pip install --quiet --no-deps -e $(EXAMPLE_PLUGIN)  # the example plugin, which the tests load
+	$(BIN)/pip install --quiet --no-deps $(addprefix -e ,$(EXAMPLE_PLUGINS))
 	touch $(STAMP)
 
 venv: $(STAMP)
@@ -42,9 +45,13 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q --benchmark-only --benchmark-columns=min,mean,median,ops,rounds tests/bench
 
+# PPO trains the paper's six conditions; every other learner its three rewards without noise
 reproduce: $(STAMP)
-	$(BIN)/stairbench run --backend $(BACKENDS) --seeds $(SEEDS) --steps $(STEPS) --workers $(WORKERS) \
-		--eval-grid $(EVAL_GRID) --out $(OUT)
+	set -e; for learner in $(LEARNERS); do \
+		if [ $$learner = ppo ]; then conditions=paper; else conditions="default nesm sp"; fi; \
+		$(BIN)/stairbench run --learner $$learner --conditions $$conditions --backend $(BACKENDS) --seeds $(SEEDS) \
+			--steps $(STEPS) --workers $(WORKERS) --eval-grid $(EVAL_GRID) --out $(OUT); \
+	done
 	$(BIN)/stairbench analyze $(OUT) --out $(REPORT_DIR) $(foreach v,$(VARIANTS),--variant $(v))
 	$(BIN)/stairbench compare $(OUT) --baseline $(BASELINE)
 	@echo "tables: $(REPORT_DIR)/tables  figures: $(REPORT_DIR)/figures  report: $(REPORT_DIR)/REPORT.md"

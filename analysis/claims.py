@@ -428,6 +428,11 @@ CLAIMS = [
 ]
 
 
+# the claims that compare the paper's rewards with each other, without noise: each learner has them
+REWARD_CLAIMS = ("safety-lowers-return", "safety-lowers-shaped-return", "sp-least-stable", "sp-least-stable-chassis",
+                 "nesm-not-safer", "nesm-not-safer-chassis", "sp-highest-projection", "sp-highest-projection-test")
+
+
 # ---- how many runs would decide an inconclusive verdict -------------------------------------------
 MAX_RUNS = 100
 

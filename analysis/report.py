@@ -9,16 +9,18 @@ import pandas as pd
 
 from stairbench.analysis.aggregates import write_aggregates
 from stairbench.analysis.claims import (CHASSIS_I, CONVERGENCE_BAND, PAPER_CONVERGENCE, PAPER_STEPS_PER_EPISODE,
-                                       REWARDS, convergence, evaluate_claims)
+                                       REWARD_CLAIMS, REWARDS, convergence, evaluate_claims)
 from stairbench.analysis.figures import claims_figure, configuration_overlay, write_figures
 from stairbench.benchmark.stats import mean_ci, stratified_mean_ci
 from stairbench.analysis.generalisation import generalisation, summarise
+from stairbench.analysis.learners import compare_learners
 from stairbench.analysis.transfer import cell, write_transfer
-from stairbench.analysis.verdicts import (ENGINE_ORDER, LEGEND, SYMBOLS, projection_check, summary_lists,
-                                         verdict_grid)
+from stairbench.analysis.verdicts import (ENGINE_ORDER, LEGEND, SYMBOLS, learner_verdicts, projection_check,
+                                         summary_lists, under_every_learner, verdict_grid)
 from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table, write_tables
 from stairbench.benchmark.conditions import PAPER_CONDITIONS, grid
 from stairbench.benchmark.evaluation import load_evaluations
+from stairbench.benchmark.learners import DEFAULT_LEARNER
 from stairbench.benchmark.store import scan_tree
 
 
@@ -29,12 +31,30 @@ class IncompleteResults(ValueError):
     """A results tree that lacks, or holds damaged or failed, runs of its grid."""
 
 
-def inventory(root: Path) -> tuple[dict[str, Path], list[dict], list[str]]:
-    """Verified completed runs, their manifests, and one line per run that is missing, failed or damaged.
+def learner_of(manifest: dict) -> str:
+    return manifest["config"].get("learner", DEFAULT_LEARNER)
 
-    The expected grid is the paper's six conditions for every engine found, each engine with as
-    many seeds as its highest seed found (DART's baselines have 3 seeds, the others 10).
-    """
+
+def expected_runs(manifests: list[dict]) -> list:
+    """The grid a tree's runs belong to: for PPO, the paper's six conditions in every engine found;
+    for another learner, the paper's three rewards without noise and any other condition it has;
+    each engine and learner with as many seeds as its highest seed found (DART's PPO baselines have
+    3 seeds, MuJoCo's 30)."""
+    specs = []
+    for learner in sorted({learner_of(m) for m in manifests}):
+        own = [m for m in manifests if learner_of(m) == learner]
+        conditions = (["paper"] if learner == DEFAULT_LEARNER else
+                      list(dict.fromkeys([*REWARDS, *sorted(f"{m['config']['reward']}-{m['config']['noise']}"
+                                                            for m in own)])))
+        for backend in sorted({m["config"]["backend"] for m in own}):
+            seeds = max(m["config"]["seed"] for m in own if m["config"]["backend"] == backend) + 1
+            specs += grid([backend], conditions, seeds, own[0]["config"]["steps"], learner)
+    return specs
+
+
+def inventory(root: Path) -> tuple[dict[str, Path], list[dict], list[str]]:
+    """Verified completed runs, their manifests, and one line per run of the expected grid
+    (:func:`expected_runs`) that is missing, failed or damaged."""
     tree = scan_tree(root)
     tree.check(allow_incomplete=True)  # a run that is not its path's is refused, whatever is allowed
     runs, manifests = tree.runs, list(tree.manifests.values())
@@ -42,23 +62,23 @@ def inventory(root: Path) -> tuple[dict[str, Path], list[dict], list[str]]:
     flagged = {line.split(":", 1)[0] for line in tree.damaged} | {line.split(" (", 1)[0] for line in tree.failed}
     if not manifests:
         raise FileNotFoundError(f"no completed runs under {root}" + (": " + "; ".join(problems) if problems else ""))
-    for backend in sorted({m["config"]["backend"] for m in manifests}):
-        seeds = max(m["config"]["seed"] for m in manifests if m["config"]["backend"] == backend) + 1
-        for spec in grid([backend], ["paper"], seeds, manifests[0]["config"]["steps"]):
-            if spec.relpath not in runs and str(root / spec.relpath) not in flagged:
-                problems.append(f"missing: {root / spec.relpath}")
+    for spec in expected_runs(manifests):
+        if spec.relpath not in runs and str(root / spec.relpath) not in flagged:
+            problems.append(f"missing: {root / spec.relpath}")
     return runs, manifests, problems
 
 
 def load_tree(root: Path, allow_incomplete: bool) -> tuple[dict[str, Path], list[dict], list[str], pd.DataFrame]:
-    """A verified tree's runs, manifests, problems and tidy rows, in today's readings: a tree made
-    before I moved to the centroid has I at the chassis origin only, so its ``instability`` rows
-    are that reading (``instability_chassis``), and it has no centroid I."""
+    """A verified tree's runs, manifests, problems and tidy rows, with each row's ``learner``, in
+    today's readings: a tree made before I moved to the centroid has I at the chassis origin only,
+    so its ``instability`` rows are that reading (``instability_chassis``), and it has no centroid I."""
     runs, ms, problems = inventory(root)
     if problems and not allow_incomplete:
         raise IncompleteResults(f"{root} is incomplete or damaged ({len(problems)} runs); fix or rerun them, "
                                 "or pass --allow-incomplete:\n  " + "\n  ".join(problems))
-    df = pd.concat([pd.read_csv(d / "metrics.csv") for d in runs.values()], ignore_index=True)
+    learners = {m["run"]: learner_of(m) for m in ms}
+    df = pd.concat([pd.read_csv(d / "metrics.csv").assign(learner=learners[run]) for run, d in runs.items()],
+                   ignore_index=True)
     if not (df.metric == CHASSIS_I).any():
         df["metric"] = df.metric.replace({"instability": CHASSIS_I})
     return runs, ms, problems, df
@@ -130,14 +150,18 @@ def headline(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def timing(ms: list[dict]) -> pd.DataFrame:
+    """Mean seconds per run, per engine and learner: training (wall, of it physics) and the final
+    policy's evaluation in every engine."""
     done = [m for m in ms if m.get("status") == "completed"]
-    rows = [{"backend": m["config"]["backend"], "wall": m["wall_seconds"], "physics": m["physics_seconds"],
-             "evaluation": m.get("evaluation", {}).get("seconds", float("nan"))} for m in done]
+    rows = [{"backend": m["config"]["backend"], "learner": learner_of(m), "runs": 1, "wall": m["wall_seconds"],
+             "physics": m["physics_seconds"], "evaluation": m.get("evaluation", {}).get("seconds", float("nan"))}
+            for m in done]
     if not rows:
         return pd.DataFrame()
-    t = pd.DataFrame(rows).groupby("backend").mean()
+    t = pd.DataFrame(rows).groupby(["backend", "learner"]).agg(
+        runs=("runs", "sum"), wall=("wall", "mean"), physics=("physics", "mean"), evaluation=("evaluation", "mean"))
     t["physics share"] = t.physics / t.wall
-    return t.round(3)
+    return t.round(3).reset_index().astype({"runs": str})
 
 
 def transfer_lines(lost: pd.DataFrame) -> str:
@@ -177,6 +201,26 @@ def claims_at_every_level(frame: pd.DataFrame, config: str) -> pd.DataFrame:
             rows = evaluate_claims(frame, seeds=level)
             parts.append(rows[rows.backend.map(per_engine) > level].assign(seeds=level))
     return pd.concat(parts, ignore_index=True).assign(configuration=config)
+
+
+def learner_section(out: Path, by_learner: dict[str, pd.DataFrame]) -> list[str]:
+    """Learners side by side: the headline, IQM and mean, the probability of improvement over PPO,
+    and Fig. 5 with a line per learner (:mod:`stairbench.analysis.learners`)."""
+    head, agg, poi = by_learner["headline"], by_learner["aggregates"], by_learner["improvement"]
+    shown = agg.assign(**{stat: [f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in
+                                 zip(agg[stat], agg[f"{stat}_lo"], agg[f"{stat}_hi"])] for stat in ("IQM", "mean")})
+    lines = ["## Learners: the same protocol, other algorithms", "",
+             "Every learner trains 10,000 steps, is tested on Table I at the same time steps and evaluated alike; its",
+             "claims are in the grid above under its configuration's name.  The headline per learner (the default",
+             "reward's final test return, as above):", "", md(head, index=False), ""]
+    lines += figure(out, "fig5_learners", "Fig. 5 per learner: learning R(tau) by episode, test R(tau) by time step")
+    lines += details("IQM and mean of the final test R(tau) per learner, and the probability of improvement over "
+                     f"`{poi.Y.iloc[0] if len(poi) else 'PPO'}`",
+                     [md(shown[["backend", "reward", "configuration", "runs", "IQM", "mean"]], index=False), "",
+                      md(poi.assign(**{"P(X > Y)": [f"{p:.2f} [{lo:.2f}, {hi:.2f}]" for p, lo, hi in
+                                                    zip(poi["P(X > Y)"], poi.lo, poi.hi)]})
+                         [["backend", "reward", "X", "Y", "runs", "P(X > Y)"]], index=False) if len(poi) else ""])
+    return lines
 
 
 def details(summary: str, body: list[str]) -> list[str]:
@@ -236,18 +280,39 @@ def tables_details(tables: dict[str, pd.DataFrame], backends: list[str]) -> list
     return body
 
 
+def split_learners(runs: dict[str, Path], ms: list[dict], df: pd.DataFrame):
+    """The main learner (PPO, or the tree's only learner) with its runs, manifests and rows, and
+    the rows of each other learner, keyed by its configuration's name, with the learner."""
+    learners = sorted(df.learner.unique())
+    main = DEFAULT_LEARNER if DEFAULT_LEARNER in learners else learners[0]
+    mine = [m for m in ms if learner_of(m) == main]
+    others = {configuration_of([m for m in ms if learner_of(m) == learner]):
+              (learner, df[df.learner == learner].drop(columns="learner"))
+              for learner in learners if learner != main}
+    main_runs = {m["run"]: runs[m["run"]] for m in mine}
+    return main, main_runs, mine, df[df.learner == main].drop(columns="learner"), others
+
+
 def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dict[str, Path] | None = None) -> Path:
     """Tables, figures, claims and REPORT.md from the files of ``root`` and of each variant tree
-    (another PPO configuration's runs, named); steps no engine."""
-    runs, ms, problems, df = load_tree(root, allow_incomplete)
+    (another PPO configuration's runs, named); steps no engine.  The paper's tables and figures are
+    made of the main learner's runs (PPO's); every learner's runs enter the claims, under their
+    configuration's name, and the comparison of learners."""
+    all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete)
+    main, runs, ms, df, others = split_learners(all_runs, all_ms, everything)
     name = configuration_of(ms)
-    frames = {name: df}
+    frames, learners = {name: df}, {name: main}
     for variant, path in (variants or {}).items():
         if variant in frames:
             raise ValueError(f"variant name {variant!r} is taken by {'the main tree' if variant == name else 'another'}")
-        frames[variant] = load_tree(path, allow_incomplete)[3]
-    all_claims = pd.concat([claims_at_every_level(frame, config) for config, frame in frames.items()],
-                           ignore_index=True)
+        rows = load_tree(path, allow_incomplete)[3]
+        frames[variant], learners[variant] = rows.drop(columns="learner"), str(rows.learner.iloc[0])
+    for config, (learner, frame) in others.items():
+        if config in frames:
+            raise ValueError(f"configuration {config!r} of learner {learner!r} has the name of a variant tree")
+        frames[config], learners[config] = frame, learner
+    all_claims = pd.concat([claims_at_every_level(frame, config).assign(learner=learners[config])
+                            for config, frame in frames.items()], ignore_index=True)
     per_engine = (df.groupby("backend").seed.max() + 1).to_dict()
     main_claims = all_claims[(all_claims.configuration == name)
                              & (all_claims.seeds == all_claims.backend.map(per_engine))]
@@ -262,8 +327,11 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
                                                     key=lambda c: c.map(order) if c.name == "configuration" else c)
         paper_protocol.to_csv(out / f"claims_{PAPER_SEEDS}seeds.csv", index=False)
     claims_figure(main_claims, out / "figures" / "claims.png")
-    configuration_overlay(frames, out / "figures" / "fig5a_configurations.png")
+    configuration_overlay({c: f for c, f in frames.items() if learners[c] == main},
+                          out / "figures" / "fig5a_configurations.png")
     aggregate, improvement = write_aggregates(df, out / "tables", out / "figures")
+    by_learner = (compare_learners({c: f for c, f in frames.items() if c == name or c in others}, learners,
+                                   out / "tables", out / "figures") if others else None)
     evaluations = load_evaluations(root, runs)
     general = generalisation(evaluations)
     general.to_csv(out / "generalisation.csv", index=False)
@@ -277,22 +345,26 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
     report = out / "REPORT.md"
     report.write_text("\n".join(report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid,
                                                check, tables, backends, aggregate, improvement, general, transfer,
-                                               lost)) + "\n")
+                                               lost, all_ms, by_learner)) + "\n")
     return report
 
 
 def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid, check, tables, backends,
-                 aggregate, improvement, general, transfer, lost) -> list[str]:
+                 aggregate, improvement, general, transfer, lost, all_ms, by_learner) -> list[str]:
     """REPORT.md: the verdicts first, then each part of the paper with its figure, the long tables folded."""
     versions = ms[0].get("versions", {})
-    commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
+    commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}"
+                      for m in all_ms})
+    other_learners = pd.Series([learner_of(m) for m in all_ms if m not in ms]).value_counts()
     seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
     lines = ["# stairbench report: which of the paper's claims hold, where, and how sure we are", ""]
     if problems:
         lines += [f"**Incomplete: {len(problems)} runs of the grid are missing, failed or damaged; every figure "
                   "below is computed without them.**", ""] + [f"- {p}" for p in problems] + [""]
     lines += [f"`stairbench analyze {root}`: {len(ms)} completed runs of the PPO configuration `{name}` "
-              f"(seeds per condition: {seeds}),",
+              f"(seeds per condition: {seeds})"
+              + ("" if other_learners.empty else ", and of other learners "
+                 + ", ".join(f"{n} of `{learner}`" for learner, n in other_learners.items())) + ",",
               f"made at commit {', '.join(commits)}"
               + ("; beside them the variant trees " + ", ".join(f"`{v}` ({p})" for v, p in variants.items())
                  if variants else "") + ".",
@@ -309,6 +381,11 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
         lines += [f"**What {title}:**", ""]
         lines += [f"- {item}" for item in items] or ["- none"]
         lines.append("")
+    if all_claims.learner.nunique() > 1:
+        per_learner = learner_verdicts(all_claims, REWARD_CLAIMS)
+        lines += under_every_learner(per_learner)
+        lines += details("The reward claims per learner (each cell: its verdict in every engine and configuration, "
+                         "with their number, or the count of each)", [md(per_learner, index=False)])
     lines += ["How a verdict is reached: each run is reduced to one number per claim (its docstring in",
               "`analysis/claims.py` says which); **holds** when the 95% interval over runs lies where the claim says,",
               "**contradicted** when it lies wholly where the claim says it should not, **inconclusive** otherwise.",
@@ -386,6 +463,8 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
     lines += figure(out, "aggregates", "IQM and mean of the final test return, with 95% intervals over runs")
     lines += details("The aggregates and the probabilities of improvement", [md(aggregate, index=False), "",
                                                                               md(improvement, index=False)])
+    if by_learner is not None:
+        lines += learner_section(out, by_learner)
     lines += ["## Generalisation and sim-to-sim transfer", "",
               "Each final policy, deterministic, on the held-out grid (none of it a Table I staircase) and in every",
               "engine.  The loss in transfer pairs each run with itself: the same policy's figure in the other",
@@ -395,7 +474,8 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
                      [md(summarise(general).reset_index(), index=False) if len(general) else "no policies"])
     lines += details("Transfer: the change in each pair of engines, and the default reward's matrix",
                      [transfer_lines(lost), "", transfer_default(transfer)])
-    lines += ["## Wall time per run", "", md(timing(ms)) if ms else "", "",
+    lines += ["## Wall time per run", "", "Mean seconds per run: training (of it physics), then the final policy's "
+              "evaluation in every engine.", "", md(timing(all_ms), index=False) if all_ms else "", "",
               f"Machine: {platform.platform()}, {platform.machine()}.", ""]
     lines += details("Package versions", [", ".join(f"{k} {v}" for k, v in versions.items())])
     lines += details(f"Every claim of `{name}` at each engine's most runs", [md(

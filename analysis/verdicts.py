@@ -179,3 +179,42 @@ def outcome(early, late, most: int) -> str:
             return "decided as projected"
         return "not decided yet" if late.verdict == "inconclusive" else f"decided the other way ({late.verdict})"
     return "undecided, as projected" if late.verdict == "inconclusive" else f"decided sooner than projected ({late.verdict})"
+
+
+def learner_verdicts(claims: pd.DataFrame, keys: tuple[str, ...]) -> pd.DataFrame:
+    """For each claim of ``keys`` (rows) and learner (columns): its verdict over every engine and
+    configuration of the learner at their most runs, as one word where they agree, else the count
+    of each symbol."""
+    cells = at_most_runs(claims)
+    cells = cells[cells.claim.isin(keys) & cells.evaluable]
+    learners = list(dict.fromkeys(claims.learner))
+    rows = []
+    for key, g in cells.groupby("claim", sort=False):
+        row = {"claim": label(g.iloc[0])}
+        for learner in learners:
+            verdicts = list(g[g.learner == learner].verdict)
+            if not verdicts:
+                row[learner] = SYMBOLS["not measured"]
+            elif len(set(verdicts)) == 1:
+                row[learner] = f"{verdicts[0]} ({len(verdicts)})"
+            else:
+                row[learner] = " ".join(f"{SYMBOLS[v]}{verdicts.count(v)}" for v in ("holds", "contradicted", "inconclusive")
+                                        if v in verdicts)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def under_every_learner(table: pd.DataFrame) -> list[str]:
+    """REPORT.md's lines from :func:`learner_verdicts`: how many of the claims hold, and how many are
+    contradicted, under every learner in every engine and configuration measured, and which."""
+    learners = [c for c in table.columns if c != "claim"]
+    records = table.to_dict(orient="records")
+    agree = {v: [r["claim"] for r in records if all(str(r[learner]).startswith(v) for learner in learners)]
+             for v in ("holds", "contradicted")}
+    lines = [f"**Across learners** ({', '.join(learners)}; every engine and configuration at its most runs): of the "
+             f"paper's {len(table)} reward claims and readings,",
+             f"{len(agree['holds'])} hold under every learner and {len(agree['contradicted'])} are contradicted under "
+             "every learner; the others differ by learner, engine or configuration, or are undecided.", ""]
+    for verdict, claims in agree.items():
+        lines += [f"- {'holds' if verdict == 'holds' else 'contradicted'} under every learner: {claim}" for claim in claims]
+    return lines + ([""] if any(agree.values()) else [])

@@ -14,7 +14,8 @@ nothing needs to be read from the policy file but tensors:
 
 Either way every tensor's name and shape must be the network's, or the run is refused with an
 error that names it.  Nothing large is built or read on a file's word: the config's network must be
-within :data:`MAX_WIDTH` and :data:`MAX_LAYERS` before it is built, a safetensors header within
+within :data:`~stairbench.benchmark.networks.MAX_WIDTH` and
+:data:`~stairbench.benchmark.networks.MAX_LAYERS` before it is built, a safetensors header within
 :data:`MAX_HEADER` bytes and naming the network's shapes before any tensor is read, and a zip's
 entries within :data:`MAX_ENTRY` bytes before one is decompressed.  The rebuilt policy is the
 learner's own network (:mod:`stairbench.benchmark.learners`; for PPO, SB3's ``ActorCriticPolicy``),
@@ -32,7 +33,6 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load as load_tensors
 from safetensors.torch import save as save_tensors
-from stable_baselines3.common.torch_layers import FlattenExtractor
 
 from stairbench.benchmark.env import spaces
 from stairbench.benchmark.spec import RobotSpec
@@ -48,50 +48,9 @@ SB3_SERIALIZED = {"policy_class", "policy_kwargs", "_last_obs", "_last_episode_s
                   "clip_range", "clip_range_vf", "lr_schedule", "learning_rate", "action_noise"}
 
 
-# Far above the paper's 2 x 32 network (a policy of 2 x 32 stores 17 kB of tensors): what a config
-# may ask for, and what a policy file may hold, before anything is built or read.
-MAX_WIDTH = 4096
-MAX_LAYERS = 16
+# what a policy file may hold before anything is read: far above a 2 x 32 policy's 17 kB of tensors
 MAX_HEADER = 1 << 20
 MAX_ENTRY = 64 << 20
-
-
-class BoundsScaler(FlattenExtractor):
-    """Maps each observation component from its [low, high] bounds to [-1, 1] before the MLP.
-
-    The state's components span very different ranges (p_y 0.64 m, the flipper angles 2.7 rad),
-    and the decisions hinge on a few centimetres of p_y; a fixed affine map, unlike running
-    statistics, is part of the saved policy and identical in every run.
-    """
-
-    def __init__(self, observation_space):
-        super().__init__(observation_space)
-        low = torch.as_tensor(observation_space.low, dtype=torch.float32)
-        high = torch.as_tensor(observation_space.high, dtype=torch.float32)
-        self.register_buffer("centre", (high + low) / 2)
-        self.register_buffer("half_range", (high - low) / 2)
-
-    def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        return super().forward((observations - self.centre) / self.half_range)
-
-
-ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
-
-
-def checked_arch(policy: dict) -> list[int]:
-    """The ``policy`` section's layer widths, refused unless within :data:`MAX_LAYERS` and :data:`MAX_WIDTH`."""
-    arch = policy["net_arch"]
-    if not (isinstance(arch, list) and 1 <= len(arch) <= MAX_LAYERS
-            and all(isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_WIDTH for w in arch)):
-        raise ValueError(f"policy.net_arch must be a list of 1 to {MAX_LAYERS} layer widths from 1 to {MAX_WIDTH}, "
-                         f"got {arch!r}")
-    return list(arch)
-
-
-def activation(policy: dict) -> type[torch.nn.Module]:
-    if policy["activation"] not in ACTIVATIONS:
-        raise ValueError(f"policy.activation must be one of {sorted(ACTIVATIONS)}, got {policy['activation']!r}")
-    return ACTIVATIONS[policy["activation"]]
 
 
 class UnsafePolicy(ValueError):

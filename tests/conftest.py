@@ -26,13 +26,17 @@ def backend_name(request):
 @pytest.fixture(scope="session")
 def smoke(tmp_path_factory):
     """The pipeline of `make smoke`: the paper's six conditions in MuJoCo and PyBullet, one seed,
-    one PPO update (128 steps), each policy evaluated on Table I and a 2 x 2 held-out grid in both."""
+    one PPO update (128 steps), and SAC's three rewards in MuJoCo for as many steps, each policy
+    evaluated on Table I and a 2 x 2 held-out grid in both engines."""
     from helpers import stairbench
 
     root = tmp_path_factory.mktemp("smoke")
     runs, report = root / "runs", root / "report"
     stairbench("run", "--backend", *SMOKE_BACKENDS, "--seeds", "1", "--steps", "128", "--workers", "2",
                "--eval-grid", "2", "--out", str(runs))
+    stairbench("run", "--learner", "sac", "--backend", "mujoco", "--conditions", "default", "nesm", "sp", "--seeds", "1",
+               "--steps", "128", "--workers", "2", "--eval-grid", "2", "--eval-backends", *SMOKE_BACKENDS,
+               "--out", str(runs))
     out = stairbench("analyze", str(runs), "--out", str(report))
     assert str(report / "REPORT.md") in out.stdout.replace("\n", "")
     return runs, report

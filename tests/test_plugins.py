@@ -60,14 +60,17 @@ def test_readmes_hyphenated_reward_runs_from_the_cli_in_a_spawned_worker(tmp_pat
 
 
 def test_a_plugin_file_runs_on_ray_and_a_resumed_sweep_loads_it_again(tmp_path):
+    """A plugin reward, learnt by SAC on a Ray worker: the learner is a choice on every executor."""
     plugin = plugin_file(tmp_path, "my_rewards", FILE_REWARD)
     out = tmp_path / "runs"
-    stairbench("run", "--plugin", str(plugin), "--conditions", "file-reward", "--executor", "ray", "--workers", "1",
-               *FAST_RUN, "--out", str(out))
-    m = manifest(out / "mujoco/file-reward-none/seed0")
+    stairbench("run", "--plugin", str(plugin), "--conditions", "file-reward", "--learner", "sac", "--executor", "ray",
+               "--workers", "1", *FAST_RUN, "--out", str(out))
+    m = manifest(out / "mujoco/file-reward-none/sac/seed0")
     assert m["status"] == "completed" and m["plugins"] == [str(plugin.resolve())]
+    assert m["config"]["learner"] == "sac" and m["code"]["learner"]["module"] == "stairbench.benchmark.learners.sb3"
     assert m["code"]["reward"]["module"] == "my_rewards" and m["code"]["reward"]["distribution"] is None
-    again = stairbench("run", "--conditions", "file-reward", *FAST_RUN, "--out", str(out))  # no --plugin
+    again = stairbench("run", "--conditions", "file-reward", "--learner", "sac", *FAST_RUN,
+                       "--out", str(out))  # no --plugin
     assert "1 already completed, 0 to run" in again.stdout.replace("\n", " ")
 
 

@@ -47,7 +47,7 @@ def old_module_name(monkeypatch):
     un-pickles it by that name."""
     import types
 
-    from stairbench.benchmark.policies import BoundsScaler
+    from stairbench.benchmark.networks import BoundsScaler
 
     monkeypatch.setitem(sys.modules, "benchmark", types.ModuleType("benchmark"))
     monkeypatch.setitem(sys.modules, "benchmark.training", types.SimpleNamespace(BoundsScaler=BoundsScaler))

@@ -111,3 +111,33 @@ def test_the_stored_report_reads_in_one_screen():
     assert {"seeds", "runs_needed", "would_be"} <= set(claims.columns)
     undecided = claims[(claims.verdict == "inconclusive") & claims.evaluable & (claims.runs > 1)]
     assert undecided.runs_needed.notna().all()
+
+
+def test_the_learners_are_a_dimension_of_the_claims_and_the_report(smoke):
+    """The smoke tree holds SAC's three rewards beside PPO's six conditions: SAC's claims are
+    decided wherever its conditions exist, its column is in the grid, and REPORT.md compares it."""
+    _, report = smoke
+    claims = pd.read_csv(report / "claims.csv")
+    assert set(claims.learner) == {"ppo", "sac"}
+    sac = claims[claims.learner == "sac"].set_index("claim")
+    assert set(sac.configuration) == {"sac"} and set(sac.backend) == {"mujoco"}
+    assert sac.loc["sp-least-stable"].evaluable and not sac.loc["high-noise-slower"].evaluable
+    grid = pd.read_csv(report / "tables" / "verdicts.csv")
+    assert "mujoco sac n=1" in grid.columns
+    text = (report / "REPORT.md").read_text()
+    assert "**Across learners** (ppo, sac;" in text and "## Learners: the same protocol, other algorithms" in text
+    head = pd.read_csv(report / "tables" / "learners_headline.csv")
+    assert set(head.configuration) == {"ppo2", "sac"}
+    poi = pd.read_csv(report / "tables" / "learners_improvement.csv")
+    assert set(poi.X) == {"sac"} and set(poi.Y) == {"ppo2"} and set(poi.reward) == {"default", "nesm", "sp"}
+    assert "| mujoco    | sac       |" in text.split("## Wall time per run", 1)[1]
+
+
+def test_a_missing_run_of_another_learner_is_named(mujoco_copy, tmp_path):
+    import shutil
+
+    from stairbench.analysis.report import IncompleteResults, analyze
+
+    shutil.rmtree(mujoco_copy / "mujoco" / "nesm-none" / "sac" / "seed0")
+    with pytest.raises(IncompleteResults, match="missing: .*mujoco/nesm-none/sac/seed0"):
+        analyze(mujoco_copy, tmp_path / "out")

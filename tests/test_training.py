@@ -11,7 +11,7 @@ from stable_baselines3 import PPO
 from stairbench.benchmark.conditions import Condition, RunSpec
 from stairbench.benchmark.learners.protocol import make_env
 from stairbench.benchmark.learners.sb3 import ppo_kwargs
-from stairbench.benchmark.policies import BoundsScaler
+from stairbench.benchmark.networks import BoundsScaler
 from stairbench.benchmark.runner import load_config
 from stairbench.benchmark.training import configure_torch
 

@@ -63,13 +63,13 @@ def learn(algorithm, env, protocol, config: dict, seed: int, section: str, polic
 def observation_extractor(policy: dict):
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
-    from stairbench.benchmark.policies import BoundsScaler
+    from stairbench.benchmark.networks import BoundsScaler
 
     return BoundsScaler if policy["scale_observations"] else FlattenExtractor
 
 
 def ppo_kwargs(config: dict) -> dict:
-    from stairbench.benchmark.policies import activation, checked_arch
+    from stairbench.benchmark.networks import activation, checked_arch
 
     policy = config["policy"]
     arch = checked_arch(policy)
@@ -79,7 +79,7 @@ def ppo_kwargs(config: dict) -> dict:
 
 def off_policy_kwargs(config: dict) -> dict:
     """The actor and each critic get the configured layers (SB3's ``net_arch`` for pi and qf)."""
-    from stairbench.benchmark.policies import activation, checked_arch
+    from stairbench.benchmark.networks import activation, checked_arch
 
     policy = config["policy"]
     arch = checked_arch(policy)

@@ -1,0 +1,157 @@
+"""Learners side by side: the final test return per run, its IQM and mean, the probability of
+improvement over PPO, the headline, and Fig. 5 with a line per learner.
+
+The run is the unit, as everywhere: each run gives one number, its final test R(tau) of Eq. 4 (the
+mean over the Table I staircases at its last test round), and intervals are 95% percentile
+bootstraps over runs.  Every learner's test rounds fall on the same time steps (the protocol's),
+so Fig. 5b is drawn against time steps here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import seaborn as sns  # noqa: E402
+
+from stairbench.analysis.claims import RETURN, final_test  # noqa: E402
+from stairbench.analysis.curves import EMA_LEARN, EMA_TEST, band, condition_rows, ema  # noqa: E402
+from stairbench.analysis.figures import REWARD_LINES  # noqa: E402
+from stairbench.benchmark.stats import iqm_ci, mean_ci, probability_of_improvement  # noqa: E402
+
+HEADLINE = 0.9  # the paper's target for the final test return
+PAPER_SEEDS = 3
+
+
+def finals(frames: dict[str, pd.DataFrame], backend: str, reward: str, metric: str = RETURN) -> dict[str, np.ndarray]:
+    """Each configuration's per-run final test ``metric`` of ``reward`` without noise, seed by
+    seed, where it has runs."""
+    out = {}
+    for config, df in frames.items():
+        sub = df[df.backend == backend]
+        try:
+            out[config] = final_test(sub, reward, "none", metric)
+        except ValueError:  # no runs of this reward in this engine
+            continue
+    return out
+
+
+def aggregates(frames: dict[str, pd.DataFrame], learners: dict[str, str]) -> pd.DataFrame:
+    """IQM and mean of the final test R(tau), per engine, reward and learner, with the runs."""
+    rows = []
+    for backend in engines(frames):
+        for reward, _, _ in REWARD_LINES:
+            for config, values in finals(frames, backend, reward).items():
+                (iqm, ilo, ihi), (mean, mlo, mhi) = iqm_ci(values), mean_ci(values)
+                rows.append({"backend": backend, "reward": reward, "learner": learners[config],
+                             "configuration": config, "runs": len(values), "IQM": iqm, "IQM_lo": ilo, "IQM_hi": ihi,
+                             "mean": mean, "mean_lo": mlo, "mean_hi": mhi})
+    return pd.DataFrame(rows)
+
+
+def improvement(frames: dict[str, pd.DataFrame], learners: dict[str, str], reference: str) -> pd.DataFrame:
+    """P(a run of learner X ends with a higher final test R(tau) than a run of the reference), per
+    engine and reward: rliable's probability of improvement, over every pair of runs."""
+    rows = []
+    for backend in engines(frames):
+        for reward, _, _ in REWARD_LINES:
+            values = finals(frames, backend, reward)
+            if reference not in values:
+                continue
+            for config, x in values.items():
+                if config == reference:
+                    continue
+                p, lo, hi = probability_of_improvement(x, values[reference])
+                rows.append({"backend": backend, "reward": reward, "X": config, "learner": learners[config],
+                             "Y": reference, "runs": f"{len(x)} vs {len(values[reference])}",
+                             "P(X > Y)": p, "lo": lo, "hi": hi})
+    return pd.DataFrame(rows)
+
+
+def headline(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Per engine and configuration: how many runs of the default reward reach the final test
+    return target, among seeds 0-2 (the paper's protocol) and among all; the return is the one
+    REPORT.md's PPO headline reads (the default reward's own, R(tau) itself)."""
+    rows = []
+    for backend in engines(frames):
+        for config, values in finals(frames, backend, "default", "return").items():
+            seeds = sorted(frames[config][(frames[config].backend == backend) & (frames[config].reward == "default")
+                                          & (frames[config].noise == "none")].seed.unique())
+            first = values[:min(PAPER_SEEDS, len(values))]
+            reached = int((first >= HEADLINE).sum())
+            rows.append({"backend": backend, "configuration": config,
+                         "seeds 0-2 reaching 0.9": f"{reached} of {len(first)}",
+                         "headline (2 of 3)": "holds" if reached >= 2 else "does not hold",
+                         "all seeds reaching 0.9": f"{int((values >= HEADLINE).sum())} of {len(seeds)}",
+                         "mean final test return": "{:.3f} [{:.3f}, {:.3f}]".format(*mean_ci(values))})
+    return pd.DataFrame(rows)
+
+
+def engines(frames: dict[str, pd.DataFrame]) -> list[str]:
+    from stairbench.analysis.verdicts import ENGINE_ORDER
+
+    found = set().union(*(df.backend.unique() for df in frames.values()))
+    return sorted(found, key=lambda b: (ENGINE_ORDER.index(b) if b in ENGINE_ORDER else len(ENGINE_ORDER), b))
+
+
+def test_band(df: pd.DataFrame) -> pd.DataFrame:
+    """Fig. 5b's curve against time steps: each round's Table I mean, EMA 0.8 per seed, mean and
+    min-max over seeds (every learner's rounds fall on the same time steps)."""
+    rows = df[(df.phase == "test") & (df.metric == RETURN)]
+    rounds = rows.groupby(["seed", "episode", "timestep"], as_index=False).value.mean()
+    series = [g.sort_values("episode") for _, g in rounds.groupby("seed")]
+    if not series:
+        return pd.DataFrame(columns=["x", "mean", "min", "max"])
+    n = min(len(s) for s in series)
+    stack = np.stack([ema(s.value.values[:n], EMA_TEST) for s in series])
+    return pd.DataFrame({"x": series[0].timestep.values[:n], "mean": stack.mean(0), "min": stack.min(0),
+                         "max": stack.max(0)})
+
+
+def overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
+    """Fig. 5 with a line per learner: learning R(tau) by episode (EMA 0.95) and test R(tau) by
+    time step (EMA 0.8), one row per engine and reward pair of panels."""
+    backends = engines(frames)
+    sns.set_theme(style="whitegrid", context="paper")
+    fig, axes = plt.subplots(len(backends), 2 * len(REWARD_LINES), figsize=(4 * len(REWARD_LINES) * 2 / 1.5,
+                                                                               2.8 * len(backends)),
+                             squeeze=False, sharey=True)
+    palette = sns.color_palette("deep", len(frames))
+    for row, backend in enumerate(backends):
+        for col, (reward, noise, label) in enumerate(REWARD_LINES):
+            for phase, ax in (("learn", axes[row, 2 * col]), ("test", axes[row, 2 * col + 1])):
+                for color, (config, df) in zip(palette, frames.items()):
+                    rows = condition_rows(df, backend, reward, noise)
+                    curve = band(rows, "learn", RETURN) if phase == "learn" else test_band(rows)
+                    if curve.empty:
+                        continue
+                    ax.plot(curve.x, curve["mean"], color=color, label=config)
+                    ax.fill_between(curve.x, curve["min"], curve["max"], color=color, alpha=0.15)
+                ax.set_title(f"{backend}, {label}: {'(a) learning' if phase == 'learn' else '(b) testing'}", fontsize=8)
+                ax.set_xlabel("episode" if phase == "learn" else "time step")
+                if ax.get_legend_handles_labels()[0]:
+                    ax.legend(loc="lower right", fontsize=6)
+        axes[row, 0].set_ylabel("R(tau), Eq. 4")
+    fig.suptitle(f"Fig. 5 per learner (EMA {EMA_LEARN} learning, {EMA_TEST} testing; band = min-max over seeds)")
+    fig.tight_layout()
+    for ext in ("png", "pdf"):
+        fig.savefig(path.with_suffix(f".{ext}"), dpi=110)
+    plt.close(fig)
+
+
+def compare_learners(frames: dict[str, pd.DataFrame], learners: dict[str, str], tables: Path,
+                     figures: Path) -> dict[str, pd.DataFrame]:
+    """The learner tables (written to ``tables/learners_*.csv``) and ``figures/fig5_learners.png``;
+    the first configuration of ``frames`` is the reference of the probability of improvement."""
+    reference = next(iter(frames))
+    out = {"aggregates": aggregates(frames, learners), "improvement": improvement(frames, learners, reference),
+           "headline": headline(frames)}
+    for key, table in out.items():
+        table.to_csv(tables / f"learners_{key}.csv", index=False)
+    overlay(frames, figures / "fig5_learners.png")
+    return out

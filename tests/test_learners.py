@@ -1,0 +1,166 @@
+"""Every learner under one protocol: the same test rounds, stored policies read back, plugins."""
+
+import hashlib
+import json
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from helpers import FAST_RUN, stairbench
+from stairbench.benchmark.conditions import Condition, RunSpec
+from stairbench.benchmark.learners import LEARNERS, get_learner
+from stairbench.benchmark.learners.protocol import Protocol, make_env
+from stairbench.benchmark.policies import policy_from_tensors, policy_to_bytes
+from stairbench.benchmark.runner import config_hash, load_config, run_config
+from stairbench.benchmark.store import load_run, scan_tree
+from stairbench.benchmark.training import configure_torch, train
+
+ROOT = Path(__file__).parents[1]
+CEM = ROOT / "examples" / "stairbench-cem"
+DEFAULT = Condition("default", "none")
+
+
+def spec(learner: str, steps: int, seed: int = 0) -> RunSpec:
+    return RunSpec("mujoco", DEFAULT, seed, steps, learner)
+
+
+def test_the_built_in_and_example_learners_are_registered():
+    assert {"ppo", "sac", "td3", "cem"} <= set(LEARNERS)
+    assert get_learner("ppo").default_config == "ppo2" and set(get_learner("ppo").configs) == {"ppo2", "sb3"}
+    assert LEARNERS["cem"].module == "stairbench_cem"
+
+
+@pytest.mark.parametrize("learner", ["ppo", "sac", "td3", "cem"])
+def test_the_test_rounds_fall_on_the_same_time_steps_for_every_learner(learner):
+    """The ppo2 schedule's time steps, 128 and then every 1,024, and a round after the last step
+    (PPO's last update ends its last 128-step rollout, at 1,280)."""
+    out = train(spec(learner, 1_200), load_config(learner=learner))
+    rows = [r for r in out["rows"] if r[4] == "test" and r[9] == "return"]
+    rounds = sorted({(r[6], r[8]) for r in rows})
+    assert [t for _, t in rounds] == [128, 1152, 1280 if learner == "ppo" else 1200]
+    assert out["tests"] == 3 and {r[5] for r in rows} == {"small", "medium", "big"}
+    learn_steps = [r[10] for r in out["rows"] if r[4] == "learn" and r[9] == "length"]
+    assert 0 < sum(learn_steps) <= (1280 if learner == "ppo" else 1200)
+
+
+@pytest.mark.parametrize("learner", ["sac", "td3"])
+def test_a_reloaded_off_policy_policy_gives_identical_actions(learner):
+    """Trained 300 steps (200 gradient steps after SB3's 100 random ones), stored as tensors and
+    rebuilt from the run's config alone: the same deterministic action for every observation."""
+    configure_torch()
+    run = spec(learner, 300)
+    config = load_config(learner=learner)
+    env = make_env(run, config)
+    protocol = Protocol(run, config)
+    trained = get_learner(learner).train(env, protocol, config, run.seed)
+    protocol.close()
+    rebuilt = policy_from_tensors(policy_to_bytes(trained), run_config(run, config))
+    observations = np.stack([env.observation_space.sample() for _ in range(64)])
+    env.close()
+    expected = trained.predict(observations, deterministic=True)[0]
+    assert np.abs(expected).max() > 0  # a real action, not an empty network
+    assert np.array_equal(rebuilt.predict(observations, deterministic=True)[0], expected)
+    fresh = policy_from_tensors(policy_to_bytes(get_learner(learner).build_policy(
+        config, env.observation_space, env.action_space)), run_config(run, config))
+    assert not np.array_equal(fresh.predict(observations, deterministic=True)[0], expected)
+
+
+def test_sac_with_the_same_seed_gives_the_same_run():
+    config = load_config(learner="sac")
+    first, second = (train(spec("sac", 300, seed=3), config) for _ in range(2))
+    assert first["rows"] == second["rows"] and first["policy"] == second["policy"]
+    other = train(spec("sac", 300, seed=4), config)
+    assert other["policy"] != first["policy"]
+
+
+def test_a_learner_is_in_the_runs_path_config_and_hash():
+    ppo, sac = spec("ppo", 10_000), spec("sac", 10_000)
+    assert ppo.relpath == "mujoco/default-none/seed0" and sac.relpath == "mujoco/default-none/sac/seed0"
+    assert "learner" not in run_config(ppo, load_config())
+    cfg = run_config(sac, load_config(learner="sac"))
+    assert cfg["learner"] == "sac" and "sac" in cfg and "ppo" not in cfg
+    assert config_hash(cfg) != config_hash(run_config(spec("td3", 10_000), load_config(learner="td3")))
+    with pytest.raises(ValueError, match="learner 'sac'.*'ppo'"):
+        run_config(sac, load_config())
+
+
+# the stored trees, with the configuration of the runs whose manifests predate ``config_name``
+STORED = {"results/baselines": "ppo2", "results/variants/ppo-sb3": "sb3"}
+
+
+def stored_runs() -> list[tuple[Path, dict, str]]:
+    runs = []
+    for tree, config_name in STORED.items():
+        scanned = scan_tree(ROOT / tree)
+        runs += [(scanned.runs[r], scanned.manifests[r], scanned.manifests[r].get("config_name", config_name))
+                 for r in sorted(scanned.runs)]
+    return runs
+
+
+def test_every_stored_run_keeps_the_config_hash_it_was_made_with():
+    """Each stored run's hash is what today's code computes from its spec and its named
+    configuration: PPO's runs did not move when learners became a choice, nor did the others."""
+    runs = stored_runs()
+    assert len(runs) >= 396
+    for run_dir, manifest, config_name in runs:
+        run, _ = load_run(run_dir)
+        config = load_config(config_name, run.learner)
+        assert config_hash(run_config(run, config)) == manifest["config_hash"], run_dir
+
+
+def test_the_example_plugin_learner_trains_through_the_cli(tmp_path):
+    """`stairbench run --learner cem`: found through its entry point, evaluated like any learner,
+    with its distribution and source hash in the manifest."""
+    out = tmp_path / "runs"
+    stairbench("run", "--learner", "cem", "--conditions", "default", "--workers", "1", *FAST_RUN, "--out", str(out))
+    m = json.loads((out / "mujoco/default-none/cem/seed0/manifest.json").read_text())
+    assert m["status"] == "completed" and m["config"]["learner"] == "cem" and m["config_name"] == "cem"
+    code = m["code"]["learner"]
+    assert (code["module"], code["distribution"]) == ("stairbench_cem", "stairbench-cem")
+    assert code["sha256"] == hashlib.sha256((CEM / "stairbench_cem.py").read_bytes()).hexdigest()
+    assert m["tests"] == 1 and m["evaluation"]["test_backends"] == ["mujoco"]
+
+
+BAD_CONFIG = """
+    from stairbench.benchmark.learners import register_learner
+
+    @register_learner("half-done", configs={"half-done": {"env": {}, "half-done": {}}}, build_policy=None)
+    def train(env, protocol, config, seed):
+        return None
+"""
+
+RAISES = """
+    from stairbench.benchmark.learners import register_learner
+    from stairbench.benchmark.learners.sb3 import build_ppo, packaged
+
+    @register_learner("raises", configs={"raises": {**packaged("ppo2"), "raises": {}}}, build_policy=build_ppo)
+    def train(env, protocol, config, seed):
+        raise RuntimeError("this learner cannot learn")
+"""
+
+
+def test_a_broken_learner_plugin_is_named_in_its_error(tmp_path):
+    bad = tmp_path / "half_done.py"
+    bad.write_text(textwrap.dedent(BAD_CONFIG))
+    out = stairbench("run", "--plugin", str(bad), "--learner", "half-done", *FAST_RUN, "--out", str(tmp_path / "a"),
+                     check=False)
+    text = " ".join((out.stdout + out.stderr).split())
+    assert out.returncode == 2 and "half_done.py" in text and "learner 'half-done'" in text and "test" in text
+    raises = tmp_path / "raises.py"
+    raises.write_text(textwrap.dedent(RAISES))
+    runs = tmp_path / "b"
+    out = stairbench("run", "--plugin", str(raises), "--learner", "raises", "--workers", "1", *FAST_RUN,
+                     "--out", str(runs), check=False)
+    assert out.returncode == 1 and "failed" in out.stdout
+    m = json.loads((runs / "mujoco/default-none/raises/seed0/manifest.json").read_text())
+    assert m["status"] == "failed" and "this learner cannot learn" in m["traceback"]
+    assert m["code"]["learner"]["module"] == "raises"
+
+
+def test_an_unknown_learner_or_a_configuration_of_another_is_refused_with_the_valid_ones():
+    out = stairbench("run", "--learner", "dqn", *FAST_RUN, "--dry-run", check=False)
+    assert out.returncode == 2 and "valid learners" in out.stdout and "sac" in out.stdout
+    out = stairbench("run", "--learner", "sac", "--config", "sb3", *FAST_RUN, "--dry-run", check=False)
+    assert out.returncode == 2 and "learner 'ppo'" in " ".join(out.stdout.split())
