@@ -164,3 +164,22 @@ def test_an_unknown_learner_or_a_configuration_of_another_is_refused_with_the_va
     assert out.returncode == 2 and "valid learners" in out.stdout and "sac" in out.stdout
     out = stairbench("run", "--learner", "sac", "--config", "sb3", *FAST_RUN, "--dry-run", check=False)
     assert out.returncode == 2 and "learner 'ppo'" in " ".join(out.stdout.split())
+
+
+def test_calibrate_runs_the_learners_own_untrained_behaviour():
+    """PPO's untrained policy is a clipped std-1 Gaussian, a third of whose actions sit on the
+    bounds; SAC's random first steps are uniform, and never do."""
+    from stairbench.benchmark.calibrate import plan
+    from stairbench.benchmark.spec import DEFAULT_ROBOT
+
+    def actions(learner):
+        episodes = plan(2, 1000, DEFAULT_ROBOT, 2, tuning=False, explore=get_learner(learner).explore)
+        untrained = [e for e in episodes if e.probe == "untrained"]
+        assert len(untrained) == 2
+        rng = np.random.default_rng(0)
+        return np.stack([untrained[0].policy(None, None, rng) for _ in range(2000)])
+
+    ppo, sac = actions("ppo"), actions("sac")
+    assert np.abs(ppo).max() <= 1 and np.abs(sac).max() <= 1
+    assert 0.25 < (np.abs(ppo) == 1).mean() < 0.4 and (np.abs(sac) == 1).mean() == 0
+    assert abs(sac.std() - 1 / np.sqrt(3)) < 0.02
