@@ -206,13 +206,12 @@ def claims_at_every_level(frame: pd.DataFrame, config: str) -> pd.DataFrame:
 def learner_section(out: Path, by_learner: dict[str, pd.DataFrame]) -> list[str]:
     """Learners side by side: the headline, IQM and mean, the probability of improvement over PPO,
     and Fig. 5 with a line per learner (:mod:`stairbench.analysis.learners`)."""
-    head, agg, poi = by_learner["headline"], by_learner["aggregates"], by_learner["improvement"]
+    agg, poi = by_learner["aggregates"], by_learner["improvement"]
     shown = agg.assign(**{stat: [f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in
                                  zip(agg[stat], agg[f"{stat}_lo"], agg[f"{stat}_hi"])] for stat in ("IQM", "mean")})
     lines = ["## Learners: the same protocol, other algorithms", "",
-             "Every learner trains 10,000 steps, is tested on Table I at the same time steps and evaluated alike; its",
-             "claims are in the grid above under its configuration's name.  The headline per learner (the default",
-             "reward's final test return, as above):", "", md(head, index=False), ""]
+             "Each learner trains 10,000 steps, tested on Table I at the same time steps and evaluated alike; its claims",
+             "are in the grid under its configuration's name, its headline with PPO's.", ""]
     lines += figure(out, "fig5_learners", "Fig. 5 per learner: learning R(tau) by episode, test R(tau) by time step")
     lines += details("IQM and mean of the final test R(tau) per learner, and the probability of improvement over "
                      f"`{poi.Y.iloc[0] if len(poi) else 'PPO'}`",
@@ -411,6 +410,10 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
                      f"**{'holds' if n >= 2 else 'does not hold'}**"
                      + (f"; {int((g['final test return'] >= 0.9).sum())} of all {len(g)} seeds" if len(g) > len(first)
                         else ""))
+    if by_learner is not None:
+        for r in by_learner["headline"][by_learner["headline"].configuration != name].itertuples(index=False):
+            lines.append(f"- {r.backend}, learner `{r.configuration}`: {r[2]} of seeds 0-2 reach 0.9 -> **{r[3]}**; "
+                         f"{r[4]} seeds; mean {r[5]}")
     lines += [""] + details("Per seed", [md(head, index=False)])
     lines += ["## Table I: the evaluation staircases for this robot", "", md(tables["table1_staircases"], index=False), ""]
     lines += ["## Learning and testing (Figs. 5 and 8)", "",

@@ -34,6 +34,7 @@ from tqdm import tqdm
 
 from stairbench.benchmark.controller import ScriptedController
 from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.stats import mean_ci
 from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
 
@@ -82,11 +83,7 @@ def scripted(obs, env, rng) -> np.ndarray:
 
 def plan(episodes: int, seed: int, robot: RobotSpec, grid: int, tuning: bool = True, explore=None) -> list[Episode]:
     """Every episode the four probes run, in a fixed order; ``explore`` is the learner's (default PPO's)."""
-    if explore is None:
-        from stairbench.benchmark.learners import get_learner
-
-        explore = get_learner("ppo").explore
-    untrained = untrained_policy(explore)
+    untrained = untrained_policy(explore or get_learner(DEFAULT_LEARNER).explore)
     overlap = set(TUNING_SEEDS) & set(range(seed, seed + episodes))
     if tuning and overlap:
         raise ValueError(f"the generator staircases (seeds {seed}-{seed + episodes - 1}) must not overlap the tuning "

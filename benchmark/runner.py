@@ -36,12 +36,6 @@ from stairbench.benchmark.store import DamagedRun, run_directory, verify_run, wr
 
 
 
-def packaged_configs(learner: str | None = None) -> list[str]:
-    """Names of the configurations a learner (default: every registered one) ships."""
-    learners = [get_learner(learner)] if learner else LEARNERS.values()
-    return sorted(name for lrn in learners for name in lrn.configs)
-
-
 def learner_of_config(name: str) -> str | None:
     """The learner whose configuration ``name`` is, if one's is."""
     return next((lrn.name for lrn in LEARNERS.values() if name in lrn.configs), None)
@@ -76,7 +70,7 @@ def load_config(name_or_path: str | os.PathLike | None = None, learner: str | No
         raise FileNotFoundError(f"no config {name!r}: neither a registered configuration ({known}) nor a YAML file")
     if learner and owner != learner:
         raise ValueError(f"config {name!r} is learner {owner!r}'s, not {learner!r}'s; {learner}'s configurations: "
-                         f"{', '.join(packaged_configs(learner))}")
+                         f"{', '.join(get_learner(learner).configs)}")
     config = {**config, "name": config_name(name_or_path, owner)}
     if owner != DEFAULT_LEARNER:
         config["learner"] = owner

@@ -90,6 +90,14 @@ def test_a_learner_is_in_the_runs_path_config_and_hash():
 STORED = {"results/baselines": "ppo2", "results/variants/ppo-sb3": "sb3"}
 
 
+def test_a_run_filling_in_its_configuration_leaves_the_registered_one_as_it_was():
+    config = load_config(learner="sac")
+    config["evaluation"]["grid"] = 7
+    config["sac"]["batch_size"] = 1
+    again = load_config(learner="sac")
+    assert again["evaluation"]["grid"] == 4 and again["sac"]["batch_size"] == 256
+
+
 def stored_runs() -> list[tuple[Path, dict, str]]:
     runs = []
     for tree, config_name in STORED.items():

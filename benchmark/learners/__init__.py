@@ -22,6 +22,7 @@ The built-in learners are ``ppo`` (configurations ``ppo2``, the default, and ``s
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -50,12 +51,13 @@ class Learner:
     module: str = ""
 
     def config(self, name: str | None = None) -> dict:
-        """A copy of one of the learner's configurations (default: its default one)."""
+        """A deep copy of one of the learner's configurations (default: its default one): a run may
+        fill in its own ``evaluation`` section without touching the registered one."""
         name = name or self.default_config
         if name not in self.configs:
             raise ValueError(f"learner {self.name!r} has no configuration {name!r}; its configurations: "
                              f"{sorted(self.configs)}")
-        return {**self.configs[name]}
+        return copy.deepcopy(self.configs[name])
 
 
 LEARNERS: dict[str, Learner] = {}
