@@ -204,15 +204,14 @@ def claims_at_every_level(frame: pd.DataFrame, config: str) -> pd.DataFrame:
 
 
 def learner_section(out: Path, by_learner: dict[str, pd.DataFrame]) -> list[str]:
-    """Learners side by side: the headline, IQM and mean, the probability of improvement over PPO,
-    and Fig. 5 with a line per learner (:mod:`stairbench.analysis.learners`)."""
+    """Learners side by side: Fig. 5 with a line per learner, and folded, IQM and mean and the
+    probability of improvement over PPO (:mod:`stairbench.analysis.learners`); the headline per
+    learner is in the headline section."""
     agg, poi = by_learner["aggregates"], by_learner["improvement"]
     shown = agg.assign(**{stat: [f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in
                                  zip(agg[stat], agg[f"{stat}_lo"], agg[f"{stat}_hi"])] for stat in ("IQM", "mean")})
-    lines = ["## Learners: the same protocol, other algorithms", "",
-             "Each learner trains 10,000 steps, tested on Table I at the same time steps and evaluated alike; its claims",
-             "are in the grid under its configuration's name, its headline with PPO's.", ""]
-    lines += figure(out, "fig5_learners", "Fig. 5 per learner: learning R(tau) by episode, test R(tau) by time step")
+    lines = figure(out, "fig5_learners", "Fig. 5 per learner (the same 10,000 steps and test time steps): learning "
+                                         "R(tau) by episode, test R(tau) by time step")
     lines += details("IQM and mean of the final test R(tau) per learner, and the probability of improvement over "
                      f"`{poi.Y.iloc[0] if len(poi) else 'PPO'}`",
                      [md(shown[["backend", "reward", "configuration", "runs", "IQM", "mean"]], index=False), "",
@@ -375,8 +374,9 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
                   "figures and the aggregates (IQM, probability of improvement over `default` at the same noise);",
                   "they enter no claim, which are the paper's.", ""]
     lines += ["## The verdicts", "", LEGEND + ".", "", md(grid, index=False), ""]
-    lines += ["Each engine and configuration at its most runs:", ""]
-    for title, items in summary_lists(all_claims).items():
+    main_learner = all_claims[all_claims.configuration == name].learner.iloc[0]
+    lines += [f"Each engine and {main_learner} configuration at its most runs:", ""]
+    for title, items in summary_lists(all_claims[all_claims.learner == main_learner]).items():
         lines += [f"**What {title}:**", ""]
         lines += [f"- {item}" for item in items] or ["- none"]
         lines.append("")
@@ -385,13 +385,14 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
         lines += under_every_learner(per_learner)
         lines += details("The reward claims per learner (each cell: its verdict in every engine and configuration, "
                          "with their number, or the count of each)", [md(per_learner, index=False)])
-    lines += ["How a verdict is reached: each run is reduced to one number per claim (its docstring in",
-              "`analysis/claims.py` says which); **holds** when the 95% interval over runs lies where the claim says,",
-              "**contradicted** when it lies wholly where the claim says it should not, **inconclusive** otherwise.",
-              "*Runs needed* assumes the per-run means and spreads stay as observed: each side of the interval",
-              "shrinks as the square root of the runs (the normal, or Welch, approximation; Colas et al., 2018),",
-              "and the count is the fewest runs per condition at which it would lie inside or wholly outside the",
-              "claim's region.  `claims.csv` has every cell (`seeds`, `runs_needed`, `would_be`).", ""]
+    lines += details("How a verdict is reached, and what the runs needed assume", [
+        "Each run is reduced to one number per claim (its docstring in",
+        "`analysis/claims.py` says which); **holds** when the 95% interval over runs lies where the claim says,",
+        "**contradicted** when it lies wholly where the claim says it should not, **inconclusive** otherwise.",
+        "*Runs needed* assumes the per-run means and spreads stay as observed: each side of the interval",
+        "shrinks as the square root of the runs (the normal, or Welch, approximation; Colas et al., 2018),",
+        "and the count is the fewest runs per condition at which it would lie inside or wholly outside the",
+        "claim's region.  `claims.csv` has every cell (`seeds`, `runs_needed`, `would_be`)."])
     lines += figure(out, "claims", "Every claim's interval at each engine's most runs, against the region where it holds")
     if len(check):
         counts = check.outcome.str.split(" [(]").str[0].value_counts()
@@ -411,9 +412,11 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
                      + (f"; {int((g['final test return'] >= 0.9).sum())} of all {len(g)} seeds" if len(g) > len(first)
                         else ""))
     if by_learner is not None:
-        for r in by_learner["headline"][by_learner["headline"].configuration != name].itertuples(index=False):
-            lines.append(f"- {r.backend}, learner `{r.configuration}`: {r[2]} of seeds 0-2 reach 0.9 -> **{r[3]}**; "
-                         f"{r[4]} seeds; mean {r[5]}")
+        others = by_learner["headline"][by_learner["headline"].configuration != name]
+        for config, g in others.groupby("configuration", sort=False):
+            lines.append(f"- learner `{config}`: " + "; ".join(
+                f"{r[0]}, seeds 0-2: {r[2]} reach 0.9 -> **{r[3]}** (all seeds: {r[4]}, mean {r[5]})"
+                for r in g.itertuples(index=False)))
     lines += [""] + details("Per seed", [md(head, index=False)])
     lines += ["## Table I: the evaluation staircases for this robot", "", md(tables["table1_staircases"], index=False), ""]
     lines += ["## Learning and testing (Figs. 5 and 8)", "",
@@ -428,6 +431,8 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
     lines += figure(out, "fig5_return", "Fig. 5: R(tau) of Eq. 4 in learning (EMA 0.95) and testing (EMA 0.8), "
                                         "mean and min-max band over runs")
     lines += figure(out, "fig5a_configurations", "Fig. 5a under each PPO configuration")
+    if by_learner is not None:
+        lines += learner_section(out, by_learner)
     lines += figure(out, "fig5_shaped_return", "The shaped return each policy was trained on")
     lines += ["Paper: high noise slows convergence but reaches the same return; low and medium noise converge",
               "like no noise; high noise lowers the test return (Fig. 8).  Ours:", "",
@@ -466,8 +471,6 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
     lines += figure(out, "aggregates", "IQM and mean of the final test return, with 95% intervals over runs")
     lines += details("The aggregates and the probabilities of improvement", [md(aggregate, index=False), "",
                                                                               md(improvement, index=False)])
-    if by_learner is not None:
-        lines += learner_section(out, by_learner)
     lines += ["## Generalisation and sim-to-sim transfer", "",
               "Each final policy, deterministic, on the held-out grid (none of it a Table I staircase) and in every",
               "engine.  The loss in transfer pairs each run with itself: the same policy's figure in the other",

@@ -182,15 +182,15 @@ def outcome(early, late, most: int) -> str:
 
 
 def learner_verdicts(claims: pd.DataFrame, keys: tuple[str, ...]) -> pd.DataFrame:
-    """For each claim of ``keys`` (rows) and learner (columns): its verdict over every engine and
-    configuration of the learner at their most runs, as one word where they agree, else the count
-    of each symbol."""
+    """For each claim of ``keys`` (rows: its label and key) and learner (columns): its verdict over
+    every engine and configuration of the learner at their most runs, as one word where they agree,
+    else the count of each symbol."""
     cells = at_most_runs(claims)
     cells = cells[cells.claim.isin(keys) & cells.evaluable]
     learners = list(dict.fromkeys(claims.learner))
     rows = []
     for key, g in cells.groupby("claim", sort=False):
-        row = {"claim": label(g.iloc[0])}
+        row = {"claim": label(g.iloc[0]), "key": key}
         for learner in learners:
             verdicts = list(g[g.learner == learner].verdict)
             if not verdicts:
@@ -205,16 +205,14 @@ def learner_verdicts(claims: pd.DataFrame, keys: tuple[str, ...]) -> pd.DataFram
 
 
 def under_every_learner(table: pd.DataFrame) -> list[str]:
-    """REPORT.md's lines from :func:`learner_verdicts`: how many of the claims hold, and how many are
-    contradicted, under every learner in every engine and configuration measured, and which."""
-    learners = [c for c in table.columns if c != "claim"]
-    records = table.to_dict(orient="records")
-    agree = {v: [r["claim"] for r in records if all(str(r[learner]).startswith(v) for learner in learners)]
+    """REPORT.md's lines from :func:`learner_verdicts`: the claims (by key) that hold, and those that
+    are contradicted, under every learner in every engine and configuration measured."""
+    learners = [c for c in table.columns if c not in ("claim", "key")]
+    agree = {v: [r["key"] for r in table.to_dict(orient="records") if all(str(r[x]).startswith(v) for x in learners)]
              for v in ("holds", "contradicted")}
-    lines = [f"**Across learners** ({', '.join(learners)}; every engine and configuration at its most runs): of the "
-             f"paper's {len(table)} reward claims and readings,",
-             f"{len(agree['holds'])} hold under every learner and {len(agree['contradicted'])} are contradicted under "
-             "every learner; the others differ by learner, engine or configuration, or are undecided.", ""]
-    for verdict, claims in agree.items():
-        lines += [f"- {'holds' if verdict == 'holds' else 'contradicted'} under every learner: {claim}" for claim in claims]
-    return lines + ([""] if any(agree.values()) else [])
+    n = len(agree["contradicted"])
+    return [f"**Across learners** ({', '.join(learners)}; each engine and configuration at its most runs), of the paper's "
+            f"{len(table)} reward claims and readings:",
+            f"under every learner, {len(agree['holds'])} hold ({', '.join(agree['holds']) or 'none'}) and {n} "
+            f"{'is' if n == 1 else 'are'} contradicted ({', '.join(agree['contradicted']) or 'none'}); the rest differ "
+            "by learner or engine, or are undecided.", ""]

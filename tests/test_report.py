@@ -125,8 +125,9 @@ def test_the_learners_are_a_dimension_of_the_claims_and_the_report(smoke):
     grid = pd.read_csv(report / "tables" / "verdicts.csv")
     assert "mujoco sac n=1" in grid.columns
     text = (report / "REPORT.md").read_text()
-    assert "**Across learners** (ppo, sac;" in text and "## Learners: the same protocol, other algorithms" in text
-    assert "- mujoco, learner `sac`: " in text.split("## Headline", 1)[1].split("\n## ", 1)[0]
+    assert "**Across learners** (ppo, sac;" in text and "under every learner, " in text
+    assert "figures/fig5_learners.png" in text.split("## Learning and testing", 1)[1].split("\n## ", 1)[0]
+    assert "- learner `sac`: mujoco, seeds 0-2: " in text.split("## Headline", 1)[1].split("\n## ", 1)[0]
     head = pd.read_csv(report / "tables" / "learners_headline.csv")
     assert set(head.configuration) == {"ppo2", "sac"}
     poi = pd.read_csv(report / "tables" / "learners_improvement.csv")
