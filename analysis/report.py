@@ -360,10 +360,11 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
         lines += [f"**Incomplete: {len(problems)} runs of the grid are missing, failed or damaged; every figure "
                   "below is computed without them.**", ""] + [f"- {p}" for p in problems] + [""]
     lines += [f"`stairbench analyze {root}`: {len(ms)} completed runs of the PPO configuration `{name}` "
-              f"(seeds per condition: {seeds})"
-              + ("" if other_learners.empty else ", and of other learners "
-                 + ", ".join(f"{n} of `{learner}`" for learner, n in other_learners.items())) + ",",
-              f"made at commit {', '.join(commits)}"
+              f"(seeds per condition: {seeds}),"]
+    if not other_learners.empty:
+        lines.append("and of other learners " + ", ".join(f"{n} of `{learner}`" for learner, n in other_learners.items())
+                     + ",")
+    lines += [f"made at commit {', '.join(commits)}"
               + ("; beside them the variant trees " + ", ".join(f"`{v}` ({p})" for v, p in variants.items())
                  if variants else "") + ".",
               "The run (seed) is the unit: every interval is a 95% bootstrap over runs, stratified by condition.", ""]

@@ -26,19 +26,30 @@ def backend_name(request):
 @pytest.fixture(scope="session")
 def smoke(tmp_path_factory):
     """The pipeline of `make smoke`: the paper's six conditions in MuJoCo and PyBullet, one seed,
-    one PPO update (128 steps), and SAC's three rewards in MuJoCo for as many steps, each policy
-    evaluated on Table I and a 2 x 2 held-out grid in both engines."""
+    one PPO update (128 steps), each policy evaluated on Table I and a 2 x 2 held-out grid in both."""
     from helpers import stairbench
 
     root = tmp_path_factory.mktemp("smoke")
     runs, report = root / "runs", root / "report"
     stairbench("run", "--backend", *SMOKE_BACKENDS, "--seeds", "1", "--steps", "128", "--workers", "2",
                "--eval-grid", "2", "--out", str(runs))
-    stairbench("run", "--learner", "sac", "--backend", "mujoco", "--conditions", "default", "nesm", "sp", "--seeds", "1",
-               "--steps", "128", "--workers", "2", "--eval-grid", "2", "--eval-backends", *SMOKE_BACKENDS,
-               "--out", str(runs))
     out = stairbench("analyze", str(runs), "--out", str(report))
     assert str(report / "REPORT.md") in out.stdout.replace("\n", "")
+    return runs, report
+
+
+@pytest.fixture(scope="session")
+def with_sac(smoke, tmp_path_factory):
+    """MuJoCo's six PPO runs of the smoke tree and SAC's three rewards beside them (128 steps
+    each, evaluated in MuJoCo), analysed: a tree of two learners."""
+    from helpers import stairbench
+
+    root = tmp_path_factory.mktemp("learners")
+    runs, report = root / "runs", root / "report"
+    shutil.copytree(smoke[0] / "mujoco", runs / "mujoco")
+    stairbench("run", "--learner", "sac", "--backend", "mujoco", "--conditions", "default", "nesm", "sp", "--seeds", "1",
+               "--steps", "128", "--workers", "2", "--eval-grid", "2", "--eval-backends", "mujoco", "--out", str(runs))
+    stairbench("analyze", str(runs), "--out", str(report))
     return runs, report
 
 

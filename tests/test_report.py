@@ -113,10 +113,11 @@ def test_the_stored_report_reads_in_one_screen():
     assert undecided.runs_needed.notna().all()
 
 
-def test_the_learners_are_a_dimension_of_the_claims_and_the_report(smoke):
-    """The smoke tree holds SAC's three rewards beside PPO's six conditions: SAC's claims are
-    decided wherever its conditions exist, its column is in the grid, and REPORT.md compares it."""
-    _, report = smoke
+def test_the_learners_are_a_dimension_of_the_claims_and_the_report(with_sac):
+    """SAC's three rewards beside PPO's six conditions: SAC's claims are decided wherever its
+    conditions exist, its column is in the grid, and REPORT.md compares it, in one screen."""
+    _, report = with_sac
+    check_report(report / "REPORT.md")
     claims = pd.read_csv(report / "claims.csv")
     assert set(claims.learner) == {"ppo", "sac"}
     sac = claims[claims.learner == "sac"].set_index("claim")
@@ -133,13 +134,16 @@ def test_the_learners_are_a_dimension_of_the_claims_and_the_report(smoke):
     poi = pd.read_csv(report / "tables" / "learners_improvement.csv")
     assert set(poi.X) == {"sac"} and set(poi.Y) == {"ppo2"} and set(poi.reward) == {"default", "nesm", "sp"}
     assert "| mujoco    | sac       |" in text.split("## Wall time per run", 1)[1]
+    assert "and of other learners 3 of `sac`" in text
 
 
-def test_a_missing_run_of_another_learner_is_named(mujoco_copy, tmp_path):
+def test_a_missing_run_of_another_learner_is_named(with_sac, tmp_path):
     import shutil
 
     from stairbench.analysis.report import IncompleteResults, analyze
 
-    shutil.rmtree(mujoco_copy / "mujoco" / "nesm-none" / "sac" / "seed0")
+    runs = tmp_path / "runs"
+    shutil.copytree(with_sac[0], runs)
+    shutil.rmtree(runs / "mujoco" / "nesm-none" / "sac" / "seed0")
     with pytest.raises(IncompleteResults, match="missing: .*mujoco/nesm-none/sac/seed0"):
-        analyze(mujoco_copy, tmp_path / "out")
+        analyze(runs, tmp_path / "out")

@@ -24,7 +24,7 @@ import pytest
 
 from stairbench.backends.mujoco.backend import ramped_steps
 from stairbench.backends.pybullet.quiet import pybullet as p
-from stairbench.benchmark.calibrate import untrained
+from stairbench.benchmark.learners.sb3 import ppo_explore
 from stairbench.benchmark.env import StairClimbEnv
 from stairbench.benchmark.spec import TABLE_I, Layout, sample_staircase
 from helpers import ALL_BACKENDS, run_episode, scripted
@@ -53,7 +53,7 @@ def record(env: StairClimbEnv, workload: str) -> Recording:
         env.reset(seed=seed, options={"stair": stair})
         actions = []
         while True:
-            actions.append(untrained(None, env, rng))
+            actions.append(ppo_explore(rng))
             _, _, terminated, truncated, _ = env.step(actions[-1])
             if terminated or truncated:
                 break
