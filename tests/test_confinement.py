@@ -148,12 +148,14 @@ def test_an_untouched_copy_compares_clean_in_a_handful_of_lines(tree, capsys):
     out = capsys.readouterr().out
     lines = out.strip().splitlines()
     assert len(lines) <= 12, out
-    assert "compared 1 run of 1 condition in mujoco" in out and "17 baseline conditions have no new runs" in out
+    conditions = {str(m.parent.parent.relative_to(BASELINES)) for m in BASELINES.glob("**/seed*/manifest.json")}
+    others = len(conditions) - 1  # every engine's and learner's condition but the one compared
+    assert "compared 1 run of 1 condition in mujoco" in out and f"{others} baseline conditions have no new runs" in out
     assert lines[-1] == "all metrics within tolerance"
     assert main(["compare", str(tree), "--baseline", str(BASELINES), "--list-missing"]) == 0
     assert "  no new run: pybullet/sp-none/seed0" in capsys.readouterr().out.splitlines()
     assert main(["compare", str(tree), "--baseline", str(BASELINES), "--require-all"]) == 1
-    assert "--require-all: 17 baseline runs have no new counterpart" in capsys.readouterr().out
+    assert f"--require-all: {others} baseline runs have no new counterpart" in capsys.readouterr().out  # their seed 0
 
 
 def test_a_condition_the_baseline_lacks_is_an_error(tree, tmp_path, capsys):
