@@ -13,6 +13,8 @@ BASELINE ?= results/baselines
 EVAL_GRID ?= 4
 # the learners to train: ppo (the paper's) alone by default; LEARNERS="ppo sac td3" adds the others
 LEARNERS ?= ppo
+# the tasks: ascent (the paper's) alone by default; TASKS="ascent descent" adds the follow-up's descent
+TASKS ?= ascent
 # other PPO configurations' trees, analysed beside the runs (the claims under SB3's defaults too)
 VARIANTS ?= ppo-sb3=results/variants/ppo-sb3
 
@@ -45,13 +47,15 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q --benchmark-only --benchmark-columns=min,mean,median,ops,rounds tests/bench
 
-# PPO trains the paper's six conditions; every other learner its three rewards without noise
+# PPO trains the paper's six conditions (descent: and pitch-rate-none); every other learner its
+# three rewards without noise (descent: and pitch-rate)
 reproduce: $(STAMP)
-	set -e; for learner in $(LEARNERS); do \
+	set -e; for task in $(TASKS); do for learner in $(LEARNERS); do \
 		if [ $$learner = ppo ]; then conditions=paper; else conditions="default nesm sp"; fi; \
-		$(BIN)/stairbench run --learner $$learner --conditions $$conditions --backend $(BACKENDS) --seeds $(SEEDS) \
-			--steps $(STEPS) --workers $(WORKERS) --eval-grid $(EVAL_GRID) --out $(OUT); \
-	done
+		if [ $$learner != ppo ] && [ $$task = descent ]; then conditions="$$conditions pitch-rate"; fi; \
+		$(BIN)/stairbench run --task $$task --learner $$learner --conditions $$conditions --backend $(BACKENDS) \
+			--seeds $(SEEDS) --steps $(STEPS) --workers $(WORKERS) --eval-grid $(EVAL_GRID) --out $(OUT); \
+	done; done
 	$(BIN)/stairbench analyze $(OUT) --out $(REPORT_DIR) $(foreach v,$(VARIANTS),--variant $(v))
 	$(BIN)/stairbench compare $(OUT) --baseline $(BASELINE)
 	@echo "tables: $(REPORT_DIR)/tables  figures: $(REPORT_DIR)/figures  report: $(REPORT_DIR)/REPORT.md"

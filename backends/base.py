@@ -25,6 +25,56 @@ class Pose:
 
 
 @dataclass(frozen=True)
+class Motion:
+    """How the chassis moved over the last control period, read after every physics substep: a
+    shock is shorter than a control period, so the values at control steps alone would miss it.
+
+    ===================  ======================================================================  ======
+    field                meaning                                                                 unit
+    ===================  ======================================================================  ======
+    pitch_rate           d(pitch)/dt at the period's end, pitch positive nose up                 rad/s
+    mean_pitch_rate      the mean of |d(pitch)/dt| over the period's substeps                    rad/s
+    peak_pitch_rate      the largest |d(pitch)/dt| over them                                     rad/s
+    peak_vertical_accel  the largest |dv_z/dt| of the chassis over them (v_z differenced across   m/s^2
+                         substeps; 0 at rest, 9.81 in free fall)
+    ===================  ======================================================================  ======
+    """
+
+    pitch_rate: float
+    mean_pitch_rate: float
+    peak_pitch_rate: float
+    peak_vertical_accel: float
+
+
+class MotionTrace:
+    """Collects a backend's per-substep chassis velocities into the period's :class:`Motion`."""
+
+    def __init__(self, timestep: float):
+        self.timestep = timestep
+        self.restart(0.0)
+
+    def restart(self, vertical_speed: float) -> None:
+        """At rest after a reset: the next period's first acceleration is taken from ``vertical_speed``."""
+        self._vz = vertical_speed
+        self.begin()
+
+    def begin(self) -> None:
+        self._n = 0
+        self._sum = self._peak = self._accel = self._last = 0.0
+
+    def add(self, pitch_rate: float, vertical_speed: float) -> None:
+        rate = abs(pitch_rate)
+        self._n += 1
+        self._sum += rate
+        self._peak = max(self._peak, rate)
+        self._accel = max(self._accel, abs(vertical_speed - self._vz) / self.timestep)
+        self._vz, self._last = vertical_speed, pitch_rate
+
+    def motion(self) -> Motion:
+        return Motion(self._last, self._sum / self._n if self._n else 0.0, self._peak, self._accel)
+
+
+@dataclass(frozen=True)
 class Contacts:
     """Robot-terrain contacts after the last step: world points (n, 3) and normal forces (n,) in N."""
 
@@ -39,12 +89,13 @@ class Backend(ABC):
     method              contract
     ==================  ==========================================================================
     build(stair)        (re)build the world for this staircase; the robot is not yet placed
-    reset(x, phi)       place the robot at rest, its chassis origin O at x and its flipper angles
-                        phi; rebuilds the world so that a seeded episode is bit-identical to a
-                        previous one
+    reset(x, phi)       place the robot at rest on the surface under x (``start_height``), its
+                        chassis origin O at x and its flipper angles phi; rebuilds the world so
+                        that a seeded episode is bit-identical to a previous one
     set_flippers(psi)   flipper position targets (front, rear) in rad, inside [psi_min, psi_max]
     set_track_drive(b)  whether the tracks are driven (force-capped velocity servos) or free
     step()              advance one control period
+    motion()            the chassis's pitch rate and vertical acceleration over that period
     chassis_pose()      Pose of the chassis frame (origin mid-way along the main axle line, x
                         forward along the robot, z up)
     centre_of_mass()    world position (3,) of the whole robot's centre of mass, the centroid G
@@ -60,6 +111,11 @@ class Backend(ABC):
     def __init__(self, robot: RobotSpec, control_period: float):
         self.robot = robot
         self.control_period = control_period
+
+    def start_height(self, stair: StairSpec, x: float) -> float:
+        """Where O is placed at a reset: one wheel radius, and 2 mm to settle, over the surface at x
+        (the ground before an ascent, the upper landing before a descent)."""
+        return stair.surface_height(x) + self.robot.wheel_radius + 0.002
 
     def substeps(self, timestep: float) -> int:
         """Physics steps of ``timestep`` seconds in one control period (at least one)."""
@@ -79,6 +135,9 @@ class Backend(ABC):
 
     @abstractmethod
     def step(self) -> None: ...
+
+    @abstractmethod
+    def motion(self) -> Motion: ...
 
     @abstractmethod
     def chassis_pose(self) -> Pose: ...

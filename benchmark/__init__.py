@@ -4,3 +4,4 @@ Installed as ``stairbench.benchmark``; importing ``stairbench`` registers the en
 """
 
 ENV_ID = "StairClimb-v1"  # the version history is in stairbench.benchmark.env's docstring
+ENV_IDS = {"ascent": ENV_ID, "descent": "StairDescent-v0"}

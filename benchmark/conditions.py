@@ -1,4 +1,4 @@
-"""The experiment grid: conditions (reward x noise), seeds, backends and a learner, from the registries.
+"""The experiment grid: conditions (reward x noise), seeds, backends, a learner and a task, from the registries.
 
 The paper's six conditions: the three rewards without noise, and the default reward under the
 three noise levels.  Any registered reward or noise level joins the grid by name,
@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from stairbench import backends
 from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.noise import NOISE_LEVELS
+from stairbench.benchmark.spec import DEFAULT_TASK, check_task
 from stairbench.rewards import REWARDS
 
 
@@ -29,6 +30,8 @@ PAPER_CONDITIONS = (
     Condition("default", "none"), Condition("nesm", "none"), Condition("sp", "none"),
     Condition("default", "low"), Condition("default", "medium"), Condition("default", "high"),
 )
+# descent's grid: the paper's six and the follow-up's descent reward
+DESCENT_CONDITIONS = PAPER_CONDITIONS + (Condition("pitch-rate", "none"),)
 
 
 def parse_condition(name: str) -> Condition:
@@ -48,11 +51,13 @@ def parse_condition(name: str) -> Condition:
                      f"levels: {sorted(NOISE_LEVELS)}")
 
 
-def resolve_conditions(names: list[str]) -> list[Condition]:
-    """Expand ``paper`` to the paper's six conditions and parse the rest; keep order, drop repeats."""
+def resolve_conditions(names: list[str], task: str = DEFAULT_TASK) -> list[Condition]:
+    """Expand ``paper`` to the task's grid (the paper's six conditions; descent adds
+    ``pitch-rate-none``) and parse the rest; keep order, drop repeats."""
+    paper = DESCENT_CONDITIONS if task == "descent" else PAPER_CONDITIONS
     out: list[Condition] = []
     for name in names:
-        for cond in PAPER_CONDITIONS if name == "paper" else (parse_condition(name),):
+        for cond in paper if name == "paper" else (parse_condition(name),):
             if cond not in out:
                 out.append(cond)
     return out
@@ -73,7 +78,7 @@ class RunSpec:
     """One training run: everything that decides its results, so its hash names its config.
 
     Its path in a results tree is ``backend/condition/seedK`` for the paper's learner, PPO, and
-    ``backend/condition/learner/seedK`` for any other.
+    ``backend/condition/learner/seedK`` for any other; a descent run's path begins ``descent/``.
     """
 
     backend: str
@@ -81,27 +86,32 @@ class RunSpec:
     seed: int
     steps: int
     learner: str = DEFAULT_LEARNER
+    task: str = DEFAULT_TASK
 
     @property
     def relpath(self) -> str:
-        return run_path(self.backend, self.condition, self.seed, self.learner)
+        return run_path(self.backend, self.condition, self.seed, self.learner, self.task)
 
 
-def run_path(backend: str, condition: Condition, seed: int, learner: str = DEFAULT_LEARNER) -> str:
+def run_path(backend: str, condition: Condition, seed: int, learner: str = DEFAULT_LEARNER,
+             task: str = DEFAULT_TASK) -> str:
+    task_part = "" if check_task(task) == DEFAULT_TASK else f"{task}/"
     learner_part = "" if learner == DEFAULT_LEARNER else f"{learner}/"
-    return f"{backend}/{condition.name}/{learner_part}seed{seed}"
+    return f"{task_part}{backend}/{condition.name}/{learner_part}seed{seed}"
 
 
 def grid(backend_names: list[str] | None = None, conditions: list[str] = ("paper",),
-         seeds: int = 3, steps: int = 10_000, learner: str = DEFAULT_LEARNER) -> list[RunSpec]:
+         seeds: int = 3, steps: int = 10_000, learner: str = DEFAULT_LEARNER,
+         task: str = DEFAULT_TASK) -> list[RunSpec]:
+    check_task(task)
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds}")
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     get_learner(learner)
     return [
-        RunSpec(b, c, s, steps, learner)
+        RunSpec(b, c, s, steps, learner, task)
         for b in resolve_backends(list(backend_names or []))
-        for c in resolve_conditions(list(conditions))
+        for c in resolve_conditions(list(conditions), task)
         for s in range(seeds)
     ]

@@ -1,4 +1,4 @@
-"""A hand-written flipper rule of (p_x, p_y): the reference policy and the tests' climber.
+"""Hand-written flipper rules of (p_x, p_y): the reference policies and the tests' climber and descender.
 
 It reads only the observation the learner gets, so what it achieves is achievable by a policy of
 the same inputs.  Three phases, told apart by where the next nosing is relative to the centroid:
@@ -12,7 +12,7 @@ the same inputs.  Three phases, told apart by where the next nosing is relative 
 
 The thresholds were searched on the Table I staircases in both engines (162 rules, REPRODUCE.md) and
 taken where the rule climbs all three in both with the closest episode lengths, its neighbouring
-values doing so too.
+values doing so too.  Descent has its own rule, :class:`DescentController`.
 """
 
 from __future__ import annotations
@@ -44,3 +44,32 @@ class ScriptedController:
     def __call__(self, obs: np.ndarray, env) -> np.ndarray:
         """The normalised action for ``env`` (a StairClimbEnv, possibly wrapped)."""
         return env.unwrapped.angles_to_action(np.array(self.angles(obs)))
+
+
+@dataclass(frozen=True)
+class DescentController:
+    """The scripted descent: both flippers held lowered, the front one raised to flat while the next
+    nosing is more than ``reach`` ahead.  Lowered flippers reach the tread below before the centroid
+    crosses a nosing, which shortens the fall that pitches the robot; near a nosing the front one
+    drops to meet it.
+
+    Chosen from 48 rules (16 fixed postures and 32 of this form) as the one with the lowest mean
+    peak pitch rate that descends all of the first 30 tuning staircases (seeds 0-29) in MuJoCo
+    (REPRODUCE.md, "Descent"): 2.59 rad/s, against 2.62 for both flippers held at -0.4 rad.
+    """
+
+    reach: float = 0.3
+    front_near: float = -0.4
+    front_far: float = 0.0
+    rear: float = -0.4
+
+    def angles(self, obs: np.ndarray) -> tuple[float, float]:
+        return (self.front_near if float(obs[0]) < self.reach else self.front_far), self.rear
+
+    def __call__(self, obs: np.ndarray, env) -> np.ndarray:
+        return env.unwrapped.angles_to_action(np.array(self.angles(obs)))
+
+
+def scripted_controller(task: str = "ascent"):
+    """The scripted rule for ``task``."""
+    return DescentController() if task == "descent" else ScriptedController()

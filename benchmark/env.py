@@ -1,8 +1,9 @@
-"""The stair-climbing task as a Gymnasium env, written once above every physics backend.
+"""The stair-traversal tasks as a Gymnasium env, written once above every physics backend.
 
 ======================  ====================================================================
 argument                meaning
 ======================  ====================================================================
+task                    "ascent" (the paper's) or "descent" (the follow-up's), see below
 backend                 registered physics backend name ("mujoco", "pybullet", ...)
 reward                  registered reward name ("default", "nesm", "sp", ...)
 noise                   registered noise level ("none", "low", "medium", "high", ...)
@@ -16,19 +17,35 @@ render_mode             None or "rgb_array" (backends that implement ``render``)
 ``reset(options={"stair": StairSpec})`` runs one episode on that staircase whatever ``stair`` says.
 
 Observation ``(p_x, p_y, phi_front, phi_rear)``: the chassis origin's distances to the next nosing
-ahead (x forward, y up; past the last nosing, the last one) and the measured flipper angles.  The
+ahead in the direction of travel (x forward, y up; past the last nosing, the last one) and the
+measured flipper angles.  The
 robot's position is its chassis origin O, the pose a localisation system reports; the instability I
 is taken at the centroid G, the whole robot's centre of mass (``stairbench.benchmark.metrics``).  Noise, when
 asked for, corrupts p_x and p_y only.  Action: ``(psi_front, psi_rear)`` normalised to [-1, 1] and
 mapped linearly to [psi_min, psi_max].
 
-Episode rules (paper IV): the robot starts D1 + D2 before the first riser and earns reward once
-within D2; success (terminated) when O is D4 beyond the last nosing on the landing; stuck
-(terminated) when the std of the last 25 x positions is below 0.01 m; tip-over or a non-finite
+Episode rules (paper IV): the robot starts D1 + D2 before the first nosing and earns reward once
+within D2; success (terminated) when O is D4 beyond the last nosing, on the upper landing (ascent)
+or on the ground (descent); stuck (terminated) when the std of the last 25 x positions is below
+0.01 m; a tip-over (the chassis's z axis pointing down, forwards or backwards) or a non-finite
 state terminates with a flag in ``info``; truncation at ``max_steps``.
 
-Registered as ``StairClimb-v1`` by ``import stairbench``.  Version history (a change that can move
-learning results gets a new version, as in Gymnasium):
+Descent runs the same staircases (the generator, Table I, the held-out grid) descended along +x
+(``StairSpec.descending``): the robot starts on the upper landing facing the stairs, as far before
+the top nosing as an ascent starts before the first riser, and keeps its heading in every engine.
+Its p_y is negative (the next nosing is below O), so its bounds are the ascent's mirrored, widened
+by the wheel radius at which O rides over the nosing it is measured to; the noise keeps the
+ascent's scale.
+
+Every step's ``info`` reports each reward term (``reward_<term>``), I and P / P_max, and the
+chassis's motion over the control period, read after every physics substep
+(:class:`~stairbench.backends.base.Motion`): ``pitch_rate`` at the step, ``pitch_rate_mean`` and
+``pitch_rate_peak`` of its magnitude, and ``vertical_accel_peak``.  ``episode_stats`` adds the
+episode's peaks of both, G's x at the pitch rate's peak, and whether it tipped over.
+
+Registered by ``import stairbench`` as ``StairClimb-v1`` (ascent) and ``StairDescent-v0``
+(descent).  Version history of ``StairClimb`` (a change that can move learning results gets a new
+version, as in Gymnasium; ``StairDescent`` began at v0 with v1's physics and measures):
 
 * v1: the instability I at the centroid G, the whole robot's centre of mass in each engine (the
   NESM reward reads it; the chassis origin's reading is reported beside it as
@@ -50,23 +67,34 @@ import gymnasium as gym
 import numpy as np
 
 from stairbench.backends import Pose, make_backend
+from stairbench.backends.base import Motion
 from stairbench.benchmark.metrics import chassis_instability, footprint_points, footprint_ratio, instability
 from stairbench.benchmark.noise import noise_xi
-from stairbench.benchmark.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
+from stairbench.benchmark.spec import (DEFAULT_ROBOT, DEFAULT_TASK, Layout, RobotSpec, StairSpec, check_task,
+                                       for_task, sample_staircase)
 from stairbench.rewards import StepMeasures, make_reward
 
 STUCK_WINDOW = 25
 STUCK_STD = 0.01
 TIPPED_UP_COMPONENT = 0.0
+AT_REST = Motion(0.0, 0.0, 0.0, 0.0)
 
 
-def spaces(robot: RobotSpec) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+def observation_bounds(robot: RobotSpec, task: str = DEFAULT_TASK) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of (p_x, p_y, phi_front, phi_rear): ascent's ``RobotSpec.py_bounds``, mirrored and
+    widened by the wheel radius for descent (see the module docstring)."""
+    py_lo, py_hi = robot.py_bounds
+    if check_task(task) == "descent":
+        py_lo, py_hi = -(py_hi + robot.wheel_radius), -py_lo
+    return (np.array([0.0, py_lo, robot.phi_min, robot.phi_min]), np.array([1.0, py_hi, robot.phi_max, robot.phi_max]))
+
+
+def spaces(robot: RobotSpec, task: str = DEFAULT_TASK) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     """The observation space (p_x, p_y, phi_front, phi_rear) and the normalised action space; a
     stored policy is rebuilt on them without an engine."""
-    py_lo, py_hi = robot.py_bounds
-    low = np.array([0.0, py_lo, robot.phi_min, robot.phi_min], dtype=np.float32)
-    high = np.array([1.0, py_hi, robot.phi_max, robot.phi_max], dtype=np.float32)
-    return gym.spaces.Box(low, high, dtype=np.float32), gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+    low, high = observation_bounds(robot, task)
+    return (gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
+            gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32))
 
 
 class StairClimbEnv(gym.Env):
@@ -74,7 +102,9 @@ class StairClimbEnv(gym.Env):
 
     def __init__(self, backend: str = "mujoco", reward: str = "default", noise: str = "none",
                  stair: StairSpec | None = None, robot: RobotSpec = DEFAULT_ROBOT,
-                 control_period: float = 0.3, max_steps: int = 100, render_mode: str | None = None):
+                 control_period: float = 0.3, max_steps: int = 100, render_mode: str | None = None,
+                 task: str = DEFAULT_TASK):
+        self.task = check_task(task)
         if stair is not None and not isinstance(stair, StairSpec):
             raise ValueError(f"stair must be a StairSpec or None, got {type(stair).__name__}")
         if render_mode not in (None, "rgb_array"):
@@ -87,11 +117,9 @@ class StairClimbEnv(gym.Env):
         self.backend = make_backend(backend, robot, control_period)
         self.physics_seconds = 0.0  # wall time spent inside the engine, for the runner's report
 
-        py_lo, py_hi = robot.py_bounds
-        self._obs_lo = np.array([0.0, py_lo, robot.phi_min, robot.phi_min], dtype=np.float64)
-        self._obs_hi = np.array([1.0, py_hi, robot.phi_max, robot.phi_max], dtype=np.float64)
-        self._sigma = self.xi * np.array([1.0, py_hi])
-        self.observation_space, self.action_space = spaces(robot)
+        self._obs_lo, self._obs_hi = observation_bounds(robot, task)
+        self._sigma = self.xi * np.array([1.0, robot.h_critical])
+        self.observation_space, self.action_space = spaces(robot, task)
         self.layout: Layout | None = None
 
     # ---- mapping between the normalised action and flipper angles -------------------------
@@ -121,6 +149,7 @@ class StairClimbEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         stair = (options or {}).get("stair") or self.fixed_stair or sample_staircase(self.np_random, self.robot)
+        stair = for_task(stair, self.task)
         self.layout = Layout(self.robot, stair)
         self.backend.build(stair)
         self.backend.reset(self.layout.start_x, (0.0, 0.0))
@@ -131,8 +160,11 @@ class StairClimbEnv(gym.Env):
         self._sum_i = self._n_i = 0.0
         self._sum_i_chassis = self._n_i_chassis = 0.0
         self._sum_p = self._sum_p_incline = 0.0
+        self._peak_pitch_rate = self._peak_vertical_accel = 0.0
+        self._peak_at = math.nan
         chassis = self.backend.chassis_pose()
-        return self._observe(chassis), self._info(chassis, {}, instab=0.0, instab_chassis=0.0, proj=1.0, flags={})
+        return self._observe(chassis), self._info(chassis, {}, instab=0.0, instab_chassis=0.0, proj=1.0, flags={},
+                                                  motion=AT_REST)
 
     def step(self, action):
         front_action, rear_action = self._validated(action)
@@ -141,6 +173,7 @@ class StairClimbEnv(gym.Env):
         self.backend.step()
         self.physics_seconds += time.perf_counter() - started
         self._t += 1
+        motion = self.backend.motion()
 
         chassis = self.backend.chassis_pose()
         front, rear = self.backend.flipper_poses()
@@ -150,7 +183,7 @@ class StairClimbEnv(gym.Env):
         # covers them; the centre of mass is a weighted sum of engine positions and gets its own
         if not (np.isfinite(footprint).all() and np.isfinite(centroid).all()):
             flags = {"physics_blowup": True}
-            info = self._info(chassis, {}, instab=0.0, instab_chassis=0.0, proj=0.0, flags=flags)
+            info = self._info(chassis, {}, instab=0.0, instab_chassis=0.0, proj=0.0, flags=flags, motion=AT_REST)
             return self._obs_lo.astype(np.float32), 0.0, True, False, self._finish(info)
 
         x, z = float(chassis.pos[0]), float(chassis.pos[2])
@@ -160,8 +193,12 @@ class StairClimbEnv(gym.Env):
         instab_chassis = chassis_instability(self.layout, chassis.pos)
         proj = footprint_ratio(self.layout, footprint, g_x)
         on_incline = self.layout.on_incline(g_x)
-        terms = self.reward_fn(StepMeasures(progress, instab, proj, on_incline))
+        tipped_over = float(chassis.rot[2, 2]) < TIPPED_UP_COMPONENT
+        terms = self.reward_fn(StepMeasures(progress, instab, proj, on_incline, motion.mean_pitch_rate, tipped_over))
         reward = float(sum(terms.values()))
+        if motion.peak_pitch_rate > self._peak_pitch_rate:
+            self._peak_pitch_rate, self._peak_at = motion.peak_pitch_rate, g_x
+        self._peak_vertical_accel = max(self._peak_vertical_accel, motion.peak_vertical_accel)
 
         self._return += reward
         self._sum_p += proj
@@ -174,14 +211,11 @@ class StairClimbEnv(gym.Env):
             self._n_i_chassis += 1
         self._xs.append(x)
 
-        flags = {
-            "success": x >= self.layout.goal_x and z > self.layout.stair.top_height,
-            "tipped_over": float(chassis.rot[2, 2]) < TIPPED_UP_COMPONENT,
-            "stuck": self._stuck(),
-        }
+        flags = {"success": self.layout.arrived(x, z) and not tipped_over, "tipped_over": tipped_over, "stuck": self._stuck()}
         terminated = any(flags.values())
         truncated = not terminated and self._t >= self.max_steps
-        info = self._info(chassis, terms, instab=instab, instab_chassis=instab_chassis, proj=proj, flags=flags)
+        info = self._info(chassis, terms, instab=instab, instab_chassis=instab_chassis, proj=proj, flags=flags,
+                          motion=motion)
         if terminated or truncated:
             info = self._finish(info)
         return self._observe(chassis), reward, terminated, truncated, info
@@ -218,7 +252,7 @@ class StairClimbEnv(gym.Env):
         return np.clip(obs, self._obs_lo, self._obs_hi).astype(np.float32)
 
     def _info(self, pose: Pose, terms: dict[str, float], instab: float, instab_chassis: float, proj: float,
-              flags: dict) -> dict:
+              flags: dict, motion: Motion) -> dict:
         lay = self.layout
         info = {
             "progress": (self._covered - lay.reward_start_x) / lay.d_max,
@@ -228,12 +262,16 @@ class StairClimbEnv(gym.Env):
             "instability": instab,
             "instability_chassis": instab_chassis,
             "projection": proj,
+            "pitch_rate": motion.pitch_rate,
+            "pitch_rate_mean": motion.mean_pitch_rate,
+            "pitch_rate_peak": motion.peak_pitch_rate,
+            "vertical_accel_peak": motion.peak_vertical_accel,
             "success": False, "tipped_over": False, "stuck": False, "physics_blowup": False,
             "stair_rise": lay.stair.rise,
             "stair_angle": lay.stair.angle,
         }
         info.update(flags)
-        for name in ("progress", "nesm", "sp"):
+        for name in ("progress", "nesm", "sp", "pitch_rate", "tip_over"):
             info[f"reward_{name}"] = 0.0
         info.update({f"reward_{k}": v for k, v in terms.items()})
         return info
@@ -250,6 +288,11 @@ class StairClimbEnv(gym.Env):
             "projection": self._sum_p / self._t if self._t else 1.0,
             # over I's window only; an episode that never brings G over the incline has no such mean
             "projection_incline": self._sum_p_incline / self._n_i if self._n_i else math.nan,
+            "tipped_over": bool(info["tipped_over"]),
+            "peak_pitch_rate": self._peak_pitch_rate,
+            # G's x at the control step whose period held the peak: where in the traversal it fell
+            "peak_pitch_rate_x": self._peak_at,
+            "peak_vertical_accel": self._peak_vertical_accel,
         }
         return info
 

@@ -26,6 +26,7 @@ COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair",
            "value"]
 METRICS = ("return", "success", "length", "progress", "instability", "instability_chassis", "projection",
            "projection_incline")
+DESCENT_METRICS = ("peak_pitch_rate", "peak_vertical_accel", "tipped_over")
 
 
 def staircases(grid: int) -> list[tuple[str, str, object]]:
@@ -41,15 +42,16 @@ def evaluate_policy(model, spec: RunSpec, config: dict, test_backends: list[str]
     from stairbench.benchmark.learners.protocol import make_env, run_test_episode
 
     c = spec.condition
+    metrics = METRICS + DESCENT_METRICS if spec.task == "descent" else METRICS
     rows = []
     for test_backend in test_backends:
-        test_spec = RunSpec(test_backend, c, spec.seed, spec.steps, spec.learner)
+        test_spec = RunSpec(test_backend, c, spec.seed, spec.steps, spec.learner, spec.task)
         env = make_env(test_spec, config)
         try:
             for i, (group, name, stair) in enumerate(staircases(config["evaluation"]["grid"])):
                 stats = run_test_episode(model, env, seed=i, stair=stair)
                 rows += [(spec.backend, c.reward, c.noise, spec.seed, test_backend, group, name, stair.rise,
-                          float(np.degrees(stair.angle)), m, float(stats[m])) for m in METRICS]
+                          float(np.degrees(stair.angle)), m, float(stats[m])) for m in metrics]
         finally:
             env.close()
     return rows

@@ -65,7 +65,7 @@ def build_policy(config: dict, where: str = "policy") -> torch.nn.Module:
 
     try:
         learner = get_learner(config.get("learner", DEFAULT_LEARNER))
-        observation_space, action_space = spaces(RobotSpec(**config["robot"]))
+        observation_space, action_space = spaces(RobotSpec(**config["robot"]), config.get("task", "ascent"))
         policy = learner.build_policy(config, observation_space, action_space)
     except (KeyError, TypeError, ValueError) as err:
         raise UnsafePolicy(f"{where}: its run's config does not describe a policy network: {err}") from None

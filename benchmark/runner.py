@@ -27,11 +27,11 @@ import pandas as pd
 import yaml
 from tqdm import tqdm
 
-from stairbench.benchmark import ENV_ID
+from stairbench.benchmark import ENV_IDS
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.learners import DEFAULT_LEARNER, LEARNERS, check_config, get_learner
 from stairbench.benchmark.provenance import git_state, module_record, platform_record, versions
-from stairbench.benchmark.spec import DEFAULT_ROBOT
+from stairbench.benchmark.spec import DEFAULT_ROBOT, DEFAULT_TASK
 from stairbench.benchmark.store import DamagedRun, run_directory, verify_run, write_result
 
 
@@ -83,7 +83,8 @@ def run_config(spec: RunSpec, config: dict) -> dict:
     backend and learner by its hash), nor are the engines its final policy is evaluated in
     (``evaluation.backends``): they decide which rows ``evaluation.csv`` holds, the manifest records
     them, and ``stairbench evaluate`` adds more later.  The learner is named unless it is ``ppo``,
-    so that a PPO run's hash is what it was before learners were a choice."""
+    so that a PPO run's hash is what it was before learners were a choice; likewise the task unless
+    it is ``ascent``."""
     if spec.learner != config.get("learner", DEFAULT_LEARNER):
         raise ValueError(f"run {spec.relpath} is learner {spec.learner!r}'s, but its configuration "
                          f"{config.get('name')!r} is {config.get('learner', DEFAULT_LEARNER)!r}'s")
@@ -92,6 +93,8 @@ def run_config(spec: RunSpec, config: dict) -> dict:
         "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT),
         **{k: v for k, v in config.items() if k not in ("name", "plugins")},
     }
+    if spec.task != DEFAULT_TASK:
+        cfg["task"] = spec.task
     if "evaluation" in config:
         cfg["evaluation"] = {k: v for k, v in config["evaluation"].items() if k != "backends"}
     return cfg
@@ -117,7 +120,7 @@ def code_record(spec: RunSpec) -> dict:
 
 def manifest_header(spec: RunSpec, config: dict) -> dict:
     cfg = run_config(spec, config)
-    return {"run": spec.relpath, "env_id": ENV_ID, "config": cfg, "config_hash": config_hash(cfg),
+    return {"run": spec.relpath, "env_id": ENV_IDS[spec.task], "task": spec.task, "config": cfg, "config_hash": config_hash(cfg),
             "config_name": config.get("name"),
             "plugins": config.get("plugins", []), "code": code_record(spec), "versions": versions(),
             "platform": platform_record(), "command": sys.argv, **git_state()}
@@ -162,7 +165,8 @@ def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
         manifest = verify_run(out_root / spec.relpath, spec.relpath)
     except DamagedRun:
         return False
-    return (manifest.get("status") == "completed" and manifest.get("env_id", ENV_ID) == ENV_ID
+    env_id = ENV_IDS[spec.task]
+    return (manifest.get("status") == "completed" and manifest.get("env_id", env_id) == env_id
             and manifest.get("config_hash") == config_hash(run_config(spec, config)))
 
 

@@ -3,20 +3,26 @@
 Every physics backend builds its world from these two frozen dataclasses and nothing else, so the
 MuJoCo, PyBullet and DART worlds cannot drift apart.  Frame conventions shared by all backends:
 
-* x points up the staircase, z up, y to the robot's left; the robot drives along +x.
+* x points along the staircase in the direction of travel, z up, y to the robot's left; the robot
+  drives along +x, up an ascending staircase and down a descending one (``StairSpec.descending``).
 * The robot's position is its chassis frame origin O, the midpoint of the main-track axle line:
   the observation, the progress and success are measured there.  The robot *centroid* G of the
   instability I is the whole robot's centre of mass (``stairbench.backends.geometry.centre_of_mass``).
 * Flipper angle phi is measured in the flipper's own frame: 0 = collinear with the main track,
   positive = tip raised above the track plane, for the front and the rear flipper alike.
-* The first riser stands at x = 0; the nosing of step k (k = 1..n_steps) is at
+* Ascending, the first riser stands at x = 0; the nosing of step k (k = 1..n_steps) is at
   (x, z) = ((k - 1) * tread, k * rise).  The top of step ``n_steps`` is the upper landing.
+* Descending, the same staircase is mirrored about x = 0 and shifted by its last nosing, so that
+  the robot keeps its heading: the upper landing lies before x = 0, the nosings are met in
+  travel order at (x, z) = ((k - 1) * tread, (n_steps - k + 1) * rise), and the last riser, under
+  the last nosing, drops to the ground.  The first and the last nosing keep their x, so the
+  episode's distances (``Layout``) are the same both ways.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -231,6 +237,7 @@ class StairSpec:
     landing       length of the upper landing                           m
     width         lateral width of the staircase                        m
     friction      Coulomb friction of the robot-terrain pair            -
+    descending    False: climbed along +x; True: descended along +x     -
     ============  ====================================================  =====
     """
 
@@ -240,6 +247,7 @@ class StairSpec:
     landing: float = 2.5
     width: float = 2.0
     friction: float = 0.9
+    descending: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rise, (int, float)) and math.isfinite(self.rise) and self.rise > 0):
@@ -254,6 +262,8 @@ class StairSpec:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"StairSpec.{name} must be a finite number > 0, got {value!r}")
+        if not isinstance(self.descending, bool):
+            raise ValueError(f"StairSpec.descending must be True or False, got {self.descending!r}")
 
     @cached_property
     def tread(self) -> float:
@@ -262,9 +272,10 @@ class StairSpec:
 
     @cached_property
     def nosings(self) -> np.ndarray:
-        """(n_steps, 2) array of nosing positions (x, z)."""
+        """(n_steps, 2) array of nosing positions (x, z), in the order the robot meets them."""
         k = np.arange(1, self.n_steps + 1)
-        return np.stack([(k - 1) * self.tread, k * self.rise], axis=1)
+        steps_up = self.n_steps + 1 - k if self.descending else k
+        return np.stack([(k - 1) * self.tread, steps_up * self.rise], axis=1)
 
     @cached_property
     def last_nosing_x(self) -> float:
@@ -276,6 +287,10 @@ class StairSpec:
 
     def surface_height(self, x: float) -> float:
         """Height of the terrain surface at x."""
+        if self.descending:
+            if x <= 0:
+                return self.top_height
+            return max(0, self.n_steps - math.ceil(x / self.tread)) * self.rise
         if x < 0:
             return 0.0
         return min(self.n_steps, math.floor(x / self.tread) + 1) * self.rise
@@ -284,8 +299,13 @@ class StairSpec:
         """Solid boxes as (centre, half_extents) that make the staircase.
 
         Each step is one box from the ground to its top that runs on to the end of the landing, so
-        boxes overlap rather than abut: there is no seam on a tread for a wheel to catch.
+        boxes overlap rather than abut: there is no seam on a tread for a wheel to catch.  Descending,
+        each runs back from its nosing to the start of the upper landing.
         """
+        if self.descending:
+            start = -self.landing
+            return [(np.array([(start + x) / 2, 0.0, z / 2]), np.array([(x - start) / 2, self.width / 2, z / 2]))
+                    for x, z in self.nosings.tolist()]
         end = self.last_nosing_x + self.landing
         out = []
         for k in range(1, self.n_steps + 1):
@@ -324,20 +344,31 @@ class Layout:
 
     @cached_property
     def incline_tangent(self) -> np.ndarray:
-        """Unit (x, z) direction of the plane A' through the nosings, up the stairs."""
-        b = self.stair.angle
+        """Unit (x, z) direction of the plane A' through the nosings, in the direction of travel."""
+        b = -self.stair.angle if self.stair.descending else self.stair.angle
         return np.array([math.cos(b), math.sin(b)])
 
     @cached_property
     def incline_normal(self) -> np.ndarray:
-        """Unit normal (x, z) of the plane A' through the nosings, pointing up and back."""
-        b = self.stair.angle
+        """Unit normal (x, z) of the plane A' through the nosings, pointing up (back when climbing,
+        forward when descending)."""
+        b = -self.stair.angle if self.stair.descending else self.stair.angle
         return np.array([-math.sin(b), math.cos(b)])
 
     @cached_property
     def nosings_xz(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """The nosings' x and z as plain floats, for the observation's lookup every step."""
         return tuple(self.stair.nosings[:, 0].tolist()), tuple(self.stair.nosings[:, 1].tolist())
+
+    def arrived(self, x: float, z: float) -> bool:
+        """Success, tip-overs aside: O is D4 beyond the last nosing, and on the upper landing (ascent)
+        or below it (descent).  D4 is the flat robot's half footprint, so a robot whose O is there
+        has every track past the last riser: descending, it stands on the ground, on its tracks or
+        on its flipper tips (which hold O higher than a flat robot on the last step would be, so no
+        height tells the ground from the step)."""
+        if x < self.goal_x:
+            return False
+        return z < self.stair.top_height if self.stair.descending else z > self.stair.top_height
 
     def on_incline(self, x: float) -> bool:
         """Whether G's projection lies between the first and the last nosing."""
@@ -388,3 +419,19 @@ def held_out_stairs(grid: int = HELD_OUT_GRID, robot: RobotSpec = DEFAULT_ROBOT)
     fractions = (np.arange(grid) + 0.5) / grid
     return [StairSpec(rise=float(lo + f * (hi - lo)), angle=float(BETA_RANGE[0] + g * (BETA_RANGE[1] - BETA_RANGE[0])))
             for f in fractions for g in fractions]
+
+
+TASKS = ("ascent", "descent")
+DEFAULT_TASK = "ascent"
+
+
+def check_task(task) -> str:
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
+    return task
+
+
+def for_task(stair: StairSpec, task: str) -> StairSpec:
+    """``stair`` the way ``task`` traverses it: the generator, Table I and the held-out grid give
+    one set of staircases, climbed in ascent and descended in descent."""
+    return replace(stair, descending=check_task(task) == "descent")

@@ -1,7 +1,8 @@
-"""Reward variants.  Importing this package registers the paper's three."""
+"""Reward variants.  Importing this package registers the paper's three and the follow-up's descent reward."""
 
 from stairbench.rewards.registry import REWARDS, StepMeasures, make_reward, register_reward
 from stairbench.rewards import paper as _paper  # noqa: F401  (registers default, nesm, sp)
+from stairbench.rewards import descent as _descent  # noqa: F401  (registers pitch-rate)
 
 __all__ = ["REWARDS", "StepMeasures", "make_reward", "register_reward"]
 

@@ -20,6 +20,9 @@ class StepMeasures:
     instability I, the height of G over A' beyond flat (0 off the incline)       m
     projection  P / P_max, the projected support-polygon ratio                   -
     on_incline  whether G's projection lies between the first and last nosing    -
+    pitch_rate  |d(pitch)/dt| of the chassis, averaged over the control          rad/s
+                period's physics substeps
+    tipped_over whether the robot tipped over in this step                       -
     ==========  ===============================================================  =====
     """
 
@@ -27,6 +30,8 @@ class StepMeasures:
     instability: float
     projection: float
     on_incline: bool
+    pitch_rate: float = 0.0
+    tipped_over: bool = False
 
 
 RewardFn = Callable[[StepMeasures], dict[str, float]]

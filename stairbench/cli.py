@@ -19,7 +19,7 @@ from rich.table import Table
 from stairbench import backends
 from stairbench.analysis.verdicts import LEGEND, verdict_grid
 from stairbench.benchmark.conditions import grid
-from stairbench.benchmark.controller import ScriptedController
+from stairbench.benchmark.controller import scripted_controller
 from stairbench.benchmark.env import StairClimbEnv
 from stairbench.benchmark.evaluation import fill_in
 from stairbench.benchmark.learners import LEARNERS, get_learner
@@ -27,7 +27,7 @@ from stairbench.benchmark.noise import NOISE_LEVELS, NOISE_ORIGINS
 from stairbench.benchmark.plugins import load_plugins, record, resolved
 from stairbench.benchmark.provenance import origin
 from stairbench.benchmark.runner import LocalExecutor, RayExecutor, is_complete, load_config, sweep
-from stairbench.benchmark.spec import TABLE_I, check_held_out_grid
+from stairbench.benchmark.spec import DEFAULT_TASK, TABLE_I, TASKS, check_held_out_grid
 from stairbench.benchmark.store import load_policy, load_run, verify_run
 from stairbench.rewards import REWARDS
 
@@ -57,11 +57,13 @@ def cmd_play(args) -> int:
         raise SystemExit(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
     if args.backend not in backends.BACKENDS:
         raise SystemExit(f"unknown backend {args.backend!r}; valid: {sorted(backends.BACKENDS)}")
-    env = StairClimbEnv(backend=args.backend, reward=args.reward, noise=args.noise, stair=TABLE_I[args.stair])
-    controller = ScriptedController()
+    env = StairClimbEnv(backend=args.backend, reward=args.reward, noise=args.noise, stair=TABLE_I[args.stair],
+                        task=args.task)
+    controller = scripted_controller(args.task)
     obs, info = env.reset(seed=args.seed)
-    table = Table(title=f"scripted controller, {args.backend}, {args.stair} staircase")
-    for col in ("step", "p_x", "p_y", "psi_front", "psi_rear", "progress", "I [m]", "P/P_max", "reward"):
+    table = Table(title=f"scripted controller, {args.task}, {args.backend}, {args.stair} staircase")
+    for col in ("step", "p_x", "p_y", "psi_front", "psi_rear", "progress", "I [m]", "P/P_max", "peak pitch rate",
+                "reward"):
         table.add_column(col, justify="right")
     done = False
     while not done:
@@ -71,13 +73,14 @@ def cmd_play(args) -> int:
         done = terminated or truncated
         table.add_row(str(env._t), f"{obs[0]:.3f}", f"{obs[1]:.3f}", f"{psi[0]:.2f}", f"{psi[1]:.2f}",
                       f"{info['progress']:.3f}", f"{info['instability']:.3f}", f"{info['projection']:.3f}",
-                      f"{reward:.4f}")
+                      f"{info['pitch_rate_peak']:.2f}", f"{reward:.4f}")
     console.print(table)
     stats = info["episode_stats"]
     outcome = "success" if stats["success"] else next(
         (k for k in ("tipped_over", "physics_blowup", "stuck") if info[k]), "truncated")
     console.print(f"outcome: [bold]{outcome}[/bold]  return {stats['return']:.3f}  steps {stats['length']}  "
-                  f"mean I {stats['instability']:.4f} m  mean P/P_max {stats['projection']:.3f}")
+                  f"mean I {stats['instability']:.4f} m  mean P/P_max {stats['projection']:.3f}  "
+                  f"peak pitch rate {stats['peak_pitch_rate']:.2f} rad/s")
     env.close()
     return 0 if stats["success"] else 1
 
@@ -90,8 +93,8 @@ def cmd_list(args) -> int:
              for name, lrn in sorted(LEARNERS.items())]
     print_table(pd.DataFrame(rows, columns=["kind", "name", "from"]), "registered names")
     learner = args.learner or "ppo"
-    specs = grid(args.backend, args.conditions, args.seeds, args.steps, learner)
-    table = Table(title=f"{len(specs)} runs of learner {learner}")
+    specs = grid(args.backend, args.conditions, args.seeds, args.steps, learner, args.task)
+    table = Table(title=f"{len(specs)} {args.task} runs of learner {learner}")
     for col in ("backend", "reward", "noise", "seeds", "steps"):
         table.add_column(col)
     seen = {}
@@ -118,7 +121,7 @@ def cmd_run(args) -> int:
     if args.eval_grid is not None:
         config["evaluation"]["grid"] = args.eval_grid
     check_held_out_grid(config["evaluation"]["grid"])  # before any training, not in every worker
-    specs = grid(args.backend, args.conditions, args.seeds, args.steps, config.get("learner", "ppo"))
+    specs = grid(args.backend, args.conditions, args.seeds, args.steps, config.get("learner", "ppo"), args.task)
     config["evaluation"]["backends"] = eval_backends(args.eval_backends, specs)
     out = Path(args.out)
     todo = [s for s in specs if not is_complete(out, s, config)]
@@ -151,18 +154,28 @@ def cmd_calibrate(args) -> int:
     if args.backend not in backends.BACKENDS:
         raise ValueError(f"unknown backend {args.backend!r}; valid backends: {sorted(backends.BACKENDS)}")
     explore = get_learner(args.learner).explore
-    rows = calibrate(args.backend, args.episodes, args.seed, tuning=not args.no_tuning, explore=explore)
+    rows = calibrate(args.backend, args.episodes, args.seed, tuning=not args.no_tuning, explore=explore,
+                     task=args.task)
     summary = summarise(rows)
     print_table(summary.drop(columns="backend"),
-                f"task difficulty, {args.backend} ({args.episodes} generator staircases from seed {args.seed}"
+                f"{args.task} difficulty, {args.backend} ({args.episodes} generator staircases from seed {args.seed}"
                 + ("" if args.no_tuning else "; tuning: seeds 0-99") + f"; untrained: {args.learner}'s)")
-    suffix = "" if args.learner == "ppo" else f"-{args.learner}"
+    suffix = ("" if args.task == DEFAULT_TASK else f"-{args.task}") + ("" if args.learner == "ppo" else f"-{args.learner}")
     out = Path(args.out or f"results/calibration/{args.backend}{suffix}.csv")
     summary_path = out.with_name(out.stem + "_summary.csv")
     out.parent.mkdir(parents=True, exist_ok=True)
     rows.to_csv(out, index=False, float_format="%.17g")
     summary.to_csv(summary_path, index=False, float_format="%.6g")
     console.print(f"tidy rows in {out.resolve()}, summary in {summary_path.resolve()}")
+    if args.task == "descent":
+        from stairbench.benchmark.calibrate import descent_difficulty
+
+        postures, check = descent_difficulty(rows)
+        print_table(check.drop(columns="backend"), f"is descent worth learning in {args.backend}? (declared check)")
+        postures.to_csv(out.with_name(out.stem + "_postures.csv"), index=False, float_format="%.6g")
+        check.to_csv(out.with_name(out.stem + "_difficulty.csv"), index=False, float_format="%.6g")
+        console.print(f"postures in {out.with_name(out.stem + '_postures.csv').resolve()}, the check in "
+                      f"{out.with_name(out.stem + '_difficulty.csv').resolve()}")
     return 0
 
 
@@ -258,6 +271,8 @@ def add_grid_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, default=10_000, help="environment steps per run (paper: 10,000)")
     p.add_argument("--learner", default=None,
                    help="a registered learner (ppo, the default, sac, td3, or a plugin's); see 'stairbench list'")
+    p.add_argument("--task", choices=TASKS, default=DEFAULT_TASK,
+                   help="ascent (the paper's; default) or descent ('paper' then adds pitch-rate-none)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -274,6 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--reward", default="default")
     play.add_argument("--noise", default="none")
     play.add_argument("--seed", type=int, default=0)
+    play.add_argument("--task", choices=TASKS, default=DEFAULT_TASK, help="ascent (default) or descent")
     play.set_defaults(func=cmd_play)
 
     lst = sub.add_parser("list", parents=[plugins], help="print the experiment grid and where each name comes from")
@@ -299,11 +315,13 @@ def build_parser() -> argparse.ArgumentParser:
     cal = sub.add_parser("calibrate", parents=[plugins], help="task difficulty without training: untrained, fixed and scripted policies")
     cal.add_argument("--backend", default="mujoco")
     cal.add_argument("--learner", default="ppo", help="whose untrained policy the 'untrained' probe runs")
+    cal.add_argument("--task", choices=TASKS, default=DEFAULT_TASK, help="ascent (default) or descent")
     cal.add_argument("--episodes", type=int, default=500, help="generator staircases for the untrained policy")
     cal.add_argument("--seed", type=int, default=1000,
                      help="the first generator staircase seed (past the tuning seeds 0-99)")
     cal.add_argument("--no-tuning", action="store_true", help="leave out the untrained policy on the tuning seeds")
-    cal.add_argument("--out", default=None, help="tidy CSV (default: results/calibration/<backend>.csv)")
+    cal.add_argument("--out", default=None,
+                     help="tidy CSV (default: results/calibration/<backend>[-descent][-<learner>].csv)")
     cal.set_defaults(func=cmd_calibrate)
 
     ev = sub.add_parser("evaluate", parents=[plugins], help="evaluate stored policies in every backend they lack (resumable)")

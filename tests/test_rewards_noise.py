@@ -86,7 +86,7 @@ def test_the_nesm_reward_reads_the_centroids_instability_not_the_chassis_origins
     origin is not, and the NESM term must be minus the centroid's I."""
     import math
 
-    from stairbench.backends.base import BACKENDS, Backend, Contacts, Pose, register_backend
+    from stairbench.backends.base import BACKENDS, Backend, Contacts, Motion, Pose, register_backend
     from stairbench.backends.geometry import centre_of_mass
     from stairbench.benchmark.metrics import chassis_instability, instability
     from stairbench.benchmark.spec import DEFAULT_ROBOT, Layout
@@ -107,6 +107,7 @@ def test_the_nesm_reward_reads_the_centroids_instability_not_the_chassis_origins
         def set_flippers(self, front, rear): pass
         def set_track_drive(self, on): pass
         def step(self): pass
+        def motion(self): return Motion(0.0, 0.0, 0.0, 0.0)
         def chassis_pose(self): return Pose(origin.copy(), rot(beta))
         def centre_of_mass(self): return origin + rot(beta) @ np.array(centre_of_mass(r, raised, raised))
         def flipper_angles(self): return raised, raised

@@ -20,7 +20,7 @@ import dartpy as dart
 import numpy as np
 
 from stairbench.backends import geometry, look
-from stairbench.backends.base import Backend, Contacts, Pose, register_backend
+from stairbench.backends.base import Backend, Contacts, Motion, MotionTrace, Pose, register_backend
 from stairbench.backends.params import DART, DartParams
 from stairbench.benchmark.spec import RobotSpec, StairSpec
 
@@ -78,6 +78,7 @@ class DartBackend(Backend):
         super().__init__(robot, control_period)
         self.params = params
         self.n_substeps = self.substeps(params.timestep)
+        self._trace = MotionTrace(params.timestep)
         self._stair: StairSpec | None = None
         self._wheels = geometry.wheels(robot)
         self._flippers = geometry.flippers(robot)
@@ -162,12 +163,13 @@ class DartBackend(Backend):
             _set_inertia(body, dart.dynamics.CylinderShape(w.radius, 2 * w.track_y), np.zeros(3), w.mass, ALONG_Y,
                          extra=rotor)
             self._wheel_joints.append(joint)
-        root.setPositions([robot.wheel_radius + 0.002, x, 0.0])  # the ZX plane's coordinates: z, x, pitch
+        root.setPositions([self.start_height(self._stair, x), x, 0.0])  # the ZX plane's coordinates: z, x, pitch
         return skel
 
     # ---- Backend API ----------------------------------------------------------------------------
     def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
         self._build_world(x, flipper_angles)
+        self._trace.restart(0.0)
 
     def set_flippers(self, front: float, rear: float) -> None:
         self._flipper_target = (float(front), float(rear))
@@ -191,6 +193,8 @@ class DartBackend(Backend):
         commands = np.asarray(skel.getCommands(), dtype=float)
         targets = np.asarray(targets, dtype=float)
         limit = self.robot.flipper_speed_max
+        chassis, trace = skel.getBodyNode(0), self._trace
+        trace.begin()
         for _ in range(self.n_substeps):
             angles = np.asarray(skel.getPositions())[self._flipper_dofs]
             commands[self._flipper_dofs] = np.clip(prm.flipper_gain * (targets - angles), -limit, limit)
@@ -200,6 +204,11 @@ class DartBackend(Backend):
             skel.setCommands(commands)
             # step(False): a plain step() would clear the servo commands before they are used
             self.world.step(False)
+            # world-frame rates; a rotation about +y lowers the nose
+            trace.add(-float(chassis.getAngularVelocity()[1]), float(chassis.getLinearVelocity()[2]))
+
+    def motion(self) -> Motion:
+        return self._trace.motion()
 
     def step(self) -> None:
         self.servo_steps(self._flipper_target)

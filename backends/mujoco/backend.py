@@ -18,7 +18,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stairbench.backends import geometry, look  # noqa: E402
-from stairbench.backends.base import Backend, Contacts, Pose, register_backend  # noqa: E402
+from stairbench.backends.base import Backend, Contacts, Motion, MotionTrace, Pose, register_backend  # noqa: E402
 from stairbench.backends.params import MUJOCO, MujocoParams  # noqa: E402
 from stairbench.benchmark.spec import RobotSpec, StairSpec  # noqa: E402
 
@@ -111,16 +111,30 @@ def world_mjcf(robot: RobotSpec, stair: StairSpec, p: MujocoParams = MUJOCO) -> 
 
 
 def ramped_steps(model: mujoco.MjModel, data: mujoco.MjData, flipper_act: tuple[int, int],
-                 target: tuple[float, float], n_substeps: int, chunk: int, max_move_per_substep: float) -> None:
+                 target: tuple[float, float], n_substeps: int, chunk: int, max_move_per_substep: float,
+                 trace: MotionTrace) -> None:
     """Step ``n_substeps``, moving the flipper setpoints towards ``target`` by at most
-    ``max_move_per_substep`` per substep: MuJoCo's position actuator has no speed limit of its own."""
+    ``max_move_per_substep`` per substep: MuJoCo's position actuator has no speed limit of its own.
+    The chassis's velocities go to ``trace`` after each chunk; reading them changes no state."""
     ctrl, (front, rear) = data.ctrl, flipper_act
     max_move = max_move_per_substep * chunk
+    trace.begin()
     for done in range(0, n_substeps, chunk):
         # plain floats: this runs 15 times per control step, numpy's per-call cost would show
         ctrl[front] += max(-max_move, min(max_move, target[0] - ctrl[front]))
         ctrl[rear] += max(-max_move, min(max_move, target[1] - ctrl[rear]))
         mujoco.mj_step(model, data, nstep=min(chunk, n_substeps - done))
+        trace.add(*_pitch_rate_and_vertical_speed(data.qpos, data.qvel))
+
+
+def _pitch_rate_and_vertical_speed(qpos: np.ndarray, qvel: np.ndarray) -> tuple[float, float]:
+    """The root free joint's d(pitch)/dt and v_z.  Its angular velocity is in the chassis frame;
+    row y of the rotation (from the quaternion) turns it to the world's y, and a rotation about
+    +y lowers the nose, so the pitch rate is its negative."""
+    w, x, y, z = (float(v) for v in qpos[3:7])
+    wx, wy, wz = (float(v) for v in qvel[3:6])
+    world_y = 2 * (x * y + w * z) * wx + (1 - 2 * (x * x + z * z)) * wy + 2 * (y * z - w * x) * wz
+    return -world_y, float(qvel[2])
 
 
 @register_backend("mujoco")
@@ -133,6 +147,7 @@ class MujocoBackend(Backend):
         self.model: mujoco.MjModel | None = None
         self.data: mujoco.MjData | None = None
         self.n_substeps = self.substeps(params.timestep)
+        self._trace = MotionTrace(params.timestep * params.ramp_substeps)
         self._stair: StairSpec | None = None
         self._renderer = None
         self._wheels = geometry.wheels(robot)
@@ -160,7 +175,7 @@ class MujocoBackend(Backend):
     def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[0:3] = (x, 0.0, self.robot.wheel_radius + 0.002)
+        d.qpos[0:3] = (x, 0.0, self.start_height(self._stair, x))
         d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
         for adr, phi, act in zip(self._flipper_qpos, flipper_angles, self._flipper_act):
             d.qpos[adr] = phi
@@ -168,6 +183,7 @@ class MujocoBackend(Backend):
         self._flipper_target = (float(flipper_angles[0]), float(flipper_angles[1]))
         self.set_track_drive(True)
         mujoco.mj_forward(m, d)
+        self._trace.restart(0.0)
 
     def set_flippers(self, front: float, rear: float) -> None:
         self._flipper_target = (float(front), float(rear))
@@ -180,7 +196,10 @@ class MujocoBackend(Backend):
 
     def step(self) -> None:
         ramped_steps(self.model, self.data, self._flipper_act, self._flipper_target, self.n_substeps,
-                     self.params.ramp_substeps, self.robot.flipper_speed_max * self.params.timestep)
+                     self.params.ramp_substeps, self.robot.flipper_speed_max * self.params.timestep, self._trace)
+
+    def motion(self) -> Motion:
+        return self._trace.motion()
 
     def _pose(self, body: int) -> Pose:
         return Pose(self._xpos[body].copy(), self._xmat[body].copy())

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from stairbench.backends import geometry, look
-from stairbench.backends.base import Backend, Contacts, Pose, register_backend
+from stairbench.backends.base import Backend, Contacts, Motion, MotionTrace, Pose, register_backend
 from stairbench.backends.params import PYBULLET, PybulletParams
 from stairbench.backends.pybullet.quiet import pybullet as p
 from stairbench.benchmark.spec import RobotSpec, StairSpec
@@ -31,6 +31,7 @@ class PybulletBackend(Backend):
         super().__init__(robot, control_period)
         self.params = params
         self.n_substeps = self.substeps(params.timestep)
+        self._trace = MotionTrace(params.timestep)
         self.client = p.connect(p.DIRECT)
         self._stair: StairSpec | None = None
         self._wheels = geometry.wheels(robot)
@@ -100,7 +101,7 @@ class PybulletBackend(Backend):
         self._hull_centre = np.array([0.0, 0.0, hull.offset_z])
         body = p.createMultiBody(
             baseMass=hull.mass, baseCollisionShapeIndex=base,
-            basePosition=[x, 0, robot.wheel_radius + 0.002], baseInertialFramePosition=self._hull_centre.tolist(),
+            basePosition=[x, 0, self.start_height(self._stair, x)], baseInertialFramePosition=self._hull_centre.tolist(),
             linkMasses=mass, linkCollisionShapeIndices=shapes, linkVisualShapeIndices=[-1] * n,
             linkPositions=pos, linkOrientations=orn,
             linkInertialFramePositions=centres, linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
@@ -130,6 +131,7 @@ class PybulletBackend(Backend):
     # ---- Backend API ----------------------------------------------------------------------------
     def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
         self._build_world(x, flipper_angles)
+        self._trace.restart(0.0)
 
     def set_flippers(self, front: float, rear: float) -> None:
         prm = self.params
@@ -147,8 +149,16 @@ class PybulletBackend(Backend):
                                     physicsClientId=self.client)
 
     def step(self) -> None:
+        trace, c = self._trace, self.client
+        trace.begin()
         for _ in range(self.n_substeps):
-            p.stepSimulation(physicsClientId=self.client)
+            p.stepSimulation(physicsClientId=c)
+            linear, angular = p.getBaseVelocity(self._robot, physicsClientId=c)
+            # world-frame rates; a rotation about +y lowers the nose
+            trace.add(-angular[1], linear[2])
+
+    def motion(self) -> Motion:
+        return self._trace.motion()
 
     def _link_pose(self, link: int) -> Pose:
         state = p.getLinkState(self._robot, link, computeForwardKinematics=1, physicsClientId=self.client)

@@ -28,9 +28,16 @@ from stairbench.benchmark.spec import TABLE_I
 
 EPISODE_METRICS = ("return", "instability", "instability_chassis", "projection", "projection_incline", "success",
                    "length", "progress")
+# descent's safety is in its shocks: each episode's peaks and tip-over join its rows
+DESCENT_METRICS = ("peak_pitch_rate", "peak_vertical_accel", "tipped_over")
+
+
+def episode_metrics(task: str) -> tuple[str, ...]:
+    """The episode statistics a run of ``task`` records (ascent's rows are what they always were)."""
+    return EPISODE_METRICS + DESCENT_METRICS if task == "descent" else EPISODE_METRICS
 def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = None) -> StairClimbEnv:
     return StairClimbEnv(backend=spec.backend, reward=spec.condition.reward, noise=spec.condition.noise,
-                         stair=stair, render_mode=render_mode, **config["env"])
+                         stair=stair, render_mode=render_mode, task=spec.task, **config["env"])
 
 
 def run_test_episode(policy, env: StairClimbEnv, seed: int, on_state=None, stair=None) -> dict:
@@ -69,6 +76,7 @@ class Protocol:
         self.test = dict(config["test"])
         check_schedule(self.test, "the run's configuration")
         self.test_envs = {name: make_env(spec, config, stair) for name, stair in TABLE_I.items()}
+        self.metrics = episode_metrics(spec.task)
         self.rows: list[tuple] = []
         self.timesteps = 0
         self.updates = 0
@@ -92,7 +100,7 @@ class Protocol:
         stats = info.get("episode_stats")
         if stats is None:
             return
-        for metric in EPISODE_METRICS:
+        for metric in self.metrics:
             self._row("learn", "random", self.episodes, metric, stats[metric])
         self._row("learn", "random", self.episodes, "stair_rise", info["stair_rise"])
         self._row("learn", "random", self.episodes, "stair_angle", info["stair_angle"])
@@ -123,7 +131,7 @@ class Protocol:
         for name, env in self.test_envs.items():
             stats = run_test_episode(policy, env, seed=10_000 * (self.spec.seed + 1) + index)
             self.last_test_returns.append(stats["return"])
-            for metric in EPISODE_METRICS:
+            for metric in self.metrics:
                 self._row("test", name, index, metric, stats[metric])
 
     @property

@@ -94,7 +94,8 @@ def raw_stepper(env: StairClimbEnv):
 
         def step(action):
             psi = flipper_targets(env, action)
-            ramped_steps(b.model, b.data, b._flipper_act, psi, b.n_substeps, b.params.ramp_substeps, max_move)
+            ramped_steps(b.model, b.data, b._flipper_act, psi, b.n_substeps, b.params.ramp_substeps, max_move,
+                         b._trace)
 
         return step
     if b.name == "pybullet":
