@@ -484,15 +484,16 @@ def needed_label(n: int | None) -> str:
     return f"> {MAX_RUNS}" if n is None else str(n)
 
 
-def evaluate_claims(df: pd.DataFrame, seeds: int | None = None) -> pd.DataFrame:
-    """One row per engine and claim; with ``seeds``, only runs of seeds 0 to seeds - 1."""
+def evaluate_claims(df: pd.DataFrame, seeds: int | None = None, claims: list[Claim] | None = None) -> pd.DataFrame:
+    """One row per engine and claim (``claims``, default the paper's); with ``seeds``, only runs of
+    seeds 0 to seeds - 1."""
     if seeds is not None:
         df = df[df.seed < seeds]
     rows = []
     for backend in sorted(df.backend.unique()):
         sub = df[df.backend == backend]
         runs = int(sub.groupby(["reward", "noise"]).seed.nunique().min())
-        for claim in CLAIMS:
+        for claim in CLAIMS if claims is None else claims:
             needed, would_be = "", ""
             try:
                 value, lo, hi, verdict, detail, (region_lo, region_hi), *parts = claim.evaluate(sub)

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import platform
+import textwrap
 from pathlib import Path
 
 import pandas as pd
 
+from stairbench.analysis import descent
 from stairbench.analysis.aggregates import write_aggregates
 from stairbench.analysis.claims import (CHASSIS_I, CONVERGENCE_BAND, PAPER_CONVERGENCE, PAPER_STEPS_PER_EPISODE,
                                        REWARD_CLAIMS, REWARDS, convergence, evaluate_claims)
@@ -21,6 +23,7 @@ from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_ta
 from stairbench.benchmark.conditions import PAPER_CONDITIONS, grid
 from stairbench.benchmark.evaluation import load_evaluations
 from stairbench.benchmark.learners import DEFAULT_LEARNER
+from stairbench.benchmark.spec import DEFAULT_TASK, TASKS
 from stairbench.benchmark.store import scan_tree
 
 
@@ -35,44 +38,61 @@ def learner_of(manifest: dict) -> str:
     return manifest["config"].get("learner", DEFAULT_LEARNER)
 
 
+def task_of(manifest: dict) -> str:
+    return manifest["config"].get("task", DEFAULT_TASK)
+
+
 def expected_runs(manifests: list[dict]) -> list:
-    """The grid a tree's runs belong to: for PPO, the paper's six conditions in every engine found;
-    for another learner, the paper's three rewards without noise and any other condition it has;
-    each engine and learner with as many seeds as its highest seed found (DART's PPO baselines have
-    3 seeds, MuJoCo's 30)."""
+    """The grid a tree's runs belong to: for PPO, the paper's six conditions in every engine found
+    (descent: and pitch-rate-none); for another learner, the paper's three rewards without noise
+    (descent: and pitch-rate) and any other condition it has; each task, engine and learner with as
+    many seeds as its highest seed found (DART's PPO baselines have 3 seeds, MuJoCo's 30)."""
     specs = []
-    for learner in sorted({learner_of(m) for m in manifests}):
-        own = [m for m in manifests if learner_of(m) == learner]
+    for task, learner in sorted({(task_of(m), learner_of(m)) for m in manifests}):
+        own = [m for m in manifests if learner_of(m) == learner and task_of(m) == task]
+        rewards = [*REWARDS, "pitch-rate"] if task == "descent" else list(REWARDS)
         conditions = (["paper"] if learner == DEFAULT_LEARNER else
-                      list(dict.fromkeys([*REWARDS, *sorted(f"{m['config']['reward']}-{m['config']['noise']}"
+                      list(dict.fromkeys([*rewards, *sorted(f"{m['config']['reward']}-{m['config']['noise']}"
                                                             for m in own)])))
         for backend in sorted({m["config"]["backend"] for m in own}):
             seeds = max(m["config"]["seed"] for m in own if m["config"]["backend"] == backend) + 1
-            specs += grid([backend], conditions, seeds, own[0]["config"]["steps"], learner)
+            specs += grid([backend], conditions, seeds, own[0]["config"]["steps"], learner, task)
     return specs
 
 
-def inventory(root: Path) -> tuple[dict[str, Path], list[dict], list[str]]:
-    """Verified completed runs, their manifests, and one line per run of the expected grid
-    (:func:`expected_runs`) that is missing, failed or damaged."""
+def in_task(line: str, root: Path, task: str) -> bool:
+    """Whether a damaged or failed run's line (its directory first) is under ``task``'s part of the tree."""
+    under = line.startswith(str(root / task) + "/")
+    return under if task != DEFAULT_TASK else not any(line.startswith(str(root / t) + "/") for t in TASKS)
+
+
+def inventory(root: Path, task: str = DEFAULT_TASK) -> tuple[dict[str, Path], list[dict], list[str]]:
+    """Verified completed runs of ``task``, their manifests, and one line per run of the expected
+    grid (:func:`expected_runs`) that is missing, failed or damaged."""
     tree = scan_tree(root)
     tree.check(allow_incomplete=True)  # a run that is not its path's is refused, whatever is allowed
-    runs, manifests = tree.runs, list(tree.manifests.values())
-    problems = [f"damaged: {p}" for p in tree.damaged] + [f"failed: {p}" for p in tree.failed]
-    flagged = {line.split(":", 1)[0] for line in tree.damaged} | {line.split(" (", 1)[0] for line in tree.failed}
+    manifests = [m for m in tree.manifests.values() if task_of(m) == task]
+    runs = {m["run"]: tree.runs[m["run"]] for m in manifests}
+    damaged = [p for p in tree.damaged if in_task(p, root, task)]
+    failed = [p for p in tree.failed if in_task(p, root, task)]
+    problems = [f"damaged: {p}" for p in damaged] + [f"failed: {p}" for p in failed]
+    flagged = {line.split(":", 1)[0] for line in damaged} | {line.split(" (", 1)[0] for line in failed}
     if not manifests:
-        raise FileNotFoundError(f"no completed runs under {root}" + (": " + "; ".join(problems) if problems else ""))
+        raise FileNotFoundError(f"no completed {task} runs under {root}"
+                                + (": " + "; ".join(problems) if problems else ""))
     for spec in expected_runs(manifests):
         if spec.relpath not in runs and str(root / spec.relpath) not in flagged:
             problems.append(f"missing: {root / spec.relpath}")
     return runs, manifests, problems
 
 
-def load_tree(root: Path, allow_incomplete: bool) -> tuple[dict[str, Path], list[dict], list[str], pd.DataFrame]:
-    """A verified tree's runs, manifests, problems and tidy rows, with each row's ``learner``, in
-    today's readings: a tree made before I moved to the centroid has I at the chassis origin only,
-    so its ``instability`` rows are that reading (``instability_chassis``), and it has no centroid I."""
-    runs, ms, problems = inventory(root)
+def load_tree(root: Path, allow_incomplete: bool,
+              task: str = DEFAULT_TASK) -> tuple[dict[str, Path], list[dict], list[str], pd.DataFrame]:
+    """A verified tree's runs of ``task``, manifests, problems and tidy rows, with each row's
+    ``learner``, in today's readings: a tree made before I moved to the centroid has I at the
+    chassis origin only, so its ``instability`` rows are that reading (``instability_chassis``),
+    and it has no centroid I."""
+    runs, ms, problems = inventory(root, task)
     if problems and not allow_incomplete:
         raise IncompleteResults(f"{root} is incomplete or damaged ({len(problems)} runs); fix or rerun them, "
                                 "or pass --allow-incomplete:\n  " + "\n  ".join(problems))
@@ -192,13 +212,14 @@ def md(df: pd.DataFrame, index: bool = True) -> str:
 LEVELS = (PAPER_SEEDS, 10)  # claims are also decided on the first 3 (the paper's) and 10 seeds of a larger tree
 
 
-def claims_at_every_level(frame: pd.DataFrame, config: str) -> pd.DataFrame:
-    """The claims of each engine at all of its seeds and at each of LEVELS below that (column ``seeds``)."""
+def claims_at_every_level(frame: pd.DataFrame, config: str, claims=None) -> pd.DataFrame:
+    """The claims (default: the paper's) of each engine at all of its seeds and at each of LEVELS
+    below that (column ``seeds``)."""
     per_engine = (frame.groupby("backend").seed.max() + 1).to_dict()
-    parts = [evaluate_claims(frame).assign(seeds=lambda d: d.backend.map(per_engine))]
+    parts = [evaluate_claims(frame, claims=claims).assign(seeds=lambda d: d.backend.map(per_engine))]
     for level in LEVELS:
         if any(n > level for n in per_engine.values()):
-            rows = evaluate_claims(frame, seeds=level)
+            rows = evaluate_claims(frame, seeds=level, claims=claims)
             parts.append(rows[rows.backend.map(per_engine) > level].assign(seeds=level))
     return pd.concat(parts, ignore_index=True).assign(configuration=config)
 
@@ -310,7 +331,7 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
             raise ValueError(f"configuration {config!r} of learner {learner!r} has the name of a variant tree")
         frames[config], learners[config] = frame, learner
     all_claims = pd.concat([claims_at_every_level(frame, config).assign(learner=learners[config])
-                            for config, frame in frames.items()], ignore_index=True)
+                            for config, frame in frames.items()], ignore_index=True).assign(task=DEFAULT_TASK)
     per_engine = (df.groupby("backend").seed.max() + 1).to_dict()
     main_claims = all_claims[(all_claims.configuration == name)
                              & (all_claims.seeds == all_claims.backend.map(per_engine))]
@@ -340,11 +361,90 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
     if len(check):
         check.to_csv(out / "tables" / "projection_check.csv", index=False)
     backends = sorted(df.backend.unique())
+    lines = report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid, check, tables,
+                         backends, aggregate, improvement, general, transfer, lost, all_ms, by_learner)
+    if has_task(root, "descent"):
+        at = lines.index("## Wall time per run")
+        lines[at:at] = analyze_descent(root, out, allow_incomplete)
     report = out / "REPORT.md"
-    report.write_text("\n".join(report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid,
-                                               check, tables, backends, aggregate, improvement, general, transfer,
-                                               lost, all_ms, by_learner)) + "\n")
+    report.write_text("\n".join(lines) + "\n")
     return report
+
+
+def has_task(root: Path, task: str) -> bool:
+    return any(task_of(m) == task for m in scan_tree(root).manifests.values())
+
+
+def analyze_descent(root: Path, out: Path, allow_incomplete: bool) -> list[str]:
+    """Descent's tables, figures, claims, headline, generalisation and transfer under
+    ``out/descent/`` and its own REPORT.md there (:mod:`stairbench.analysis.descent`); returns the
+    short section of the main REPORT.md.  The main learner's runs (PPO's) only."""
+    runs, ms, problems, everything = load_tree(root, allow_incomplete, "descent")
+    main, runs, ms, df, _ = split_learners(runs, ms, everything)
+    name, where = configuration_of(ms), out / "descent"
+    (where / "tables").mkdir(parents=True, exist_ok=True)
+    tables = write_tables(df, where / "tables")
+    write_figures(df, where / "figures")
+    descent.write_descent_figures(df, where / "figures")
+    claims = descent.descent_claims(df, name, claims_at_every_level)
+    claims.to_csv(where / "claims.csv", index=False)
+    grid = verdict_grid(claims)
+    grid.to_csv(where / "tables" / "verdicts.csv", index=False)
+    evaluations = load_evaluations(root, runs)
+    general = generalisation(evaluations)
+    general.to_csv(where / "generalisation.csv", index=False)
+    transfer, lost = write_transfer(evaluations, where / "tables", where / "figures")
+    head = descent.headline(df, descent.final_policies(evaluations), out / "calibration")
+    head.to_csv(where / "tables" / "headline.csv", index=False)
+    untrained = descent.untrained_return(df)
+    backends = sorted(df.backend.unique())
+    seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
+    commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
+    intro = [f"{len(ms)} completed descent runs of `{name}` (seeds per condition: {seeds}), made at commit "
+             f"{', '.join(commits)}; the paper's claims asked of descent, and the follow-up's, are not the paper's."]
+    if problems:
+        intro.append(f"**Incomplete: {len(problems)} runs of the descent grid are missing, failed or damaged.**")
+    heads = []
+    for r in head.itertuples(index=False):
+        heads += [f"- {r.backend}: the default reward's final test R(tau) >= 0.9 with no tip-over in {r[1]} of "
+                  f"seeds 0-2 -> **{r[2]}** (all seeds: {r[3]});",
+                  f"  peak pitch rate on Table I [rad/s]: pitch-rate policies {r[4]}, default policies {r[5]},",
+                  f"  flat flippers {r[6]}, best fixed posture {r[7]}"]
+    summary = ["Each claim asked of descent, at each engine's most runs:", ""]
+    summary += ["\n".join(textwrap.wrap(f"- {kind} ({len(keys)}): {', '.join(keys)}", 190, subsequent_indent="  "))
+                for kind, keys in descent.section_of(claims).items()]
+    untrained_text = ", ".join(f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in untrained.itertuples())
+    whole = ["# stairbench report: descent", ""] + problems_lines(problems) + intro + [""]
+    whole += ["## Is descent worth learning? (declared in REPRODUCE.md before its runs)", ""]
+    whole += descent.difficulty_lines(out / "calibration", backends) + [""]
+    whole += ["## Headline", ""] + heads + ["", md(head, index=False), ""]
+    whole += ["## The claims asked of descent", "", LEGEND + "; ○: the untrained policy already returns about 1.", "",
+              md(grid, index=False), "",
+              f"The untrained policy's R(tau), first {descent.START_EPISODES} learning episodes, mean over runs: "
+              f"{untrained_text}.", ""]
+    whole += [f"![{caption}](figures/{n}.png)" for n, caption in
+              (("fig_pitch_rate", "peak pitch rate"), ("fig_vertical_accel", "peak vertical acceleration"),
+               ("fig5_return", "R(tau)"), ("fig5_shaped_return", "shaped return"), ("fig6_instability", "I at G"),
+               ("fig6_instability_chassis", "I at O"), ("fig7_projection", "P/P_max"),
+               ("fig8_return_noise", "R(tau) under noise"), ("transfer", "transfer"))] + [""]
+    whole += ["## Tables II and III, descended", ""] + tables_details(tables, backends)
+    whole += ["## Generalisation and transfer", "",
+              md(summarise(general).reset_index(), index=False) if len(general) else "no policies", "",
+              transfer_lines(lost), "", transfer_default(transfer), ""]
+    whole += ["## Every claim at each engine's most runs", "", md(
+        claims[claims.seeds == claims.groupby("backend").seeds.transform("max")]
+        [["backend", "text", "reading", "runs", "value", "ci_low", "ci_high", "verdict", "runs_needed", "detail"]],
+        index=False), ""]
+    (where / "REPORT.md").write_text("\n".join(whole) + "\n")
+    lines = ["## Descent: the follow-up's task", ""] + intro + [""] + heads + [""] + summary + [""]
+    lines += details("The descent verdict grid (the task as a dimension of the claims)", [LEGEND + ".", "",
+                                                                                        md(grid, index=False)])
+    lines += ["Its tables, figures (the pitch rate among them) and transfer: [descent/REPORT.md](descent/REPORT.md).", ""]
+    return lines
+
+
+def problems_lines(problems: list[str]) -> list[str]:
+    return [f"- {p}" for p in problems] + ([""] if problems else [])
 
 
 def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid, check, tables, backends,

@@ -10,9 +10,9 @@ import math
 
 import pandas as pd
 
-SYMBOLS = {"holds": "✓", "contradicted": "✗", "inconclusive": "?", "not measured": "–"}
-LEGEND = ("✓ holds, ✗ contradicted, ? inconclusive (with the runs per condition that would decide it if the "
-          "per-run means and spreads stayed as observed; > 100: more than a hundred), – not measured")
+SYMBOLS = {"holds": "✓", "contradicted": "✗", "inconclusive": "?", "not measured": "–", "uninformative": "○"}
+LEGEND = ("✓ holds, ✗ contradicted, ? inconclusive (with the runs per condition that would decide it, if per-run "
+          "means and spreads stay as observed; > 100: over a hundred), – not measured, ○ uninformative")
 ENGINE_ORDER = ("mujoco", "pybullet", "dart")
 
 
@@ -134,7 +134,8 @@ def summary_lists(claims: pd.DataFrame) -> dict[str, list[str]]:
             continue
         if len(verdicts) == 1:
             kind = {"holds": "holds everywhere", "contradicted": "is contradicted everywhere",
-                    "inconclusive": "is undecided everywhere"}[verdicts[0]]
+                    "inconclusive": "is undecided everywhere", "uninformative": "cannot inform anywhere"}[verdicts[0]]
+            lists.setdefault(kind, [])
             lists[kind].append(f"{name}: {where_text(measured)}")
             continue
         where = [f"{v} in {where_text(measured[measured.verdict == v])}"

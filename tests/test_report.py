@@ -98,7 +98,9 @@ def check_report(report: Path) -> None:
     assert long == []
     shown = set(re.findall(r"!\[[^\]]*\]\(figures/([^)]+)\)", text))
     assert {p.name for p in (report.parent / "figures").glob("*.png")} <= shown
-    assert len(reading_part(text)) <= 250
+    ascent, _, descent = text.partition("\n## Descent")
+    assert len(reading_part(ascent)) <= 250
+    assert len(reading_part(descent)) <= 40  # its own report, descent/REPORT.md, has the rest
 
 
 def test_the_smoke_report_reads_in_one_screen(smoke):

@@ -1,0 +1,81 @@
+"""Descent's analysis: its own claims, marked, its report, and the ascent analysis untouched by it."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from stairbench.analysis.descent import (FOLLOW_UP, LEARNING_COURSE, UNINFORMATIVE_AT, c_pitch_rate_lowers_peak,
+                                         mark_uninformative)
+from test_report import check_report
+
+
+def test_the_ascent_analysis_does_not_see_the_descent_runs(with_descent):
+    """The same ascent runs analysed with descent runs beside them and alone: every ascent table
+    and the claims are the same."""
+    _, report, alone = with_descent
+    with_runs = pd.read_csv(report / "claims.csv")
+    assert (with_runs.task == "ascent").all()
+    pd.testing.assert_frame_equal(with_runs, pd.read_csv(alone / "claims.csv"))
+    for table in (alone / "tables").glob("*.csv"):
+        assert (report / "tables" / table.name).read_bytes() == table.read_bytes(), table.name
+
+
+def test_the_descent_claims_are_marked_and_carry_the_follow_ups(with_descent):
+    _, report, _ = with_descent
+    claims = pd.read_csv(report / "descent" / "claims.csv")
+    assert (claims.task == "descent").all()
+    paper = claims[claims.source == "paper, asked of descent"]
+    assert paper.text.str.startswith("Asked of descent: ").all()
+    follow_up = claims[claims.claim == FOLLOW_UP.key]
+    assert len(follow_up) and (follow_up.source == "follow-up").all() and follow_up.evaluable.all()
+    # the untrained descent already returns ~1, so learning's course cannot inform: marked, with the reason
+    course = claims[claims.claim.isin(LEARNING_COURSE) & claims.evaluable]
+    assert len(course) and (course.verdict == "uninformative").all()
+    assert course.detail.str.startswith("uninformative: the untrained policy already returns").all()
+
+
+def test_the_report_has_a_descent_section_and_descent_its_own_report(with_descent):
+    _, report, _ = with_descent
+    check_report(report / "REPORT.md")
+    text = (report / "REPORT.md").read_text()
+    section = text.split("## Descent: the follow-up's task", 1)[1].split("\n## ", 1)[0]
+    assert "peak pitch rate on Table I [rad/s]: pitch-rate policies" in section
+    assert "flat flippers" in section and "best fixed posture" in section and "not calibrated" not in section
+    assert "The descent verdict grid" in section and "mujoco ppo2 n=2" in section
+    whole = (report / "descent" / "REPORT.md").read_text()
+    assert "## Is descent worth learning?" in whole and "- mujoco: **yes**" in whole
+    assert "![peak pitch rate](figures/fig_pitch_rate.png)" in whole
+    assert (report / "descent" / "figures" / "fig_pitch_rate.png").stat().st_size > 10_000
+    head = pd.read_csv(report / "descent" / "tables" / "headline.csv")
+    assert list(head.backend) == ["mujoco"] and head["all seeds"].iloc[0].endswith("of 2")
+
+
+def tidy(peaks: dict[str, list[float]], returns: dict[str, list[float]]) -> pd.DataFrame:
+    """A last test round per run: one row per reward, seed, Table I staircase and metric."""
+    rows = []
+    for reward in peaks:
+        for seed, (peak, ret) in enumerate(zip(peaks[reward], returns[reward])):
+            for stair in ("small", "medium", "big"):
+                for metric, value in (("peak_pitch_rate", peak), ("progress", ret)):
+                    rows.append(("mujoco", reward, "none", seed, "test", stair, 9, 0, 0, metric, value))
+    return pd.DataFrame(rows, columns=["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update",
+                                       "timestep", "metric", "value"])
+
+
+@pytest.mark.parametrize("pitch_rate_return, verdict", [(1.0, "holds"), (0.8, "contradicted")])
+def test_the_follow_ups_claim_needs_a_lower_peak_without_losing_return(pitch_rate_return, verdict):
+    rng = np.random.default_rng(0)
+    df = tidy({"default": list(3.5 + 0.05 * rng.standard_normal(6)), "pitch-rate": list(2.5 + 0.05 * rng.standard_normal(6))},
+              {"default": [1.0] * 6, "pitch-rate": [pitch_rate_return] * 6})
+    value, lo, hi, got, detail, region, parts = c_pitch_rate_lowers_peak(df)
+    assert got == verdict and hi < 0 and value == pytest.approx(-1.0, abs=0.1)
+    assert len(parts) == 2 and "R(tau)" in detail
+
+
+def test_only_an_engine_whose_untrained_policy_returns_about_one_makes_course_claims_uninformative():
+    claims = pd.DataFrame({"backend": ["a", "a", "b"], "claim": [LEARNING_COURSE[0], "nesm-not-safer", LEARNING_COURSE[0]],
+                           "evaluable": True, "verdict": "holds", "runs_needed": "", "would_be": "", "detail": "x"})
+    untrained = pd.DataFrame({"backend": ["a", "b"], "untrained": [UNINFORMATIVE_AT, UNINFORMATIVE_AT - 0.01],
+                              "lo": [0.9, 0.9], "hi": [1.0, 1.0], "runs": [6, 6]})
+    marked = mark_uninformative(claims, untrained)
+    assert list(marked.verdict) == ["uninformative", "holds", "holds"]
