@@ -37,8 +37,8 @@ LEARNING_COURSE = ("convergence-175", "convergence-175-steps", "return-0.5-to-1"
                    "test-return-rises", "high-noise-slower", "low-medium-noise-alike")
 PEAK = "peak_pitch_rate"
 FIGURES = {
-    "fig_pitch_rate": (PEAK, "peak |pitch rate| per episode, over substeps [rad/s]"),
-    "fig_vertical_accel": ("peak_vertical_accel", "peak vertical acceleration per episode [m/s^2]"),
+    "fig_pitch_rate": (PEAK, "peak |pitch rate| [rad/s]"),
+    "fig_vertical_accel": ("peak_vertical_accel", "peak vertical accel. [m/s^2]"),
 }
 
 
@@ -153,8 +153,8 @@ def write_descent_figures(df: pd.DataFrame, out_dir: Path) -> None:
     import matplotlib.pyplot as plt
 
     for name, (metric, ylabel) in FIGURES.items():
-        fig = draw(df, metric, REWARD_LINES, ylabel, f"Descent: smoothed {ylabel} (EMA 0.95 learning, 0.8 testing; "
-                                                     "band = min-max over seeds)")
+        fig = draw(df, metric, REWARD_LINES, ylabel, f"Descent: each episode's {ylabel}, over every substep; "
+                                                     "EMA 0.95 / 0.8, band = min-max over seeds")
         for ext in ("png", "pdf"):
             fig.savefig(out_dir / f"{name}.{ext}", dpi=120)
         plt.close(fig)

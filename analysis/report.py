@@ -383,7 +383,7 @@ def analyze_descent(root: Path, out: Path, allow_incomplete: bool) -> list[str]:
     main, runs, ms, df, _ = split_learners(runs, ms, everything)
     name, where = configuration_of(ms), out / "descent"
     (where / "tables").mkdir(parents=True, exist_ok=True)
-    tables = write_tables(df, where / "tables")
+    tables = write_tables(df, where / "tables", beside_paper=False)
     write_figures(df, where / "figures")
     descent.write_descent_figures(df, where / "figures")
     claims = descent.descent_claims(df, name, claims_at_every_level)
@@ -427,7 +427,10 @@ def analyze_descent(root: Path, out: Path, allow_incomplete: bool) -> list[str]:
                ("fig5_return", "R(tau)"), ("fig5_shaped_return", "shaped return"), ("fig6_instability", "I at G"),
                ("fig6_instability_chassis", "I at O"), ("fig7_projection", "P/P_max"),
                ("fig8_return_noise", "R(tau) under noise"), ("transfer", "transfer"))] + [""]
-    whole += ["## Tables II and III, descended", ""] + tables_details(tables, backends)
+    whole += ["## Tables II and III, descended", "",
+              "Under each reading, as in ascent (REPORT.md); the paper measured ascent only, so nothing is beside them.", ""]
+    whole += [line for backend in backends for phase, n in (("learning", 2), ("testing", 3))
+              for line in (f"**{backend}, {phase}**", "", md(tables[f"table{n}_{phase}_{backend}"], index=False), "")]
     whole += ["## Generalisation and transfer", "",
               md(summarise(general).reset_index(), index=False) if len(general) else "no policies", "",
               transfer_lines(lost), "", transfer_default(transfer), ""]

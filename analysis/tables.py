@@ -121,15 +121,17 @@ def paper_table(values: dict) -> pd.DataFrame:
     return pd.DataFrame(values, index=[NOISE_TITLE[n] for n in NOISE_ORDER]).T.rename_axis("measure")
 
 
-def write_tables(df: pd.DataFrame, out_dir: Path) -> dict[str, pd.DataFrame]:
-    """Tables I-III (II and III per engine, under every reading) and their closeness to the paper."""
+def write_tables(df: pd.DataFrame, out_dir: Path, beside_paper: bool = True) -> dict[str, pd.DataFrame]:
+    """Tables I-III (II and III per engine, under every reading) and, ``beside_paper``, their
+    closeness to the paper's (which measured ascent only)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     tables = {"table1_staircases": table_one()}
     for backend in sorted(df.backend.unique()):
         for phase, name, paper in (("learn", "table2_learning", PAPER_TABLE_II), ("test", "table3_testing", PAPER_TABLE_III)):
             cells = noise_cells(df, backend, phase)
             tables[f"{name}_{backend}"] = noise_table(cells)
-            tables[f"{name}_{backend}_closeness"] = closeness(cells, paper)
+            if beside_paper:
+                tables[f"{name}_{backend}_closeness"] = closeness(cells, paper)
     for name, table in tables.items():
         table.to_csv(out_dir / f"{name}.csv", index=False)
         (out_dir / f"{name}.md").write_text(table.to_markdown(index=False, floatfmt=".4f") + "\n")
