@@ -32,6 +32,8 @@ def pytest_terminal_summary(terminalreporter):
         line = f"{backend:10s} {workload:9s}"
         if env and raw:
             line += f" env {env:8.1f}/s   raw engine {raw:8.1f}/s   apart {100 * (raw / env - 1):5.1f}%"
+        elif env:
+            line += f" env {env:8.1f}/s"
         if (backend, workload) in PAIRED:
             line += f"   paired {100 * PAIRED[(backend, workload)]:5.1f}%"
         tr.write_line(line)

@@ -6,6 +6,7 @@ workload   what is replayed
 scripted   the scripted controller's climb of the medium staircase, recorded once, cycled
 random     PPO's initial policy (actions ~ N(0, 1), clipped) on 8 generator staircases, resets
            included: flippers striking the stairs, the expensive case early training is made of
+descent    the scripted descent of the medium staircase (env only), beside ascent's scripted rate
 =========  ==========================================================================================
 
 The env benchmark replays the recorded actions through ``env.reset``/``env.step``; the raw benchmark
@@ -24,6 +25,7 @@ import pytest
 
 from stairbench.backends.mujoco.backend import ramped_steps
 from stairbench.backends.pybullet.quiet import pybullet as p
+from stairbench.benchmark.controller import DescentController
 from stairbench.benchmark.learners.sb3 import ppo_explore
 from stairbench.benchmark.env import StairClimbEnv
 from stairbench.benchmark.spec import TABLE_I, Layout, sample_staircase
@@ -169,3 +171,14 @@ def test_env_overhead_paired(benchmark, record_overhead, backend, workload):
 
     benchmark.pedantic(one_round, rounds=ROUNDS, iterations=1, warmup_rounds=WARMUP)
     record_overhead(backend, workload, sum(seconds["env"][WARMUP:]) / sum(seconds["raw"][WARMUP:]) - 1)
+
+
+@pytest.mark.parametrize("backend", ALL_BACKENDS)
+def test_descent_env_control_steps(benchmark, record_rate, backend):
+    env = StairClimbEnv(backend=backend, task="descent", stair=TABLE_I["medium"])
+    controller = DescentController()
+    observations, _, _ = run_episode(env, lambda obs: controller(obs, env))
+    recording = Recording([(TABLE_I["medium"], 0, [controller(o, env) for o in observations[:-1]])])
+    benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1,
+                       warmup_rounds=WARMUP)
+    record_rate(backend, "descent", "env", benchmark)
