@@ -64,20 +64,21 @@ def mujoco_copy(smoke, tmp_path):
 
 
 @pytest.fixture(scope="session")
-def with_descent(smoke, tmp_path_factory):
-    """MuJoCo's six PPO runs of the smoke tree and descent's seven conditions beside them (two
-    seeds, 128 steps each, evaluated in MuJoCo), analysed with MuJoCo's descent calibration (a
-    small one: 5 generator staircases); and the ascent runs analysed alone, for comparison."""
+def with_descent(tmp_path_factory):
+    """The paper's six ascent conditions in MuJoCo (one seed) and descent's seven beside them (two
+    seeds), 128 steps each, evaluated in MuJoCo, analysed with MuJoCo's descent calibration (a
+    small one: 5 generator staircases); and the ascent runs analysed alone, for comparison.  Its
+    own runs, not the smoke tree's, so that its tests need not wait for the smoke pipeline."""
     from helpers import stairbench
 
     root = tmp_path_factory.mktemp("descent")
     runs, report, alone = root / "runs", root / "report", root / "ascent-alone"
-    shutil.copytree(smoke[0] / "mujoco", runs / "mujoco")
-    stairbench("run", "--task", "descent", "--backend", "mujoco", "--seeds", "2", "--steps", "128", "--workers", "2",
-               "--eval-grid", "2", "--eval-backends", "mujoco", "--out", str(runs))
+    quick = ["--backend", "mujoco", "--steps", "128", "--workers", "2", "--eval-grid", "2", "--eval-backends", "mujoco"]
+    stairbench("run", *quick, "--seeds", "1", "--out", str(root / "ascent-runs"))
+    shutil.copytree(root / "ascent-runs", runs)
+    stairbench("run", "--task", "descent", *quick, "--seeds", "2", "--out", str(runs))
     stairbench("calibrate", "--backend", "mujoco", "--task", "descent", "--episodes", "5", "--no-tuning",
                "--out", str(report / "calibration" / "mujoco-descent.csv"))
     stairbench("analyze", str(runs), "--out", str(report))
-    shutil.copytree(smoke[0] / "mujoco", root / "ascent-runs" / "mujoco")
     stairbench("analyze", str(root / "ascent-runs"), "--out", str(alone))
     return runs, report, alone
