@@ -94,7 +94,7 @@ def cmd_list(args) -> int:
     print_table(pd.DataFrame(rows, columns=["kind", "name", "from"]), "registered names")
     learner = args.learner or "ppo"
     specs = grid(args.backend, args.conditions, args.seeds, args.steps, learner, args.task)
-    table = Table(title=f"{len(specs)} {args.task} runs of learner {learner}")
+    table = Table(title=f"{len(specs)} runs of learner {learner}, {args.task}")
     for col in ("backend", "reward", "noise", "seeds", "steps"):
         table.add_column(col)
     seen = {}
