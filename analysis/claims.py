@@ -458,7 +458,11 @@ def projected(value: float, lo: float, hi: float, runs: int, at: int) -> tuple[f
 
 def runs_to_decide(value: float, lo: float, hi: float, region: tuple[float, float], runs: int) -> tuple[int | None, str]:
     """The fewest runs per condition at which the projected interval lies inside or wholly outside
-    ``region``, and the verdict it would then be; (None, "") past MAX_RUNS."""
+    ``region``, and the verdict it would then be; (None, "") past MAX_RUNS, and for an interval of
+    no width (every run the same), which more runs would not narrow: the claim's own verdict, not
+    the closed region, decides on its edge (a difference of exactly 0 is not "slightly lower")."""
+    if lo == hi:
+        return None, ""
     for at in range(runs + 1, MAX_RUNS + 1):
         verdict = decide(*projected(value, lo, hi, runs, at), region)
         if verdict != "inconclusive":

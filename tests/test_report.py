@@ -27,6 +27,9 @@ def test_runs_to_decide_shrinks_the_interval_as_the_square_root_of_the_runs():
     # a point estimate outside the region: wholly outside once 0.1 * sqrt(10 / N) < 0.02, at N = 251 (past 100)
     assert runs_to_decide(0.07, -0.03, 0.17, (-0.05, 0.05), 10) == (None, "")
     assert runs_to_decide(0.2, 0.1, 0.3, (-0.05, 0.05), 10)[1] == "contradicted"
+    # every run the same (descent's untrained policy already at 1): more runs narrow nothing, so
+    # a difference of exactly 0 on the edge of "slightly lower", (0, 0.1), stays undecided
+    assert runs_to_decide(0.0, 0.0, 0.0, (0.0, 0.1), 10) == (None, "")
     # a claim of several intervals holds when the last of them does, is contradicted when the first one is
     parts = [(0.03, -0.01, 0.07, (-0.05, 0.05)), (0.03, 0.0, 0.06, (-0.05, 0.05))]
     assert runs_needed(0, 0, 0, (0, 0), parts, 10) == (40, "holds")
