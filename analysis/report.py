@@ -518,9 +518,9 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
     if by_learner is not None:
         others = by_learner["headline"][by_learner["headline"].configuration != name]
         for config, g in others.groupby("configuration", sort=False):
-            lines.append(f"- learner `{config}`: " + "; ".join(
-                f"{r[0]}, seeds 0-2: {r[2]} reach 0.9 -> **{r[3]}** (all seeds: {r[4]}, mean {r[5]})"
-                for r in g.itertuples(index=False)))
+            lines.append(f"- learner `{config}`:")
+            lines += [f"  - {r[0]}, seeds 0-2: {r[2]} reach 0.9 -> **{r[3]}** (all seeds: {r[4]}, mean {r[5]})"
+                      for r in g.itertuples(index=False)]
     lines += [""] + details("Per seed", [md(head, index=False)])
     lines += ["## Table I: the evaluation staircases for this robot", "", md(tables["table1_staircases"], index=False), ""]
     lines += ["## Learning and testing (Figs. 5 and 8)", "",
