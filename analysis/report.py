@@ -66,11 +66,19 @@ def in_task(line: str, root: Path, task: str) -> bool:
     return under if task != DEFAULT_TASK else not any(line.startswith(str(root / t) + "/") for t in TASKS)
 
 
-def inventory(root: Path, task: str = DEFAULT_TASK) -> tuple[dict[str, Path], list[dict], list[str]]:
-    """Verified completed runs of ``task``, their manifests, and one line per run of the expected
-    grid (:func:`expected_runs`) that is missing, failed or damaged."""
+def scanned(root: Path):
+    """The tree under ``root``, every run verified once; a run that is not its path's is refused,
+    whatever is allowed."""
     tree = scan_tree(root)
-    tree.check(allow_incomplete=True)  # a run that is not its path's is refused, whatever is allowed
+    tree.check(allow_incomplete=True)
+    return tree
+
+
+def inventory(root: Path, task: str = DEFAULT_TASK, tree=None) -> tuple[dict[str, Path], list[dict], list[str]]:
+    """Verified completed runs of ``task``, their manifests, and one line per run of the expected
+    grid (:func:`expected_runs`) that is missing, failed or damaged; ``tree``: the root's
+    :func:`scanned` tree, when the caller has it already."""
+    tree = tree or scanned(root)
     manifests = [m for m in tree.manifests.values() if task_of(m) == task]
     runs = {m["run"]: tree.runs[m["run"]] for m in manifests}
     damaged = [p for p in tree.damaged if in_task(p, root, task)]
@@ -86,13 +94,13 @@ def inventory(root: Path, task: str = DEFAULT_TASK) -> tuple[dict[str, Path], li
     return runs, manifests, problems
 
 
-def load_tree(root: Path, allow_incomplete: bool,
-              task: str = DEFAULT_TASK) -> tuple[dict[str, Path], list[dict], list[str], pd.DataFrame]:
+def load_tree(root: Path, allow_incomplete: bool, task: str = DEFAULT_TASK,
+              tree=None) -> tuple[dict[str, Path], list[dict], list[str], pd.DataFrame]:
     """A verified tree's runs of ``task``, manifests, problems and tidy rows, with each row's
     ``learner``, in today's readings: a tree made before I moved to the centroid has I at the
     chassis origin only, so its ``instability`` rows are that reading (``instability_chassis``),
     and it has no centroid I."""
-    runs, ms, problems = inventory(root, task)
+    runs, ms, problems = inventory(root, task, tree)
     if problems and not allow_incomplete:
         raise IncompleteResults(f"{root} is incomplete or damaged ({len(problems)} runs); fix or rerun them, "
                                 "or pass --allow-incomplete:\n  " + "\n  ".join(problems))
@@ -317,7 +325,8 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
     (another PPO configuration's runs, named); steps no engine.  The paper's tables and figures are
     made of the main learner's runs (PPO's); every learner's runs enter the claims, under their
     configuration's name, and the comparison of learners."""
-    all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete)
+    tree = scanned(root)
+    all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete, tree=tree)
     main, runs, ms, df, others = split_learners(all_runs, all_ms, everything)
     name = configuration_of(ms)
     frames, learners = {name: df}, {name: main}
@@ -363,26 +372,21 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
     backends = sorted(df.backend.unique())
     lines = report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid, check, tables,
                          backends, aggregate, improvement, general, transfer, lost, all_ms, by_learner)
-    if has_task(root, "descent"):
+    if any(task_of(m) == "descent" for m in tree.manifests.values()):
         at = lines.index("## Wall time per run")
-        lines[at:at] = analyze_descent(root, out, allow_incomplete)
+        lines[at:at] = analyze_descent(root, out, allow_incomplete, tree)
     report = out / "REPORT.md"
     report.write_text("\n".join(lines) + "\n")
     return report
 
 
-def has_task(root: Path, task: str) -> bool:
-    return any(task_of(m) == task for m in scan_tree(root).manifests.values())
-
-
-def analyze_descent(root: Path, out: Path, allow_incomplete: bool) -> list[str]:
+def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree) -> list[str]:
     """Descent's tables, figures, claims, headline, generalisation and transfer under
     ``out/descent/`` and its own REPORT.md there (:mod:`stairbench.analysis.descent`); returns the
     short section of the main REPORT.md.  The main learner's runs (PPO's) only."""
-    runs, ms, problems, everything = load_tree(root, allow_incomplete, "descent")
+    runs, ms, problems, everything = load_tree(root, allow_incomplete, "descent", tree)
     main, runs, ms, df, _ = split_learners(runs, ms, everything)
     name, where = configuration_of(ms), out / "descent"
-    (where / "tables").mkdir(parents=True, exist_ok=True)
     tables = write_tables(df, where / "tables", beside_paper=False)
     write_figures(df, where / "figures")
     descent.write_descent_figures(df, where / "figures")

@@ -51,11 +51,11 @@ class MotionTrace:
 
     def __init__(self, timestep: float):
         self.timestep = timestep
-        self.restart(0.0)
+        self.restart()
 
-    def restart(self, vertical_speed: float) -> None:
-        """At rest after a reset: the next period's first acceleration is taken from ``vertical_speed``."""
-        self._vz = vertical_speed
+    def restart(self) -> None:
+        """At rest after a reset: the next period's first acceleration is taken from v_z = 0."""
+        self._vz = 0.0
         self.begin()
 
     def begin(self) -> None:

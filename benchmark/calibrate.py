@@ -204,17 +204,18 @@ def descent_difficulty(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     angles = np.linspace(DEFAULT_ROBOT.psi_min, DEFAULT_ROBOT.psi_max, POSTURES)
     postures, checks = [], []
     for backend, g in wide.groupby("backend"):
-        grid_rows = g[g.probe == "postures"]
+        grid_rows, own = g[g.probe == "postures"], []
         for k, p in grid_rows.groupby("episode"):
             front, rear = angles[int(k) // POSTURES], angles[int(k) % POSTURES]
             phases = [peak_phase(TABLE_I[s], x) for s, x in zip(p.stair, p.peak_pitch_rate_x)]
             mean, lo, hi = mean_ci(p.peak_pitch_rate.values)
-            postures.append({"backend": backend, "front": round(front, 3), "rear": round(rear, 3),
-                             "peak pitch rate": mean, "peak_lo": lo, "peak_hi": hi,
-                             **{f"peak {s}": v for s, v in zip(p.stair, p.peak_pitch_rate)},
-                             "peaks at": ", ".join(f"{s}: {ph}" for s, ph in zip(p.stair, phases)),
-                             "successes": int(p.success.sum()), "tip-overs": int(p.tipped_over.sum())})
-        table = pd.DataFrame([r for r in postures if r["backend"] == backend])
+            own.append({"backend": backend, "front": round(front, 3), "rear": round(rear, 3),
+                        "peak pitch rate": mean, "peak_lo": lo, "peak_hi": hi,
+                        **{f"peak {s}": v for s, v in zip(p.stair, p.peak_pitch_rate)},
+                        "peaks at": ", ".join(f"{s}: {ph}" for s, ph in zip(p.stair, phases)),
+                        "successes": int(p.success.sum()), "tip-overs": int(p.tipped_over.sum())})
+        postures += own
+        table = pd.DataFrame(own)
         best = table.loc[table["peak pitch rate"].idxmin()]
         scripted = g[(g.probe == "scripted") & g.stair.isin(list(TABLE_I))]
         flat = g[g.probe == "flat"]

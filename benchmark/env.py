@@ -77,6 +77,8 @@ STUCK_WINDOW = 25
 STUCK_STD = 0.01
 TIPPED_UP_COMPONENT = 0.0
 AT_REST = Motion(0.0, 0.0, 0.0, 0.0)
+# descent's safety is in its shocks: the episode statistics its runs store beyond ascent's
+DESCENT_STATS = ("peak_pitch_rate", "peak_vertical_accel", "tipped_over")
 
 
 def observation_bounds(robot: RobotSpec, task: str = DEFAULT_TASK) -> tuple[np.ndarray, np.ndarray]:

@@ -26,7 +26,6 @@ COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair",
            "value"]
 METRICS = ("return", "success", "length", "progress", "instability", "instability_chassis", "projection",
            "projection_incline")
-DESCENT_METRICS = ("peak_pitch_rate", "peak_vertical_accel", "tipped_over")
 
 
 def staircases(grid: int) -> list[tuple[str, str, object]]:
@@ -39,10 +38,11 @@ def staircases(grid: int) -> list[tuple[str, str, object]]:
 def evaluate_policy(model, spec: RunSpec, config: dict, test_backends: list[str]) -> list[tuple]:
     """Rows of the deterministic ``model`` on every evaluation staircase in each test backend; the
     held-out grid's size is the config's ``evaluation.grid``."""
+    from stairbench.benchmark.env import DESCENT_STATS
     from stairbench.benchmark.learners.protocol import make_env, run_test_episode
 
     c = spec.condition
-    metrics = METRICS + DESCENT_METRICS if spec.task == "descent" else METRICS
+    metrics = METRICS + DESCENT_STATS if spec.task == "descent" else METRICS
     rows = []
     for test_backend in test_backends:
         test_spec = RunSpec(test_backend, c, spec.seed, spec.steps, spec.learner, spec.task)

@@ -183,7 +183,7 @@ class MujocoBackend(Backend):
         self._flipper_target = (float(flipper_angles[0]), float(flipper_angles[1]))
         self.set_track_drive(True)
         mujoco.mj_forward(m, d)
-        self._trace.restart(0.0)
+        self._trace.restart()
 
     def set_flippers(self, front: float, rear: float) -> None:
         self._flipper_target = (float(front), float(rear))

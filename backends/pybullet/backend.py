@@ -131,7 +131,7 @@ class PybulletBackend(Backend):
     # ---- Backend API ----------------------------------------------------------------------------
     def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
         self._build_world(x, flipper_angles)
-        self._trace.restart(0.0)
+        self._trace.restart()
 
     def set_flippers(self, front: float, rear: float) -> None:
         prm = self.params

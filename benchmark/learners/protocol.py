@@ -22,19 +22,17 @@ so every learner's Fig. 5b shares its x axis.  A last round follows the last upd
 from __future__ import annotations
 
 from stairbench.benchmark.conditions import RunSpec
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import DESCENT_STATS, StairClimbEnv
 from stairbench.benchmark.learners import check_schedule
 from stairbench.benchmark.spec import TABLE_I
 
 EPISODE_METRICS = ("return", "instability", "instability_chassis", "projection", "projection_incline", "success",
                    "length", "progress")
-# descent's safety is in its shocks: each episode's peaks and tip-over join its rows
-DESCENT_METRICS = ("peak_pitch_rate", "peak_vertical_accel", "tipped_over")
 
 
 def episode_metrics(task: str) -> tuple[str, ...]:
     """The episode statistics a run of ``task`` records (ascent's rows are what they always were)."""
-    return EPISODE_METRICS + DESCENT_METRICS if task == "descent" else EPISODE_METRICS
+    return EPISODE_METRICS + DESCENT_STATS if task == "descent" else EPISODE_METRICS
 def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = None) -> StairClimbEnv:
     return StairClimbEnv(backend=spec.backend, reward=spec.condition.reward, noise=spec.condition.noise,
                          stair=stair, render_mode=render_mode, task=spec.task, **config["env"])
