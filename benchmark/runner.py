@@ -221,7 +221,10 @@ class RayExecutor:
         self.ray = ray
         self.started_here = not ray.is_initialized()
         if self.started_here:
-            kwargs = {"address": address} if address else {"num_cpus": num_cpus}
+            # A local instance's workers run at the local executor's priority: Ray's default
+            # niceness of 15 lets any other busy process on the machine starve the runs.
+            local = {"num_cpus": num_cpus, "_system_config": {"worker_niceness": 0}}
+            kwargs = {"address": address} if address else local
             ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
         self.max_retries = max_retries
 

@@ -162,10 +162,12 @@ def test_the_ray_executor_gives_the_local_results(swept, config, tmp_path):
     ray_executor = RayExecutor(num_cpus=1)
     try:
         summary = sweep(GOOD[:1], tmp_path, config, ray_executor, progress=False)
+        niceness = ray_executor.ray.get(ray_executor.ray.remote(lambda: os.nice(0)).remote())
     finally:
         ray_executor.close()
     run = GOOD[0].relpath
     assert summary["completed"] == [run]
+    assert niceness == os.nice(0)  # not Ray's default of 15, which any busy neighbour starves
     for name in ("metrics.csv", "evaluation.csv"):
         assert (tmp_path / run / name).read_text() == (out / run / name).read_text()
 
