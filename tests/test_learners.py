@@ -32,6 +32,19 @@ def test_the_built_in_and_example_learners_are_registered():
     assert LEARNERS["cem"].module == "stairbench_cem"
 
 
+def test_loading_the_learners_imports_no_deep_learning_library():
+    """Every command loads the installed learners, ``analyze`` and ``list`` too: none of them may
+    import torch or stable-baselines3 before it trains or reads a policy."""
+    import subprocess
+    import sys
+
+    probe = ("import sys, stairbench.cli, stairbench.analysis.report; "
+             "from stairbench.benchmark.learners import LEARNERS; assert 'cem' in LEARNERS; "
+             "print(sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
 @pytest.mark.parametrize("learner", ["ppo", "sac", "td3", "cem"])
 def test_the_test_rounds_fall_on_the_same_time_steps_for_every_learner(learner):
     """The ppo2 schedule's time steps, 128 and then every 1,024, and a round after the last step

@@ -3,10 +3,14 @@
 Each generation samples ``population`` parameter vectors around a Gaussian's mean, scores each by
 one learning episode's return, and moves the Gaussian to the ``elite`` best.  The protocol tests
 the mean's policy; ``stairbench run --learner cem`` trains it like any other learner.
+
+Every ``stairbench`` command loads the installed plugins, ``analyze`` and ``list`` too, so torch is
+imported only when the learner is used, as the built-in learners do.
 """
 
+import functools
+
 import numpy as np
-import torch
 
 from stairbench.benchmark.learners import register_learner
 
@@ -18,24 +22,31 @@ CONFIG = {
 }
 
 
-class LinearPolicy(torch.nn.Module):
-    """Action = tanh(W x + b), x the observation mapped from its bounds to [-1, 1]."""
+@functools.cache
+def linear_policy_class():
+    import torch
 
-    def __init__(self, observation_space, action_space):
-        super().__init__()
-        low, high = (torch.as_tensor(b, dtype=torch.float32) for b in (observation_space.low, observation_space.high))
-        self.register_buffer("centre", (high + low) / 2)
-        self.register_buffer("half_range", (high - low) / 2)
-        self.linear = torch.nn.Linear(observation_space.shape[0], action_space.shape[0])
+    class LinearPolicy(torch.nn.Module):
+        """Action = tanh(W x + b), x the observation mapped from its bounds to [-1, 1]."""
 
-    @torch.no_grad()
-    def predict(self, obs, deterministic=True):
-        x = (torch.as_tensor(obs, dtype=torch.float32) - self.centre) / self.half_range
-        return torch.tanh(self.linear(x)).numpy(), None
+        def __init__(self, observation_space, action_space):
+            super().__init__()
+            low, high = (torch.as_tensor(bound, dtype=torch.float32)
+                         for bound in (observation_space.low, observation_space.high))
+            self.register_buffer("centre", (high + low) / 2)
+            self.register_buffer("half_range", (high - low) / 2)
+            self.linear = torch.nn.Linear(observation_space.shape[0], action_space.shape[0])
+
+        @torch.no_grad()
+        def predict(self, obs, deterministic=True):
+            x = (torch.as_tensor(obs, dtype=torch.float32) - self.centre) / self.half_range
+            return torch.tanh(self.linear(x)).numpy(), None
+
+    return LinearPolicy
 
 
 def build_policy(config, observation_space, action_space):
-    return LinearPolicy(observation_space, action_space)
+    return linear_policy_class()(observation_space, action_space)
 
 
 def episode(env, policy, tested, protocol, updates):
@@ -55,10 +66,12 @@ def episode(env, policy, tested, protocol, updates):
 
 @register_learner("cem", configs={"cem": CONFIG}, build_policy=build_policy)
 def train(env, protocol, config, seed):
+    import torch
+
     settings, rng = config["cem"], np.random.default_rng(seed)
     torch.manual_seed(seed)
     env.reset(seed=seed)
-    candidate, mean_policy = (LinearPolicy(env.observation_space, env.action_space) for _ in range(2))
+    candidate, mean_policy = (build_policy(config, env.observation_space, env.action_space) for _ in range(2))
     mean = torch.nn.utils.parameters_to_vector(mean_policy.parameters()).detach().numpy()
     std = np.full_like(mean, settings["initial_std"])
     updates = 0
