@@ -411,9 +411,8 @@ def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree) -> list
     heads = []
     for r in head.itertuples(index=False):
         heads += [f"- {r.backend}: the default reward's final test R(tau) >= 0.9 with no tip-over in {r[1]} of "
-                  f"seeds 0-2 -> **{r[2]}** (all seeds: {r[3]});",
-                  f"  peak pitch rate on Table I [rad/s]: pitch-rate policies {r[4]}, default policies {r[5]},",
-                  f"  flat flippers {r[6]}, best fixed posture {r[7]}"]
+                  f"seeds 0-2 -> **{r[2]}** (all seeds: {r[3]}); peak pitch rate on Table I [rad/s]:",
+                  f"  pitch-rate policies {r[4]}, default policies {r[5]}, flat flippers {r[6]}, best fixed posture {r[7]}"]
     summary = ["Each claim asked of descent, at each engine's most runs:", ""]
     summary += ["\n".join(textwrap.wrap(f"- {kind} ({len(keys)}): {', '.join(keys)}", 190, subsequent_indent="  "))
                 for kind, keys in descent.section_of(claims).items()]

@@ -39,7 +39,7 @@ def test_the_report_has_a_descent_section_and_descent_its_own_report(with_descen
     check_report(report / "REPORT.md")
     text = (report / "REPORT.md").read_text()
     section = text.split("## Descent: the follow-up's task", 1)[1].split("\n## ", 1)[0]
-    assert "peak pitch rate on Table I [rad/s]: pitch-rate policies" in section
+    assert "peak pitch rate on Table I [rad/s]:\n  pitch-rate policies" in section  # two lines per engine
     assert "flat flippers" in section and "best fixed posture" in section and "not calibrated" not in section
     assert "The descent verdict grid" in section and "mujoco ppo2 n=2" in section
     whole = (report / "descent" / "REPORT.md").read_text()
