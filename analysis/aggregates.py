@@ -89,11 +89,12 @@ def interval_figure(table: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
-def write_aggregates(df: pd.DataFrame, tables: Path, figures: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+def write_aggregates(df: pd.DataFrame, tables: Path, figures: Path | None) -> tuple[pd.DataFrame, pd.DataFrame]:
     table, poi = aggregates(df), improvements(df)
     table.to_csv(tables / "aggregates.csv", index=False)
     poi.to_csv(tables / "improvement.csv", index=False)
     (tables / "aggregates.md").write_text(table.to_markdown(index=False, floatfmt=".3f") + "\n\n"
                                           + poi.to_markdown(index=False, floatfmt=".3f") + "\n")
-    interval_figure(table, figures / "aggregates.png")
+    if figures:
+        interval_figure(table, figures / "aggregates.png")
     return table, poi

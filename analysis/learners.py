@@ -145,7 +145,7 @@ def overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
 
 
 def compare_learners(frames: dict[str, pd.DataFrame], learners: dict[str, str], tables: Path,
-                     figures: Path) -> dict[str, pd.DataFrame]:
+                     figures: Path | None) -> dict[str, pd.DataFrame]:
     """The learner tables (written to ``tables/learners_*.csv``) and ``figures/fig5_learners.png``;
     the first configuration of ``frames`` is the reference of the probability of improvement."""
     reference = next(iter(frames))
@@ -153,5 +153,6 @@ def compare_learners(frames: dict[str, pd.DataFrame], learners: dict[str, str], 
            "headline": headline(frames)}
     for key, table in out.items():
         table.to_csv(tables / f"learners_{key}.csv", index=False)
-    overlay(frames, figures / "fig5_learners.png")
+    if figures:
+        overlay(frames, figures / "fig5_learners.png")
     return out

@@ -232,14 +232,14 @@ def claims_at_every_level(frame: pd.DataFrame, config: str, claims=None) -> pd.D
     return pd.concat(parts, ignore_index=True).assign(configuration=config)
 
 
-def learner_section(out: Path, by_learner: dict[str, pd.DataFrame]) -> list[str]:
+def learner_section(drawn: Path | None, by_learner: dict[str, pd.DataFrame]) -> list[str]:
     """Learners side by side: Fig. 5 with a line per learner, and folded, IQM and mean and the
     probability of improvement over PPO (:mod:`stairbench.analysis.learners`); the headline per
     learner is in the headline section."""
     agg, poi = by_learner["aggregates"], by_learner["improvement"]
     shown = agg.assign(**{stat: [f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in
                                  zip(agg[stat], agg[f"{stat}_lo"], agg[f"{stat}_hi"])] for stat in ("IQM", "mean")})
-    lines = figure(out, "fig5_learners", "Fig. 5 per learner (the same 10,000 steps and test time steps): learning "
+    lines = figure(drawn, "fig5_learners", "Fig. 5 per learner (the same 10,000 steps and test time steps): learning "
                                          "R(tau) by episode, test R(tau) by time step")
     lines += details("IQM and mean of the final test R(tau) per learner, and the probability of improvement over "
                      f"`{poi.Y.iloc[0] if len(poi) else 'PPO'}`",
@@ -255,8 +255,9 @@ def details(summary: str, body: list[str]) -> list[str]:
     return ["<details>", f"<summary>{summary}</summary>", "", *body, "", "</details>", ""]
 
 
-def figure(out: Path, name: str, caption: str) -> list[str]:
-    return [f"![{caption}](figures/{name}.png)", "", f"*{caption}*", ""] if (out / "figures" / f"{name}.png").exists() else []
+def figure(drawn: Path | None, name: str, caption: str) -> list[str]:
+    """A figure of this analysis' ``drawn`` folder (None: none drawn, so none from an earlier one)."""
+    return [f"![{caption}](figures/{name}.png)", "", f"*{caption}*", ""] if drawn and (drawn / f"{name}.png").exists() else []
 
 
 def paper_beside_ours(claims: pd.DataFrame, config: str, quantities: list[tuple[str, str, str]]) -> str:
@@ -320,11 +321,13 @@ def split_learners(runs: dict[str, Path], ms: list[dict], df: pd.DataFrame):
     return main, main_runs, mine, df[df.learner == main].drop(columns="learner"), others
 
 
-def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dict[str, Path] | None = None) -> Path:
+def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dict[str, Path] | None = None,
+            figures: bool = True) -> Path:
     """Tables, figures, claims and REPORT.md from the files of ``root`` and of each variant tree
     (another PPO configuration's runs, named); steps no engine.  The paper's tables and figures are
     made of the main learner's runs (PPO's); every learner's runs enter the claims, under their
-    configuration's name, and the comparison of learners."""
+    configuration's name, and the comparison of learners.  Without ``figures`` (nine tenths of an
+    analysis' time) every table, claim and REPORT.md is written the same, without its images."""
     tree = scanned(root)
     all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete, tree=tree)
     main, runs, ms, df, others = split_learners(all_runs, all_ms, everything)
@@ -345,8 +348,10 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
     main_claims = all_claims[(all_claims.configuration == name)
                              & (all_claims.seeds == all_claims.backend.map(per_engine))]
     out.mkdir(parents=True, exist_ok=True)
+    drawn = out / "figures" if figures else None
     tables = write_tables(df, out / "tables")
-    write_figures(df, out / "figures")
+    if drawn:
+        write_figures(df, drawn)
     all_claims.to_csv(out / "claims.csv", index=False)
     if int(df.seed.max()) + 1 > PAPER_SEEDS:  # the paper's protocol: every engine at its first 3 seeds
         paper_protocol = all_claims[all_claims.seeds == PAPER_SEEDS].drop(columns="seeds")
@@ -354,42 +359,45 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
         paper_protocol = paper_protocol.sort_values(["configuration", "backend"], kind="stable",
                                                     key=lambda c: c.map(order) if c.name == "configuration" else c)
         paper_protocol.to_csv(out / f"claims_{PAPER_SEEDS}seeds.csv", index=False)
-    claims_figure(main_claims, out / "figures" / "claims.png")
-    configuration_overlay({c: f for c, f in frames.items() if learners[c] == main},
-                          out / "figures" / "fig5a_configurations.png")
-    aggregate, improvement = write_aggregates(df, out / "tables", out / "figures")
+    if drawn:
+        claims_figure(main_claims, drawn / "claims.png")
+        configuration_overlay({c: f for c, f in frames.items() if learners[c] == main},
+                              drawn / "fig5a_configurations.png")
+    aggregate, improvement = write_aggregates(df, out / "tables", drawn)
     by_learner = (compare_learners({c: f for c, f in frames.items() if c == name or c in others}, learners,
-                                   out / "tables", out / "figures") if others else None)
+                                   out / "tables", drawn) if others else None)
     evaluations = load_evaluations(root, runs)
     general = generalisation(evaluations)
     general.to_csv(out / "generalisation.csv", index=False)
-    transfer, lost = write_transfer(evaluations, out / "tables", out / "figures")
+    transfer, lost = write_transfer(evaluations, out / "tables", drawn)
     grid = verdict_grid(all_claims)
     grid.to_csv(out / "tables" / "verdicts.csv", index=False)
     check = projection_check(all_claims)
     if len(check):
         check.to_csv(out / "tables" / "projection_check.csv", index=False)
     backends = sorted(df.backend.unique())
-    lines = report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid, check, tables,
+    lines = report_lines(root, drawn, ms, problems, df, name, frames, variants, all_claims, grid, check, tables,
                          backends, aggregate, improvement, general, transfer, lost, all_ms, by_learner)
     if any(task_of(m) == "descent" for m in tree.manifests.values()):
         at = lines.index("## Wall time per run")
-        lines[at:at] = analyze_descent(root, out, allow_incomplete, tree)
+        lines[at:at] = analyze_descent(root, out, allow_incomplete, tree, figures)
     report = out / "REPORT.md"
     report.write_text("\n".join(lines) + "\n")
     return report
 
 
-def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree) -> list[str]:
+def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree, figures: bool = True) -> list[str]:
     """Descent's tables, figures, claims, headline, generalisation and transfer under
     ``out/descent/`` and its own REPORT.md there (:mod:`stairbench.analysis.descent`); returns the
     short section of the main REPORT.md.  The main learner's runs (PPO's) only."""
     runs, ms, problems, everything = load_tree(root, allow_incomplete, "descent", tree)
     main, runs, ms, df, _ = split_learners(runs, ms, everything)
     name, where = configuration_of(ms), out / "descent"
+    drawn = where / "figures" if figures else None
     tables = write_tables(df, where / "tables", beside_paper=False)
-    write_figures(df, where / "figures")
-    descent.write_descent_figures(df, where / "figures")
+    if drawn:
+        write_figures(df, drawn)
+        descent.write_descent_figures(df, drawn)
     claims = descent.descent_claims(df, name, claims_at_every_level)
     claims.to_csv(where / "claims.csv", index=False)
     grid = verdict_grid(claims)
@@ -397,7 +405,7 @@ def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree) -> list
     evaluations = load_evaluations(root, runs)
     general = generalisation(evaluations)
     general.to_csv(where / "generalisation.csv", index=False)
-    transfer, lost = write_transfer(evaluations, where / "tables", where / "figures")
+    transfer, lost = write_transfer(evaluations, where / "tables", drawn)
     head = descent.headline(df, descent.final_policies(evaluations), out / "calibration")
     head.to_csv(where / "tables" / "headline.csv", index=False)
     untrained = descent.untrained_return(df)
@@ -429,7 +437,8 @@ def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree) -> list
               (("fig_pitch_rate", "peak pitch rate"), ("fig_vertical_accel", "peak vertical acceleration"),
                ("fig5_return", "R(tau)"), ("fig5_shaped_return", "shaped return"), ("fig6_instability", "I at G"),
                ("fig6_instability_chassis", "I at O"), ("fig7_projection", "P/P_max"),
-               ("fig8_return_noise", "R(tau) under noise"), ("transfer", "transfer"))] + [""]
+               ("fig8_return_noise", "R(tau) under noise"), ("transfer", "transfer"))
+              if drawn and (drawn / f"{n}.png").exists()] + [""]
     whole += ["## Tables II and III, descended", "",
               "Under each reading, as in ascent (REPORT.md); the paper measured ascent only, so nothing is beside them.", ""]
     whole += [line for backend in backends for phase, n in (("learning", 2), ("testing", 3))
@@ -453,7 +462,7 @@ def problems_lines(problems: list[str]) -> list[str]:
     return [f"- {p}" for p in problems] + ([""] if problems else [])
 
 
-def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims, grid, check, tables, backends,
+def report_lines(root, drawn, ms, problems, df, name, frames, variants, all_claims, grid, check, tables, backends,
                  aggregate, improvement, general, transfer, lost, all_ms, by_learner) -> list[str]:
     """REPORT.md: the verdicts first, then each part of the paper with its figure, the long tables folded."""
     versions = ms[0].get("versions", {})
@@ -500,7 +509,7 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
         "shrinks as the square root of the runs (the normal, or Welch, approximation; Colas et al., 2018),",
         "and the count is the fewest runs per condition at which it would lie inside or wholly outside the",
         "claim's region.  `claims.csv` has every cell (`seeds`, `runs_needed`, `would_be`)."])
-    lines += figure(out, "claims", "Every claim's interval at each engine's most runs, against the region where it holds")
+    lines += figure(drawn, "claims", "Every claim's interval at each engine's most runs, against the region where it holds")
     if len(check):
         counts = check.outcome.str.split(" [(]").str[0].value_counts()
         lines += [f"**The projection, checked** ({', '.join(sorted(set(check.engine + ' ' + check.configuration)))}):",
@@ -535,12 +544,12 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
                   ("return-0.5-to-1", "end of the smoothed learning R(tau)", "~1 (from ~0.5)"),
                   ("max-band-1-by-100", "lowest max band at episode 100", "~1"),
                   ("test-return-rises", "test R(tau), last minus first round", "rises")]), ""]
-    lines += figure(out, "fig5_return", "Fig. 5: R(tau) of Eq. 4 in learning (EMA 0.95) and testing (EMA 0.8), "
+    lines += figure(drawn, "fig5_return", "Fig. 5: R(tau) of Eq. 4 in learning (EMA 0.95) and testing (EMA 0.8), "
                                         "mean and min-max band over runs")
-    lines += figure(out, "fig5a_configurations", "Fig. 5a under each PPO configuration")
+    lines += figure(drawn, "fig5a_configurations", "Fig. 5a under each PPO configuration")
     if by_learner is not None:
-        lines += learner_section(out, by_learner)
-    lines += figure(out, "fig5_shaped_return", "The shaped return each policy was trained on")
+        lines += learner_section(drawn, by_learner)
+    lines += figure(drawn, "fig5_shaped_return", "The shaped return each policy was trained on")
     lines += ["Paper: high noise slows convergence but reaches the same return; low and medium noise converge",
               "like no noise; high noise lowers the test return (Fig. 8).  Ours:", "",
               paper_beside_ours(all_claims, name, [
@@ -548,7 +557,7 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
                   ("high-noise-same-final", "final learning R(tau), high minus no noise", "~0"),
                   ("low-medium-noise-alike", "convergence, low/medium minus no noise [episodes]", "~0"),
                   ("high-noise-hurts-tests", "final test R(tau), high minus no noise", "< 0")]), ""]
-    lines += figure(out, "fig8_return_noise", "Fig. 8: R(tau) under the four noise levels")
+    lines += figure(drawn, "fig8_return_noise", "Fig. 8: R(tau) under the four noise levels")
     lines += ["### Convergence in episodes and in time steps", "",
               f"Paper: ~{PAPER_CONVERGENCE} episodes (band {list(CONVERGENCE_BAND)}), at its {PAPER_STEPS_PER_EPISODE} "
               f"steps per episode ~{PAPER_CONVERGENCE * PAPER_STEPS_PER_EPISODE:,} steps.  Ours, mean [95% interval] "
@@ -565,9 +574,9 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
                   ("nesm-not-safer", "final I, NESM minus default [m]", "~0"),
                   ("sp-highest-projection", "final P/P_max in learning, SP minus the others", "> 0"),
                   ("sp-highest-projection-test", "final P/P_max in tests, SP minus the others", "> 0")]), ""]
-    lines += figure(out, "fig6_instability", "Fig. 6: instability I at the centroid G")
-    lines += figure(out, "fig6_instability_chassis", "Fig. 6 on the chassis origin's I")
-    lines += figure(out, "fig7_projection", "Fig. 7: projection P/P_max")
+    lines += figure(drawn, "fig6_instability", "Fig. 6: instability I at the centroid G")
+    lines += figure(drawn, "fig6_instability_chassis", "Fig. 6 on the chassis origin's I")
+    lines += figure(drawn, "fig7_projection", "Fig. 7: projection P/P_max")
     lines += ["Tables II and III under eight readings per engine (`tables/table2_*`, `tables/table3_*`):", ""]
     lines += tables_summary(tables, backends) + [""]
     lines += details("Tables II and III, every reading, beside the paper's", tables_details(tables, backends))
@@ -575,14 +584,14 @@ def report_lines(root, out, ms, problems, df, name, frames, variants, all_claims
     lines += [f"{len(aggregate)} engine and condition cells; IQM and mean over runs with 95% bootstrap intervals",
               "(`tables/aggregates.md`); the probability that a run of reward X ends higher than a run of Y",
               "(`tables/improvement.csv`).", ""]
-    lines += figure(out, "aggregates", "IQM and mean of the final test return, with 95% intervals over runs")
+    lines += figure(drawn, "aggregates", "IQM and mean of the final test return, with 95% intervals over runs")
     lines += details("The aggregates and the probabilities of improvement", [md(aggregate, index=False), "",
                                                                               md(improvement, index=False)])
     lines += ["## Generalisation and sim-to-sim transfer", "",
               "Each final policy, deterministic, on the held-out grid (none of it a Table I staircase) and in every",
               "engine.  The loss in transfer pairs each run with itself: the same policy's figure in the other",
               "engine minus its figure in its own.", ""]
-    lines += figure(out, "transfer", "Success rate of each engine's policies in every engine")
+    lines += figure(drawn, "transfer", "Success rate of each engine's policies in every engine")
     lines += details("Generalisation to unseen staircases, per engine",
                      [md(summarise(general).reset_index(), index=False) if len(general) else "no policies"])
     lines += details("Transfer: the change in each pair of engines, and the default reward's matrix",

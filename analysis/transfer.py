@@ -106,10 +106,11 @@ def figure(table: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
-def write_transfer(evaluations: pd.DataFrame, tables: Path, figures: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+def write_transfer(evaluations: pd.DataFrame, tables: Path, figures: Path | None) -> tuple[pd.DataFrame, pd.DataFrame]:
     runs = per_run(evaluations)
     table, lost = matrix(runs), losses(runs)
     table.to_csv(tables / "transfer.csv", index=False)
     (tables / "transfer.md").write_text(markdown(table) + "\n")
-    figure(table, figures / "transfer.png")
+    if figures:
+        figure(table, figures / "transfer.png")
     return table, lost

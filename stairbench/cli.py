@@ -192,11 +192,11 @@ def cmd_analyze(args) -> int:
     from stairbench.analysis.report import analyze, parse_variant
 
     variants = dict(parse_variant(v) for v in args.variant)
-    report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete, variants)
+    report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete, variants, figures=not args.no_figures)
     out = Path(args.out).resolve()
     print_grid(pd.read_csv(out / "claims.csv"))
-    console.print(f"tables in {out / 'tables'}, figures in {out / 'figures'}, report at {report.resolve()}",
-                  soft_wrap=True)
+    figures = "figures not drawn" if args.no_figures else f"figures in {out / 'figures'}"
+    console.print(f"tables in {out / 'tables'}, {figures}, report at {report.resolve()}", soft_wrap=True)
     return 0
 
 
@@ -338,6 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="another PPO configuration's result tree, analysed beside RUNS (repeatable)")
     ana.add_argument("--allow-incomplete", action="store_true",
                      help="report on the runs there are when some are missing, failed or damaged")
+    ana.add_argument("--no-figures", action="store_true",
+                     help="every table, claim and REPORT.md, without drawing the figures (nine tenths of the time)")
     ana.set_defaults(func=cmd_analyze)
 
     cmp_ = sub.add_parser("compare", help="compare final metrics with stored baselines; non-zero exit if outside")

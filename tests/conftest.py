@@ -80,5 +80,5 @@ def with_descent(tmp_path_factory):
     stairbench("calibrate", "--backend", "mujoco", "--task", "descent", "--episodes", "5", "--no-tuning",
                "--out", str(report / "calibration" / "mujoco-descent.csv"))
     stairbench("analyze", str(runs), "--out", str(report))
-    stairbench("analyze", str(root / "ascent-runs"), "--out", str(alone))
+    stairbench("analyze", str(root / "ascent-runs"), "--out", str(alone), "--no-figures")  # its tables only
     return runs, report, alone

@@ -29,6 +29,25 @@ def test_smoke_writes_every_table_figure_and_the_report(smoke):
         assert (report / name).stat().st_size > 0, name
 
 
+def test_without_figures_every_table_and_claim_is_the_same_and_no_image_is_linked(smoke, tmp_path):
+    """``--no-figures`` draws nothing and leaves out the images, even those an earlier analysis left
+    in its folder; every table, claim and line of REPORT.md besides is the full analysis'."""
+    import re
+
+    runs, report = smoke
+    out = tmp_path / "report"
+    shutil.copytree(report / "figures", out / "figures")  # an earlier analysis' images, now stale
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "figures").iterdir()}
+    stairbench("analyze", str(runs), "--out", str(out), "--no-figures")
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "figures").iterdir()} == before
+    for name in ["claims.csv", "generalisation.csv", *(p.relative_to(report).as_posix()
+                                                        for p in (report / "tables").iterdir())]:
+        assert (out / name).read_bytes() == (report / name).read_bytes(), name
+    text = (out / "REPORT.md").read_text()
+    assert "![" not in text
+    assert text == re.sub(r"!\[[^\]]*\]\(figures/[^)]+\)\n\n\*[^\n]*\*\n\n", "", (report / "REPORT.md").read_text())
+
+
 def test_tables_hold_the_expected_rows(smoke):
     _, report = smoke
     t1 = pd.read_csv(report / "tables/table1_staircases.csv")

@@ -73,7 +73,7 @@ def test_allow_incomplete_reports_on_the_rest_and_says_what_is_missing(mujoco_co
     shutil.rmtree(copy / "mujoco/sp-none/seed0")
     truncate(copy / RUN / "metrics.csv")
     assert stairbench("analyze", str(copy), "--out", str(tmp_path / "r1"), check=False).returncode != 0
-    stairbench("analyze", str(copy), "--out", str(tmp_path / "r2"), "--allow-incomplete")
+    stairbench("analyze", str(copy), "--out", str(tmp_path / "r2"), "--allow-incomplete", "--no-figures")
     report = (tmp_path / "r2" / "REPORT.md").read_text()
     top = report.split("## Headline")[0]
     assert "Incomplete: 2 runs" in top
@@ -215,7 +215,7 @@ def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(s
     tree = mujoco_copy
     stairbench("run", "--conditions", "stay-low", "--workers", "1", *FAST_RUN, "--out", str(tree))
     out = tmp_path / "report"
-    stairbench("analyze", str(tree), "--out", str(out))
+    stairbench("analyze", str(tree), "--out", str(out), "--no-figures")
     aggregates = pd.read_csv(out / "tables/aggregates.csv")
     assert "stay-low-none" in set(aggregates.condition)
     improvement = pd.read_csv(out / "tables/improvement.csv")
