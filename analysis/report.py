@@ -240,7 +240,7 @@ def learner_section(drawn: Path | None, by_learner: dict[str, pd.DataFrame]) -> 
     shown = agg.assign(**{stat: [f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in
                                  zip(agg[stat], agg[f"{stat}_lo"], agg[f"{stat}_hi"])] for stat in ("IQM", "mean")})
     lines = figure(drawn, "fig5_learners", "Fig. 5 per learner (the same 10,000 steps and test time steps): learning "
-                                         "R(tau) by episode, test R(tau) by time step")
+                                           "R(tau) by episode, test R(tau) by time step")
     lines += details("IQM and mean of the final test R(tau) per learner, and the probability of improvement over "
                      f"`{poi.Y.iloc[0] if len(poi) else 'PPO'}`",
                      [md(shown[["backend", "reward", "configuration", "runs", "IQM", "mean"]], index=False), "",
@@ -545,7 +545,7 @@ def report_lines(root, drawn, ms, problems, df, name, frames, variants, all_clai
                   ("max-band-1-by-100", "lowest max band at episode 100", "~1"),
                   ("test-return-rises", "test R(tau), last minus first round", "rises")]), ""]
     lines += figure(drawn, "fig5_return", "Fig. 5: R(tau) of Eq. 4 in learning (EMA 0.95) and testing (EMA 0.8), "
-                                        "mean and min-max band over runs")
+                                          "mean and min-max band over runs")
     lines += figure(drawn, "fig5a_configurations", "Fig. 5a under each PPO configuration")
     if by_learner is not None:
         lines += learner_section(drawn, by_learner)
