@@ -255,9 +255,14 @@ def details(summary: str, body: list[str]) -> list[str]:
     return ["<details>", f"<summary>{summary}</summary>", "", *body, "", "</details>", ""]
 
 
+def was_drawn(drawn: Path | None, name: str) -> bool:
+    """Whether this analysis drew ``name`` in its ``drawn`` folder (None: it drew none, so an image
+    an earlier analysis left there is not shown)."""
+    return drawn is not None and (drawn / f"{name}.png").exists()
+
+
 def figure(drawn: Path | None, name: str, caption: str) -> list[str]:
-    """A figure of this analysis' ``drawn`` folder (None: none drawn, so none from an earlier one)."""
-    return [f"![{caption}](figures/{name}.png)", "", f"*{caption}*", ""] if drawn and (drawn / f"{name}.png").exists() else []
+    return [f"![{caption}](figures/{name}.png)", "", f"*{caption}*", ""] if was_drawn(drawn, name) else []
 
 
 def paper_beside_ours(claims: pd.DataFrame, config: str, quantities: list[tuple[str, str, str]]) -> str:
@@ -438,7 +443,7 @@ def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree, figures
                ("fig5_return", "R(tau)"), ("fig5_shaped_return", "shaped return"), ("fig6_instability", "I at G"),
                ("fig6_instability_chassis", "I at O"), ("fig7_projection", "P/P_max"),
                ("fig8_return_noise", "R(tau) under noise"), ("transfer", "transfer"))
-              if drawn and (drawn / f"{n}.png").exists()] + [""]
+              if was_drawn(drawn, n)] + [""]
     whole += ["## Tables II and III, descended", "",
               "Under each reading, as in ascent (REPORT.md); the paper measured ascent only, so nothing is beside them.", ""]
     whole += [line for backend in backends for phase, n in (("learning", 2), ("testing", 3))

@@ -20,8 +20,8 @@ Observation ``(p_x, p_y, phi_front, phi_rear)``: the chassis origin's distances 
 ahead in the direction of travel (x forward, y up; past the last nosing, the last one) and the
 measured flipper angles.  The robot's position is its chassis origin O, the pose a localisation
 system reports; the instability I is taken at the centroid G, the whole robot's centre of mass
-(``stairbench.benchmark.metrics``).  Noise, when asked for, corrupts p_x and p_y only.  Action: ``(psi_front, psi_rear)`` normalised to [-1, 1] and
-mapped linearly to [psi_min, psi_max].
+(``stairbench.benchmark.metrics``).  Noise, when asked for, corrupts p_x and p_y only.  Action:
+``(psi_front, psi_rear)`` normalised to [-1, 1] and mapped linearly to [psi_min, psi_max].
 
 Episode rules (paper IV): the robot starts D1 + D2 before the first nosing and earns reward once
 within D2; success (terminated) when O is D4 beyond the last nosing, on the upper landing (ascent)

@@ -2,6 +2,8 @@
 
 import hashlib
 import json
+import subprocess
+import sys
 import textwrap
 from pathlib import Path
 
@@ -35,9 +37,6 @@ def test_the_built_in_and_example_learners_are_registered():
 def test_loading_the_learners_imports_no_deep_learning_library():
     """Every command loads the installed learners, ``analyze`` and ``list`` too: none of them may
     import torch or stable-baselines3 before it trains or reads a policy."""
-    import subprocess
-    import sys
-
     probe = ("import sys, stairbench.cli, stairbench.analysis.report; "
              "from stairbench.benchmark.learners import LEARNERS; assert 'cem' in LEARNERS; "
              "print(sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))")
