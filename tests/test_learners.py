@@ -34,6 +34,20 @@ def test_the_built_in_and_example_learners_are_registered():
     assert LEARNERS["cem"].module == "stairbench_cem"
 
 
+def test_a_second_learner_under_a_taken_name_is_refused_naming_both_modules():
+    from stairbench.benchmark.learners import register_learner
+
+    ppo = get_learner("ppo")
+
+    def train_again(spec, config):
+        return {}
+
+    with pytest.raises(ValueError, match="learner 'ppo' is registered twice: by stairbench.benchmark.learners.sb3 .* "
+                                         "and by test_learners"):
+        register_learner("ppo", configs=ppo.configs, build_policy=ppo.build_policy)(train_again)
+    assert LEARNERS["ppo"] is ppo
+
+
 def test_loading_the_learners_imports_no_deep_learning_library():
     """Every command loads the installed learners, ``analyze`` and ``list`` too: none of them may
     import torch or stable-baselines3 before it trains or reads a policy."""

@@ -48,7 +48,11 @@ class Learner:
     configs: dict[str, dict] = field(default_factory=dict)
     default_config: str | None = None
     explore: Callable[[np.random.Generator], np.ndarray] = uniform_actions
-    module: str = ""
+
+    @property
+    def module(self) -> str:
+        """The module that registered it, which names the package a clash or a listing points to."""
+        return self.train.__module__
 
     def config(self, name: str | None = None) -> dict:
         """A deep copy of one of the learner's configurations (default: its default one): a run may
@@ -77,8 +81,7 @@ def register_learner(name: str, *, configs: dict[str, dict], build_policy: Calla
         check_config(name, config_name, config)
 
     def decorate(train: Callable) -> Callable:
-        learner = Learner(name, train, build_policy, dict(configs), default_config or next(iter(configs)), explore,
-                          train.__module__)
+        learner = Learner(name, train, build_policy, dict(configs), default_config or next(iter(configs)), explore)
         if name in LEARNERS and LEARNERS[name].train is not train:
             from stairbench.benchmark.provenance import origin
 
