@@ -176,13 +176,17 @@ def difficulty_lines(calibration: Path, backends: list[str]) -> list[str]:
 
 
 def section_of(claims: pd.DataFrame) -> dict[str, list[str]]:
-    """Claim keys by what they show at each engine's most runs, for the short summary."""
+    """Claim keys by what they show at each engine's most runs, for the short summary; a claim whose
+    verdict depends on the engine says which engines give which."""
     most = claims[claims.seeds == claims.groupby("backend").seeds.transform("max")]
     out: dict[str, list[str]] = {}
     for key, g in most.groupby("claim", sort=False):
-        verdicts = sorted(set(g[g.evaluable].verdict))
-        kind = ("not measured" if not verdicts else verdicts[0] if len(verdicts) == 1
-                else "depends on the engine")
-        out.setdefault(kind, []).append(key)
+        measured = g[g.evaluable]
+        verdicts = sorted(set(measured.verdict))
+        if len(verdicts) > 1:
+            where = "; ".join(f"{v} in {', '.join(sorted(measured[measured.verdict == v].backend))}" for v in verdicts)
+            out.setdefault("depends on the engine", []).append(f"{key} ({where})")
+        else:
+            out.setdefault(verdicts[0] if verdicts else "not measured", []).append(key)
     return out
 

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from stairbench.analysis.descent import (FOLLOW_UP, LEARNING_COURSE, UNINFORMATIVE_AT, c_pitch_rate_lowers_peak,
-                                         mark_uninformative)
+                                         mark_uninformative, section_of)
 from test_report import check_report
 
 
@@ -79,3 +79,14 @@ def test_only_an_engine_whose_untrained_policy_returns_about_one_makes_course_cl
                               "lo": [0.9, 0.9], "hi": [1.0, 1.0], "runs": [6, 6]})
     marked = mark_uninformative(claims, untrained)
     assert list(marked.verdict) == ["uninformative", "holds", "holds"]
+
+
+def test_the_short_summary_names_the_engines_of_a_claim_that_depends_on_them():
+    """Each engine at its most runs: MuJoCo's 3-run cell is left out for its 10-run one."""
+    rows = [("mujoco", 10, "a", "holds"), ("mujoco", 3, "a", "inconclusive"), ("dart", 3, "a", "holds"),
+            ("mujoco", 10, "b", "holds"), ("dart", 3, "b", "inconclusive"), ("pybullet", 10, "b", "holds"),
+            ("mujoco", 10, "c", "holds"), ("dart", 3, "c", "holds"), ("pybullet", 10, "c", "holds")]
+    claims = pd.DataFrame(rows, columns=["backend", "seeds", "claim", "verdict"]).assign(evaluable=True)
+    claims.loc[(claims.backend == "pybullet") & (claims.claim == "c"), "evaluable"] = False
+    assert section_of(claims) == {"holds": ["a", "c"], "depends on the engine": ["b (holds in mujoco, pybullet; "
+                                                                                 "inconclusive in dart)"]}
