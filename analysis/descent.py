@@ -17,6 +17,7 @@ The run (seed) is the unit of every interval, as in ascent.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -175,6 +176,9 @@ def difficulty_lines(calibration: Path, backends: list[str]) -> list[str]:
     return lines
 
 
+DEPENDS = "depends on the engine"
+
+
 def section_of(claims: pd.DataFrame) -> dict[str, list[str]]:
     """Claim keys by what they show at each engine's most runs, for the short summary; a claim whose
     verdict depends on the engine says which engines give which."""
@@ -185,8 +189,21 @@ def section_of(claims: pd.DataFrame) -> dict[str, list[str]]:
         verdicts = sorted(set(measured.verdict))
         if len(verdicts) > 1:
             where = "; ".join(f"{v} in {', '.join(sorted(measured[measured.verdict == v].backend))}" for v in verdicts)
-            out.setdefault("depends on the engine", []).append(f"{key} ({where})")
+            out.setdefault(DEPENDS, []).append(f"{key}: {where}")
         else:
             out.setdefault(verdicts[0] if verdicts else "not measured", []).append(key)
     return out
+
+
+def summary_lines(claims: pd.DataFrame) -> list[str]:
+    """The short summary: one item per verdict, its claim keys wrapped whole; each claim that
+    depends on the engine on a line of its own, saying where it gives what."""
+    lines = []
+    for kind, keys in section_of(claims).items():
+        if kind == DEPENDS:
+            lines += [f"- {kind} ({len(keys)}):"] + [f"  - {key}" for key in keys]
+        else:
+            lines.append("\n".join(textwrap.wrap(f"- {kind} ({len(keys)}): {', '.join(keys)}", 190,
+                                                 subsequent_indent="  ", break_on_hyphens=False)))
+    return lines
 

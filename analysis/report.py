@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import platform
-import textwrap
 from pathlib import Path
 
 import pandas as pd
@@ -427,8 +426,7 @@ def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree, figures
                   f"seeds 0-2 -> **{r[2]}** (all seeds: {r[3]}); peak pitch rate on Table I [rad/s]:",
                   f"  pitch-rate policies {r[4]}, default policies {r[5]}, flat flippers {r[6]}, best fixed posture {r[7]}"]
     summary = ["Each claim asked of descent, at each engine's most runs:", ""]
-    summary += ["\n".join(textwrap.wrap(f"- {kind} ({len(keys)}): {', '.join(keys)}", 190, subsequent_indent="  "))
-                for kind, keys in descent.section_of(claims).items()]
+    summary += descent.summary_lines(claims)
     untrained_text = ", ".join(f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in untrained.itertuples())
     whole = ["# stairbench report: descent", ""] + problems_lines(problems) + intro + [""]
     whole += ["## Is descent worth learning? (declared in REPRODUCE.md before its runs)", ""]

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from stairbench.analysis.descent import (FOLLOW_UP, LEARNING_COURSE, UNINFORMATIVE_AT, c_pitch_rate_lowers_peak,
-                                         mark_uninformative, section_of)
+                                         mark_uninformative, section_of, summary_lines)
 from test_report import check_report
 
 
@@ -88,5 +88,13 @@ def test_the_short_summary_names_the_engines_of_a_claim_that_depends_on_them():
             ("mujoco", 10, "c", "holds"), ("dart", 3, "c", "holds"), ("pybullet", 10, "c", "holds")]
     claims = pd.DataFrame(rows, columns=["backend", "seeds", "claim", "verdict"]).assign(evaluable=True)
     claims.loc[(claims.backend == "pybullet") & (claims.claim == "c"), "evaluable"] = False
-    assert section_of(claims) == {"holds": ["a", "c"], "depends on the engine": ["b (holds in mujoco, pybullet; "
-                                                                                 "inconclusive in dart)"]}
+    assert section_of(claims) == {"holds": ["a", "c"], "depends on the engine": ["b: holds in mujoco, pybullet; "
+                                                                                 "inconclusive in dart"]}
+
+
+def test_the_short_summary_wraps_claim_keys_whole():
+    keys = [f"claim-with-a-long-hyphenated-key-{i}" for i in range(12)]
+    claims = pd.DataFrame({"backend": "mujoco", "seeds": 10, "claim": keys, "verdict": "holds", "evaluable": True})
+    [item] = summary_lines(claims)
+    assert item.count("\n") >= 1 and all(key in item.replace("\n  ", " ") for key in keys)
+    assert all(line.startswith(("- holds (12): claim-", "  claim-")) for line in item.splitlines())
