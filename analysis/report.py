@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import platform
+import textwrap
 from pathlib import Path
 
 import pandas as pd
@@ -416,8 +417,9 @@ def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree, figures
     backends = sorted(df.backend.unique())
     seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
     commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
-    intro = [f"{len(ms)} completed descent runs of `{name}` (seeds per condition: {seeds}), made at commit "
-             f"{', '.join(commits)}; the paper's claims asked of descent, and the follow-up's, are not the paper's."]
+    intro = [textwrap.fill(f"{len(ms)} completed descent runs of `{name}` (seeds per condition: {seeds}), made at "
+                           f"commit {', '.join(commits)}; the paper's claims asked of descent, and the follow-up's, "
+                           "are not the paper's.", 190, break_on_hyphens=False)]
     if problems:
         intro.append(f"**Incomplete: {len(problems)} runs of the descent grid are missing, failed or damaged.**")
     heads = []
