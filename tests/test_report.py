@@ -101,9 +101,11 @@ def check_report(report: Path) -> None:
     assert long == []
     shown = set(re.findall(r"!\[[^\]]*\]\(figures/([^)]+)\)", text))
     assert {p.name for p in (report.parent / "figures").glob("*.png")} <= shown
-    ascent, _, descent = text.partition("\n## Descent")
+    ascent, _, after = text.partition("\n## Descent")
+    descent, _, rest = after.partition("\n## ")  # what follows it (the wall time) is neither task's
     assert len(reading_part(ascent)) <= 250
     assert len(reading_part(descent)) <= 40  # its own report, descent/REPORT.md, has the rest
+    assert len(reading_part(rest)) <= 20
 
 
 def test_the_smoke_report_reads_in_one_screen(smoke):
