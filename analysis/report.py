@@ -23,7 +23,7 @@ from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_ta
 from stairbench.benchmark.conditions import PAPER_CONDITIONS, grid
 from stairbench.benchmark.evaluation import load_evaluations
 from stairbench.benchmark.learners import DEFAULT_LEARNER
-from stairbench.benchmark.spec import DEFAULT_TASK, TASKS
+from stairbench.benchmark.tasks import DEFAULT_TASK, TASKS, get_task
 from stairbench.benchmark.store import scan_tree
 
 
@@ -50,7 +50,7 @@ def expected_runs(manifests: list[dict]) -> list:
     specs = []
     for task, learner in sorted({(task_of(m), learner_of(m)) for m in manifests}):
         own = [m for m in manifests if learner_of(m) == learner and task_of(m) == task]
-        rewards = [*REWARDS, "pitch-rate"] if task == "descent" else list(REWARDS)
+        rewards = [*REWARDS, *get_task(task).rewards]
         conditions = (["paper"] if learner == DEFAULT_LEARNER else
                       list(dict.fromkeys([*rewards, *sorted(f"{m['config']['reward']}-{m['config']['noise']}"
                                                             for m in own)])))
@@ -62,8 +62,9 @@ def expected_runs(manifests: list[dict]) -> list:
 
 def in_task(line: str, root: Path, task: str) -> bool:
     """Whether a damaged or failed run's line (its directory first) is under ``task``'s part of the tree."""
-    under = line.startswith(str(root / task) + "/")
-    return under if task != DEFAULT_TASK else not any(line.startswith(str(root / t) + "/") for t in TASKS)
+    if task != DEFAULT_TASK:
+        return line.startswith(str(root / get_task(task).path_prefix))
+    return not any(line.startswith(str(root / get_task(t).path_prefix)) for t in TASKS if t != DEFAULT_TASK)
 
 
 def scanned(root: Path):

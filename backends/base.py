@@ -24,19 +24,29 @@ class Pose:
     rot: np.ndarray
 
 
+# The inertial measurement unit every engine is read through.  Xsens's MTi, an IMU common on
+# tracked robots of this class, outputs strapdown-integrated increments, dq and dv, at a configurable
+# rate: each sample is the angle turned and the velocity gained over its own sample period, so the
+# reading is the mean rate over that period (a box filter, -3 dB at 0.44 / period).  We sample at
+# 50 Hz, an output rate of the MTi and the step of the coarsest engine here (PyBullet's and DART's
+# 20 ms), so that no engine reads the motion at a rate or a bandwidth another cannot: 22 Hz.
+IMU_PERIOD = 0.02  # s
+
+
 @dataclass(frozen=True)
 class Motion:
-    """How the chassis moved over the last control period, read after every physics substep: a
-    shock is shorter than a control period, so the values at control steps alone would miss it.
+    """How the chassis moved over the last control period, as the IMU read it (``IMU_PERIOD``
+    samples, each the mean over its 20 ms): a shock is shorter than a control period, so the values
+    at control steps alone would miss it.
 
     ===================  ======================================================================  ======
     field                meaning                                                                 unit
     ===================  ======================================================================  ======
-    pitch_rate           d(pitch)/dt at the period's end, pitch positive nose up                 rad/s
-    mean_pitch_rate      the mean of |d(pitch)/dt| over the period's substeps                    rad/s
-    peak_pitch_rate      the largest |d(pitch)/dt| over them                                     rad/s
-    peak_vertical_accel  the largest |dv_z/dt| of the chassis over them (v_z differenced across   m/s^2
-                         substeps; 0 at rest, 9.81 in free fall)
+    pitch_rate           the period's last sample of d(pitch)/dt, pitch positive nose up         rad/s
+    mean_pitch_rate      the mean of |d(pitch)/dt| over the period's samples                     rad/s
+    peak_pitch_rate      the largest |d(pitch)/dt| of them                                       rad/s
+    peak_vertical_accel  the largest |dv_z/dt| of the chassis over them (gravity removed: 0 at    m/s^2
+                         rest, 9.81 in free fall)
     ===================  ======================================================================  ======
     """
 
@@ -47,15 +57,29 @@ class Motion:
 
 
 class MotionTrace:
-    """Collects a backend's per-substep chassis velocities into the period's :class:`Motion`."""
+    """The IMU over an engine: collects the chassis's velocities after each engine step into
+    ``IMU_PERIOD`` samples and those into the control period's :class:`Motion`.
 
-    def __init__(self, timestep: float):
+    An engine that steps by semi-implicit Euler moves its bodies over a step with the velocity at
+    the step's end, so over a step of ``timestep`` the pitch rate is that velocity and the
+    acceleration is the velocity's change over the step.  A sample integrates both over its 20 ms,
+    splitting an engine step that straddles two samples (MuJoCo's 12 ms), as an IMU integrates
+    its sensors' signal between outputs.  Times are kept in whole microseconds, so that the
+    samples fall on the same instants in every engine.
+    """
+
+    def __init__(self, timestep: float, period: float = IMU_PERIOD):
         self.timestep = timestep
+        self._step_us, self._period_us = round(timestep * 1e6), round(period * 1e6)
+        if self._step_us < 1:
+            raise ValueError(f"MotionTrace needs an engine timestep of at least 1 us, got {timestep!r} s")
         self.restart()
 
     def restart(self) -> None:
-        """At rest after a reset: the next period's first acceleration is taken from v_z = 0."""
+        """At rest after a reset, at the start of a sample: the first acceleration is taken from v_z = 0."""
         self._vz = 0.0
+        self._filled = 0  # microseconds of the current sample already integrated
+        self._angle = self._dv = 0.0
         self.begin()
 
     def begin(self) -> None:
@@ -63,12 +87,27 @@ class MotionTrace:
         self._sum = self._peak = self._accel = self._last = 0.0
 
     def add(self, pitch_rate: float, vertical_speed: float) -> None:
-        rate = abs(pitch_rate)
+        accel = (vertical_speed - self._vz) / self.timestep
+        self._vz = vertical_speed
+        left = self._step_us
+        while left:
+            take = min(left, self._period_us - self._filled)
+            self._angle += pitch_rate * take
+            self._dv += accel * take
+            self._filled += take
+            left -= take
+            if self._filled == self._period_us:
+                self._sample(self._angle / self._period_us, self._dv / self._period_us)
+                self._angle = self._dv = 0.0
+                self._filled = 0
+
+    def _sample(self, rate: float, accel: float) -> None:
+        size = abs(rate)
         self._n += 1
-        self._sum += rate
-        self._peak = max(self._peak, rate)
-        self._accel = max(self._accel, abs(vertical_speed - self._vz) / self.timestep)
-        self._vz, self._last = vertical_speed, pitch_rate
+        self._sum += size
+        self._peak = max(self._peak, size)
+        self._accel = max(self._accel, abs(accel))
+        self._last = rate
 
     def motion(self) -> Motion:
         return Motion(self._last, self._sum / self._n if self._n else 0.0, self._peak, self._accel)
@@ -95,6 +134,9 @@ class Backend(ABC):
     set_flippers(psi)   flipper position targets (front, rear) in rad, inside [psi_min, psi_max]
     set_track_drive(b)  whether the tracks are driven (force-capped velocity servos) or free
     step()              advance one control period
+    launch(h, rate)     after a reset: lift the robot h straight up and turn its chassis at
+                        ``rate`` (pitch, nose up > 0), nothing else moving: a known motion for
+                        the IMU's test
     motion()            the chassis's pitch rate and vertical acceleration over that period
     chassis_pose()      Pose of the chassis frame (origin mid-way along the main axle line, x
                         forward along the robot, z up)
@@ -135,6 +177,9 @@ class Backend(ABC):
 
     @abstractmethod
     def step(self) -> None: ...
+
+    @abstractmethod
+    def launch(self, height: float, pitch_rate: float) -> None: ...
 
     @abstractmethod
     def motion(self) -> Motion: ...

@@ -1,7 +1,5 @@
-"""The task and everything that runs it: the spec, the env, training, the runner and the run store.
+"""The tasks and everything that runs them: the spec, the task registry, the env, training, the
+runner and the run store.
 
-Installed as ``stairbench.benchmark``; importing ``stairbench`` registers the environment.
+Installed as ``stairbench.benchmark``; importing ``stairbench`` registers every task's environment.
 """
-
-ENV_ID = "StairClimb-v1"  # the version history is in stairbench.benchmark.env's docstring
-ENV_IDS = {"ascent": ENV_ID, "descent": "StairDescent-v0"}

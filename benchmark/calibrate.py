@@ -1,8 +1,8 @@
 """How hard the task is for a backend and robot model, measured without training anything.
 
-``stairbench calibrate --backend B [--task descent]`` runs four probes (five in descent) and reports
-the figures that the paper's task-difficulty anchors are checked against (REPRODUCE.md,
-"Calibration"; descent's declared check is :func:`descent_difficulty`):
+``stairbench calibrate --backend B [--task T]`` runs four probes, and the task's own (its
+``Task.calibration`` module: descent's is :mod:`stairbench.benchmark.tasks.descent_calibration`), and reports the figures
+that the paper's task-difficulty anchors are checked against (REPRODUCE.md, "Calibration"):
 
 ==================  ==================================================================================
 probe               what it runs
@@ -14,7 +14,6 @@ untrained           the learner's initial behaviour (its ``explore``; PPO's: act
                     which the robot model was swept (``stair`` "tuning")
 mid-posture         action 0 (both flippers at the middle of [psi_min, psi_max]) on the generator staircases
 scripted            the task's scripted rule on the Table I staircases and on the held-out grid
-flat                descent only: both flippers held flat, on Table I
 postures            every posture of a 5 x 5 grid over [psi_min, psi_max]^2, held fixed, on Table I
 ==================  ==================================================================================
 
@@ -27,6 +26,7 @@ staircase, one seeded policy) being the unit.
 
 from __future__ import annotations
 
+import importlib
 import math
 from dataclasses import dataclass
 
@@ -34,15 +34,14 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from stairbench.benchmark.controller import scripted_controller
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.stats import mean_ci
 from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
+from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
 
 COLUMNS = ["backend", "probe", "stair", "episode", "metric", "value"]
 METRICS = ("return", "success", "length", "progress")
-DESCENT_METRICS = ("peak_pitch_rate", "peak_pitch_rate_x", "peak_vertical_accel", "tipped_over")
 POSTURES = 5
 EPISODES = 500  # a 15% rate is then known to about +-3 points (Wilson, 95%)
 SEED = 1000  # the first held-out staircase seed
@@ -81,13 +80,30 @@ def fixed_posture(front: float, rear: float):
 
 
 def scripted(obs, env, rng) -> np.ndarray:
-    return scripted_controller(env.task)(obs, env)
+    return env.task.scripted()(obs, env)
+
+
+def posture_angles(robot: RobotSpec) -> np.ndarray:
+    """The POSTURES angles over [psi_min, psi_max] of each flipper; posture k is (front k // POSTURES,
+    rear k % POSTURES)."""
+    return np.linspace(robot.psi_min, robot.psi_max, POSTURES)
+
+
+def posture_episodes(robot: RobotSpec, probe: str, stairs: list[tuple[str, StairSpec | None, int]]) -> list[Episode]:
+    """Every posture of the grid, held fixed, on each (name, stair, seed) of ``stairs``."""
+    angles, out, k = posture_angles(robot), [], 0
+    for front in angles:
+        for rear in angles:
+            out += [Episode(probe, name, k, stair, seed, fixed_posture(float(front), float(rear)))
+                    for name, stair, seed in stairs]
+            k += 1
+    return out
 
 
 def plan(episodes: int, seed: int, robot: RobotSpec, grid: int, tuning: bool = True, explore=None,
-         task: str = "ascent") -> list[Episode]:
-    """Every episode the four probes run, in a fixed order; ``explore`` is the learner's (default PPO's).
-    Descent adds a fifth, ``flat``: both flippers held at 0 on Table I, what the posture grid lacks."""
+         task: str = DEFAULT_TASK) -> list[Episode]:
+    """Every episode the four probes run, in a fixed order, then the task's own (:func:`task_part`);
+    ``explore`` is the learner's (default PPO's)."""
     untrained = untrained_policy(explore or get_learner(DEFAULT_LEARNER).explore)
     overlap = set(TUNING_SEEDS) & set(range(seed, seed + episodes))
     if tuning and overlap:
@@ -99,42 +115,48 @@ def plan(episodes: int, seed: int, robot: RobotSpec, grid: int, tuning: bool = T
     out += [Episode("mid-posture", "generator", i, None, seed + i, mid_posture) for i in range(episodes)]
     out += [Episode("scripted", name, 0, stair, 0, scripted) for name, stair in TABLE_I.items()]
     out += [Episode("scripted", "held-out", i, stair, i, scripted) for i, stair in enumerate(held_out_stairs(grid, robot))]
-    if task == "descent":
-        out += [Episode("flat", name, 0, stair, 0, fixed_posture(0.0, 0.0)) for name, stair in TABLE_I.items()]
-    angles = np.linspace(robot.psi_min, robot.psi_max, POSTURES)
-    k = 0
-    for front in angles:
-        for rear in angles:
-            for name, stair in TABLE_I.items():
-                out.append(Episode("postures", name, k, stair, 0, fixed_posture(float(front), float(rear))))
-            k += 1
-    return out
+    out += posture_episodes(robot, "postures", [(name, stair, 0) for name, stair in TABLE_I.items()])
+    own = task_part(task)
+    return out + (own.probes(robot, grid, tuning) if own else [])
 
 
-def run(env: StairClimbEnv, ep: Episode) -> dict:
+def task_part(task: str):
+    """The task's calibration module (``Task.calibration``), or None."""
+    name = get_task(task).calibration
+    return importlib.import_module(name) if name else None
+
+
+def run(env: TraversalEnv, ep: Episode, tallies: dict) -> dict:
+    """One episode's statistics, and the sum over its steps of each tally (``name -> f(StepMeasures)``)."""
     obs, _ = env.reset(seed=ep.seed, options={"stair": ep.stair})
     rng = np.random.default_rng(ep.seed)
+    sums = dict.fromkeys(tallies, 0.0)
     while True:
         obs, _, terminated, truncated, info = env.step(ep.policy(obs, env, rng))
+        for name, tally in tallies.items():
+            sums[name] += tally(env.measures)
         if terminated or truncated:
-            return info["episode_stats"]
+            return {**info["episode_stats"], **sums}
 
 
 def calibrate(backend: str, episodes: int = EPISODES, seed: int = SEED, robot: RobotSpec = DEFAULT_ROBOT,
               grid: int = 4, progress: bool = True, tuning: bool = True, explore=None,
-              task: str = "ascent") -> pd.DataFrame:
+              task: str = DEFAULT_TASK) -> pd.DataFrame:
     """Tidy rows of every probe for one backend (see the module docstring); ``tuning=False`` leaves
-    out the untrained policy on the tuning seeds; ``explore`` is the untrained learner's (default PPO's)."""
+    out the probes on the tuning staircases; ``explore`` is the untrained learner's (default PPO's).
+    A task adds its own metrics and per-episode tallies (:func:`task_part`)."""
     if not (isinstance(episodes, int) and episodes >= 1):
         raise ValueError(f"calibrate needs episodes >= 1, got {episodes!r}")
     episodes_plan = plan(episodes, seed, robot, grid, tuning, explore, task)
-    env = StairClimbEnv(backend=backend, robot=robot, task=task)
-    metrics = METRICS + DESCENT_METRICS if task == "descent" else METRICS
+    env = TraversalEnv(backend=backend, robot=robot, task=task)
+    own = task_part(task)
+    extra, tallies = (own.METRICS, own.tallies()) if own else ((), {})
+    metrics = METRICS + extra + tuple(tallies)
     rows = []
     try:
         for ep in tqdm(episodes_plan, desc=f"calibrate {task} {backend}", unit="episode",
                        disable=not progress):
-            stats = run(env, ep)
+            stats = run(env, ep, tallies)
             rows += [(backend, ep.probe, ep.stair_name, ep.index, m, float(stats[m])) for m in metrics]
     finally:
         env.close()
@@ -176,63 +198,3 @@ def summarise(rows: pd.DataFrame) -> pd.DataFrame:
     table = pd.DataFrame(out)
     return table.sort_values(["backend", "probe"], key=lambda c: c.map(order) if c.name == "probe" else c,
                              kind="stable").reset_index(drop=True)
-
-
-# Declared in REPRODUCE.md ("Descent") before any descent training: descent is worth learning in an
-# engine when the flipper posture decides its shocks, i.e. both hold on Table I.
-MIN_SPREAD = 1.0  # rad/s: the 25 fixed postures' mean peak pitch rates span at least this
-MIN_GAIN = 0.2  # the best fixed posture's mean peak is at least 20% below flat flippers'
-
-
-def peak_phase(stair: StairSpec, x: float) -> str:
-    """Where G was when an episode's pitch-rate peak fell: crossing the top nosing (within half a
-    tread of it, the landing included), the last one (the same, the ground included), or between."""
-    half = stair.tread / 2
-    if x < half:
-        return "top nosing"
-    if x > stair.last_nosing_x - half:
-        return "last nosing"
-    return "between"
-
-
-def descent_difficulty(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Per engine: each fixed posture's peak pitch rate on Table I (mean over the three staircases,
-    the staircase being the unit, with where each peak fell), and the declared check against
-    ``MIN_SPREAD`` and ``MIN_GAIN``: the spread over postures, flat flippers, the best posture and
-    the scripted rule, with tip-overs and stalls."""
-    wide = rows.pivot_table(index=["backend", "probe", "stair", "episode"], columns="metric", values="value").reset_index()
-    angles = np.linspace(DEFAULT_ROBOT.psi_min, DEFAULT_ROBOT.psi_max, POSTURES)
-    postures, checks = [], []
-    for backend, g in wide.groupby("backend"):
-        grid_rows, own = g[g.probe == "postures"], []
-        for k, p in grid_rows.groupby("episode"):
-            front, rear = angles[int(k) // POSTURES], angles[int(k) % POSTURES]
-            phases = [peak_phase(TABLE_I[s], x) for s, x in zip(p.stair, p.peak_pitch_rate_x)]
-            mean, lo, hi = mean_ci(p.peak_pitch_rate.values)
-            own.append({"backend": backend, "front": round(front, 3), "rear": round(rear, 3),
-                        "peak pitch rate": mean, "peak_lo": lo, "peak_hi": hi,
-                        **{f"peak {s}": v for s, v in zip(p.stair, p.peak_pitch_rate)},
-                        "peaks at": ", ".join(f"{s}: {ph}" for s, ph in zip(p.stair, phases)),
-                        "successes": int(p.success.sum()), "tip-overs": int(p.tipped_over.sum())})
-        postures += own
-        table = pd.DataFrame(own)
-        best = table.loc[table["peak pitch rate"].idxmin()]
-        scripted = g[(g.probe == "scripted") & g.stair.isin(list(TABLE_I))]
-        flat = g[g.probe == "flat"]
-        flat_peak, flat_lo, flat_hi = mean_ci(flat.peak_pitch_rate.values)
-        spread = float(table["peak pitch rate"].max() - table["peak pitch rate"].min())
-        gain = 1 - float(best["peak pitch rate"]) / flat_peak
-        s_mean, s_lo, s_hi = mean_ci(scripted.peak_pitch_rate.values)
-        checks.append({
-            "backend": backend, "spread over postures": spread,
-            "flat flippers": f"{flat_peak:.2f} [{flat_lo:.2f}, {flat_hi:.2f}]",
-            "best fixed posture": f"{best['peak pitch rate']:.2f} [{best.peak_lo:.2f}, {best.peak_hi:.2f}] "
-                                  f"({best.front:+.2f}, {best.rear:+.2f} rad)",
-            "best below flat": gain,
-            "scripted rule": f"{s_mean:.2f} [{s_lo:.2f}, {s_hi:.2f}]",
-            "tip-overs": int(g.tipped_over.sum()),
-            "stalls": int(((g.success == 0) & (g.tipped_over == 0)).sum()), "episodes": len(g),
-            "worth learning": ("yes" if spread >= MIN_SPREAD and gain >= MIN_GAIN else "no")
-                              + f" (spread >= {MIN_SPREAD:g} rad/s: {spread >= MIN_SPREAD}; "
-                              f"best >= {MIN_GAIN:.0%} below flat: {gain >= MIN_GAIN})"})
-    return pd.DataFrame(postures), pd.DataFrame(checks)

@@ -1,8 +1,9 @@
 """The experiment grid: conditions (reward x noise), seeds, backends, a learner and a task, from the registries.
 
 The paper's six conditions: the three rewards without noise, and the default reward under the
-three noise levels.  Any registered reward or noise level joins the grid by name,
-``<reward>-<noise>`` (for example ``sp-low``), or ``<reward>`` for its noiseless condition.
+three noise levels; a task's ``paper`` grid is its own (``Task.conditions``; descent adds its two
+rewards).  Any registered reward or noise level joins the grid by name, ``<reward>-<noise>`` (for
+example ``sp-low``), or ``<reward>`` for its noiseless condition.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 from stairbench import backends
 from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.noise import NOISE_LEVELS
-from stairbench.benchmark.spec import DEFAULT_TASK, check_task
+from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
 from stairbench.rewards import REWARDS
 
 
@@ -24,14 +25,6 @@ class Condition:
     @property
     def name(self) -> str:
         return f"{self.reward}-{self.noise}"
-
-
-PAPER_CONDITIONS = (
-    Condition("default", "none"), Condition("nesm", "none"), Condition("sp", "none"),
-    Condition("default", "low"), Condition("default", "medium"), Condition("default", "high"),
-)
-# descent's grid: the paper's six and the follow-up's descent reward
-DESCENT_CONDITIONS = PAPER_CONDITIONS + (Condition("pitch-rate", "none"),)
 
 
 def parse_condition(name: str) -> Condition:
@@ -52,9 +45,9 @@ def parse_condition(name: str) -> Condition:
 
 
 def resolve_conditions(names: list[str], task: str = DEFAULT_TASK) -> list[Condition]:
-    """Expand ``paper`` to the task's grid (the paper's six conditions; descent adds
-    ``pitch-rate-none``) and parse the rest; keep order, drop repeats."""
-    paper = DESCENT_CONDITIONS if task == "descent" else PAPER_CONDITIONS
+    """Expand ``paper`` to the task's grid (``Task.conditions``) and parse the rest; keep order,
+    drop repeats."""
+    paper = [parse_condition(n) for n in get_task(task).conditions]
     out: list[Condition] = []
     for name in names:
         for cond in paper if name == "paper" else (parse_condition(name),):
@@ -78,7 +71,8 @@ class RunSpec:
     """One training run: everything that decides its results, so its hash names its config.
 
     Its path in a results tree is ``backend/condition/seedK`` for the paper's learner, PPO, and
-    ``backend/condition/learner/seedK`` for any other; a descent run's path begins ``descent/``.
+    ``backend/condition/learner/seedK`` for any other, after the task's prefix (``Task.path_prefix``:
+    none for ascent, ``descent/`` for descent).
     """
 
     backend: str
@@ -95,7 +89,7 @@ class RunSpec:
 
 def run_path(backend: str, condition: Condition, seed: int, learner: str = DEFAULT_LEARNER,
              task: str = DEFAULT_TASK) -> str:
-    task_part = "" if check_task(task) == DEFAULT_TASK else f"{task}/"
+    task_part = get_task(task).path_prefix
     learner_part = "" if learner == DEFAULT_LEARNER else f"{learner}/"
     return f"{task_part}{backend}/{condition.name}/{learner_part}seed{seed}"
 
@@ -103,7 +97,7 @@ def run_path(backend: str, condition: Condition, seed: int, learner: str = DEFAU
 def grid(backend_names: list[str] | None = None, conditions: list[str] = ("paper",),
          seeds: int = 3, steps: int = 10_000, learner: str = DEFAULT_LEARNER,
          task: str = DEFAULT_TASK) -> list[RunSpec]:
-    check_task(task)
+    get_task(task)
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds}")
     if steps < 1:
@@ -115,3 +109,6 @@ def grid(backend_names: list[str] | None = None, conditions: list[str] = ("paper
         for c in resolve_conditions(list(conditions), task)
         for s in range(seeds)
     ]
+
+
+PAPER_CONDITIONS = tuple(resolve_conditions(["paper"]))

@@ -1,7 +1,8 @@
 """Hand-written flipper rules of (p_x, p_y): the reference policies and the tests' climber and descender.
 
-It reads only the observation the learner gets, so what it achieves is achievable by a policy of
-the same inputs.  Three phases, told apart by where the next nosing is relative to the centroid:
+Each reads only the observation the learner gets, so what it achieves is achievable by a policy of
+the same inputs.  Each task names its rule (``Task.scripted``).  Ascent's, :class:`AscentController`,
+has three phases, told apart by where the next nosing is relative to the chassis origin O:
 
 * the nosing is high above G (``p_y > mount_height``) and near (``p_x < mount_reach``): raise the
   front flipper so that its driven underside, not its tip, meets the nosing and hauls the front up;
@@ -10,9 +11,9 @@ the same inputs.  Three phases, told apart by where the next nosing is relative 
 * G is above the next nosing (``p_y < push_height``): push the rear flipper down so that the rear
   is lifted and the centroid is carried over the nosing instead of see-sawing on it.
 
-The thresholds were searched on the Table I staircases in both engines (162 rules, REPRODUCE.md) and
-taken where the rule climbs all three in both with the closest episode lengths, its neighbouring
-values doing so too.  Descent has its own rule, :class:`DescentController`.
+The thresholds were searched on the Table I staircases in MuJoCo and PyBullet (162 rules,
+REPRODUCE.md) and taken where the rule climbs all three in both with the closest episode lengths,
+its neighbouring values doing so too.  Descent has its own rule, :class:`DescentController`.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 
 
 @dataclass(frozen=True)
-class ScriptedController:
+class AscentController:
     """Flipper targets in rad; call with an observation, get ``(psi_front, psi_rear)``."""
 
     mount_height: float = 0.2
@@ -42,7 +43,7 @@ class ScriptedController:
         return front, rear
 
     def __call__(self, obs: np.ndarray, env) -> np.ndarray:
-        """The normalised action for ``env`` (a StairClimbEnv, possibly wrapped)."""
+        """The normalised action for ``env`` (a TraversalEnv, possibly wrapped)."""
         return env.unwrapped.angles_to_action(np.array(self.angles(obs)))
 
 
@@ -68,8 +69,3 @@ class DescentController:
 
     def __call__(self, obs: np.ndarray, env) -> np.ndarray:
         return env.unwrapped.angles_to_action(np.array(self.angles(obs)))
-
-
-def scripted_controller(task: str = "ascent"):
-    """The scripted rule for ``task``."""
-    return DescentController() if task == "descent" else ScriptedController()

@@ -1,10 +1,11 @@
-"""The stair-traversal tasks as a Gymnasium env, written once above every physics backend.
+"""The stair-traversal tasks as one Gymnasium env, written once above every physics backend.
 
 ======================  ====================================================================
 argument                meaning
 ======================  ====================================================================
-task                    "ascent" (the paper's) or "descent" (the follow-up's), see below
-backend                 registered physics backend name ("mujoco", "pybullet", ...)
+task                    a registered task (:mod:`stairbench.benchmark.tasks`): "ascent" (the
+                        paper's, the default) or "descent" (the follow-up's)
+backend                 registered physics backend name ("mujoco", "pybullet", "dart", ...)
 reward                  registered reward name ("default", "nesm", "sp", ...)
 noise                   registered noise level ("none", "low", "medium", "high", ...)
 stair                   a fixed StairSpec (evaluation); None samples the paper's generator
@@ -14,37 +15,33 @@ max_steps               truncation horizon; the paper's 100 control steps
 render_mode             None or "rgb_array" (backends that implement ``render``)
 ======================  ====================================================================
 
-``reset(options={"stair": StairSpec})`` runs one episode on that staircase whatever ``stair`` says.
+``reset(options={"stair": StairSpec})`` runs one episode on that staircase whatever ``stair`` says;
+the task decides whether it is climbed or descended (``Task.stair``).
 
 Observation ``(p_x, p_y, phi_front, phi_rear)``: the chassis origin's distances to the next nosing
 ahead in the direction of travel (x forward, y up; past the last nosing, the last one) and the
-measured flipper angles.  The robot's position is its chassis origin O, the pose a localisation
-system reports; the instability I is taken at the centroid G, the whole robot's centre of mass
-(``stairbench.benchmark.metrics``).  Noise, when asked for, corrupts p_x and p_y only.  Action:
-``(psi_front, psi_rear)`` normalised to [-1, 1] and mapped linearly to [psi_min, psi_max].
+measured flipper angles, within the task's bounds.  The robot's position is its chassis origin O,
+the pose a localisation system reports; the instability I is taken at the centroid G, the whole
+robot's centre of mass (``stairbench.benchmark.metrics``).  Noise, when asked for, corrupts p_x and
+p_y only.  Action: ``(psi_front, psi_rear)`` normalised to [-1, 1] and mapped linearly to
+[psi_min, psi_max].
 
 Episode rules (paper IV): the robot starts D1 + D2 before the first nosing and earns reward once
-within D2; success (terminated) when O is D4 beyond the last nosing, on the upper landing (ascent)
-or on the ground (descent); stuck (terminated) when the std of the last 25 x positions is below
-0.01 m; a tip-over (the chassis's z axis pointing down, forwards or backwards) or a non-finite
-state terminates with a flag in ``info``; truncation at ``max_steps``.
-
-Descent runs the same staircases (the generator, Table I, the held-out grid) descended along +x
-(``StairSpec.descending``): the robot starts on the upper landing facing the stairs, as far before
-the top nosing as an ascent starts before the first riser, and keeps its heading in every engine.
-Its p_y is negative (the next nosing is below O), so its bounds are the ascent's mirrored, widened
-by the wheel radius at which O rides over the nosing it is measured to; the noise keeps the
-ascent's scale.
+within D2; success (terminated) by the task's rule (``Task.succeeded``; ascent: O is D4 beyond the
+last nosing, on the upper landing); stuck (terminated) when the std of the last 25 x positions is
+below 0.01 m; a tip-over (the chassis's z axis pointing down, forwards or backwards) or a
+non-finite state terminates with a flag in ``info``; truncation at ``max_steps``.
 
 Every step's ``info`` reports each reward term (``reward_<term>``), I and P / P_max, and the
-chassis's motion over the control period, read after every physics substep
+chassis's motion over the control period as the IMU reads it
 (:class:`~stairbench.backends.base.Motion`): ``pitch_rate`` at the step, ``pitch_rate_mean`` and
 ``pitch_rate_peak`` of its magnitude, and ``vertical_accel_peak``.  ``episode_stats`` adds the
 episode's peaks of both, G's x at the pitch rate's peak, and whether it tipped over.
 
-Registered by ``import stairbench`` as ``StairClimb-v1`` (ascent) and ``StairDescent-v0``
-(descent).  Version history of ``StairClimb`` (a change that can move learning results gets a new
-version, as in Gymnasium; ``StairDescent`` began at v0 with v1's physics and measures):
+Registered by ``import stairbench`` under each task's id: ``StairClimb-v1`` (ascent) and
+``StairDescent-v1`` (descent, whose history is in :mod:`stairbench.benchmark.tasks.descent`).
+Version history of ``StairClimb`` (a change that can move learning results gets a new version, as
+in Gymnasium):
 
 * v1: the instability I at the centroid G, the whole robot's centre of mass in each engine (the
   NESM reward reads it; the chassis origin's reading is reported beside it as
@@ -69,43 +66,31 @@ from stairbench.backends import Pose, make_backend
 from stairbench.backends.base import Motion
 from stairbench.benchmark.metrics import chassis_instability, footprint_points, footprint_ratio, instability
 from stairbench.benchmark.noise import noise_xi
-from stairbench.benchmark.spec import (DEFAULT_ROBOT, DEFAULT_TASK, Layout, RobotSpec, StairSpec, check_task,
-                                       for_task, sample_staircase)
+from stairbench.benchmark.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
+from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
 from stairbench.rewards import StepMeasures, make_reward
 
 STUCK_WINDOW = 25
 STUCK_STD = 0.01
 TIPPED_UP_COMPONENT = 0.0
 AT_REST = Motion(0.0, 0.0, 0.0, 0.0)
-# descent's safety is in its shocks: the episode statistics its runs store beyond ascent's
-DESCENT_STATS = ("peak_pitch_rate", "peak_vertical_accel", "tipped_over")
-
-
-def observation_bounds(robot: RobotSpec, task: str = DEFAULT_TASK) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of (p_x, p_y, phi_front, phi_rear): ascent's ``RobotSpec.py_bounds``, mirrored and
-    widened by the wheel radius for descent (see the module docstring)."""
-    py_lo, py_hi = robot.py_bounds
-    if check_task(task) == "descent":
-        py_lo, py_hi = -(py_hi + robot.wheel_radius), -py_lo
-    return (np.array([0.0, py_lo, robot.phi_min, robot.phi_min]), np.array([1.0, py_hi, robot.phi_max, robot.phi_max]))
-
-
+NOTHING_MEASURED = StepMeasures(0.0, 0.0, 1.0, False)
 def spaces(robot: RobotSpec, task: str = DEFAULT_TASK) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     """The observation space (p_x, p_y, phi_front, phi_rear) and the normalised action space; a
     stored policy is rebuilt on them without an engine."""
-    low, high = observation_bounds(robot, task)
+    low, high = get_task(task).observation_bounds(robot)
     return (gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
             gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32))
 
 
-class StairClimbEnv(gym.Env):
+class TraversalEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
 
     def __init__(self, backend: str = "mujoco", reward: str = "default", noise: str = "none",
                  stair: StairSpec | None = None, robot: RobotSpec = DEFAULT_ROBOT,
                  control_period: float = 0.3, max_steps: int = 100, render_mode: str | None = None,
                  task: str = DEFAULT_TASK):
-        self.task = check_task(task)
+        self.task = get_task(task)
         if stair is not None and not isinstance(stair, StairSpec):
             raise ValueError(f"stair must be a StairSpec or None, got {type(stair).__name__}")
         if render_mode not in (None, "rgb_array"):
@@ -118,10 +103,11 @@ class StairClimbEnv(gym.Env):
         self.backend = make_backend(backend, robot, control_period)
         self.physics_seconds = 0.0  # wall time spent inside the engine, for the runner's report
 
-        self._obs_lo, self._obs_hi = observation_bounds(robot, task)
+        self._obs_lo, self._obs_hi = self.task.observation_bounds(robot)
         self._sigma = self.xi * np.array([1.0, robot.h_critical])
         self.observation_space, self.action_space = spaces(robot, task)
         self.layout: Layout | None = None
+        self.measures = NOTHING_MEASURED  # the last step's StepMeasures, which the calibration's tallies read
 
     # ---- mapping between the normalised action and flipper angles -------------------------
     def action_to_angles(self, action: np.ndarray) -> np.ndarray:
@@ -150,11 +136,12 @@ class StairClimbEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         stair = (options or {}).get("stair") or self.fixed_stair or sample_staircase(self.np_random, self.robot)
-        stair = for_task(stair, self.task)
+        stair = self.task.stair(stair)
         self.layout = Layout(self.robot, stair)
         self.backend.build(stair)
         self.backend.reset(self.layout.start_x, (0.0, 0.0))
         self._t = 0
+        self.measures = NOTHING_MEASURED
         self._covered = self.layout.reward_start_x
         self._xs: deque[float] = deque(maxlen=STUCK_WINDOW)
         self._return = 0.0
@@ -184,10 +171,11 @@ class StairClimbEnv(gym.Env):
         # covers them; the centre of mass is a weighted sum of engine positions and gets its own
         if not (np.isfinite(footprint).all() and np.isfinite(centroid).all()):
             flags = {"physics_blowup": True}
+            self.measures = NOTHING_MEASURED
             info = self._info(chassis, {}, instab=0.0, instab_chassis=0.0, proj=0.0, flags=flags, motion=AT_REST)
             return self._obs_lo.astype(np.float32), 0.0, True, False, self._finish(info)
 
-        x, z = float(chassis.pos[0]), float(chassis.pos[2])
+        x = float(chassis.pos[0])
         g_x = float(centroid[0])
         progress = self._advance(x)
         instab = instability(self.layout, centroid)
@@ -195,7 +183,9 @@ class StairClimbEnv(gym.Env):
         proj = footprint_ratio(self.layout, footprint, g_x)
         on_incline = self.layout.on_incline(g_x)
         tipped_over = float(chassis.rot[2, 2]) < TIPPED_UP_COMPONENT
-        terms = self.reward_fn(StepMeasures(progress, instab, proj, on_incline, motion.mean_pitch_rate, tipped_over))
+        self.measures = StepMeasures(progress, instab, proj, on_incline, motion.mean_pitch_rate, tipped_over,
+                                     motion.peak_pitch_rate)
+        terms = self.reward_fn(self.measures)
         reward = float(sum(terms.values()))
         if motion.peak_pitch_rate > self._peak_pitch_rate:
             self._peak_pitch_rate, self._peak_at = motion.peak_pitch_rate, g_x
@@ -212,7 +202,8 @@ class StairClimbEnv(gym.Env):
             self._n_i_chassis += 1
         self._xs.append(x)
 
-        flags = {"success": self.layout.arrived(x, z) and not tipped_over, "tipped_over": tipped_over, "stuck": self._stuck()}
+        arrived = not tipped_over and self.task.succeeded(self.layout, chassis, footprint, self.backend, motion)
+        flags = {"success": arrived, "tipped_over": tipped_over, "stuck": self._stuck()}
         terminated = any(flags.values())
         truncated = not terminated and self._t >= self.max_steps
         info = self._info(chassis, terms, instab=instab, instab_chassis=instab_chassis, proj=proj, flags=flags,
@@ -272,7 +263,7 @@ class StairClimbEnv(gym.Env):
             "stair_angle": lay.stair.angle,
         }
         info.update(flags)
-        for name in ("progress", "nesm", "sp", "pitch_rate", "tip_over"):
+        for name in ("progress", "nesm", "sp", "pitch_rate", "shock", "tip_over"):
             info[f"reward_{name}"] = 0.0
         info.update({f"reward_{k}": v for k, v in terms.items()})
         return info

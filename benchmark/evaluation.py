@@ -38,11 +38,11 @@ def staircases(grid: int) -> list[tuple[str, str, object]]:
 def evaluate_policy(model, spec: RunSpec, config: dict, test_backends: list[str]) -> list[tuple]:
     """Rows of the deterministic ``model`` on every evaluation staircase in each test backend; the
     held-out grid's size is the config's ``evaluation.grid``."""
-    from stairbench.benchmark.env import DESCENT_STATS
     from stairbench.benchmark.learners.protocol import make_env, run_test_episode
+    from stairbench.benchmark.tasks import get_task
 
     c = spec.condition
-    metrics = METRICS + DESCENT_STATS if spec.task == "descent" else METRICS
+    metrics = METRICS + get_task(spec.task).metrics
     rows = []
     for test_backend in test_backends:
         test_spec = RunSpec(test_backend, c, spec.seed, spec.steps, spec.learner, spec.task)

@@ -36,6 +36,7 @@ from safetensors.torch import save as save_tensors
 
 from stairbench.benchmark.env import spaces
 from stairbench.benchmark.spec import RobotSpec
+from stairbench.benchmark.tasks import DEFAULT_TASK
 
 POLICY_FILE = "policy.safetensors"
 SB3_FILE = "policy.zip"
@@ -65,7 +66,7 @@ def build_policy(config: dict, where: str = "policy") -> torch.nn.Module:
 
     try:
         learner = get_learner(config.get("learner", DEFAULT_LEARNER))
-        observation_space, action_space = spaces(RobotSpec(**config["robot"]), config.get("task", "ascent"))
+        observation_space, action_space = spaces(RobotSpec(**config["robot"]), config.get("task", DEFAULT_TASK))
         policy = learner.build_policy(config, observation_space, action_space)
     except (KeyError, TypeError, ValueError) as err:
         raise UnsafePolicy(f"{where}: its run's config does not describe a policy network: {err}") from None

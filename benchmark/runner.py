@@ -27,11 +27,11 @@ import pandas as pd
 import yaml
 from tqdm import tqdm
 
-from stairbench.benchmark import ENV_IDS
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.learners import DEFAULT_LEARNER, LEARNERS, check_config, get_learner
 from stairbench.benchmark.provenance import git_state, module_record, platform_record, versions
-from stairbench.benchmark.spec import DEFAULT_ROBOT, DEFAULT_TASK
+from stairbench.benchmark.spec import DEFAULT_ROBOT
+from stairbench.benchmark.tasks import TASKS, get_task
 from stairbench.benchmark.store import DamagedRun, run_directory, verify_run, write_result
 
 
@@ -93,8 +93,7 @@ def run_config(spec: RunSpec, config: dict) -> dict:
         "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT),
         **{k: v for k, v in config.items() if k not in ("name", "plugins")},
     }
-    if spec.task != DEFAULT_TASK:
-        cfg["task"] = spec.task
+    cfg.update(get_task(spec.task).hash_payload())
     if "evaluation" in config:
         cfg["evaluation"] = {k: v for k, v in config["evaluation"].items() if k != "backends"}
     return cfg
@@ -106,7 +105,7 @@ def config_hash(cfg: dict) -> str:
 
 # ---- the task function, the same for every executor ------------------------------------------
 def code_record(spec: RunSpec) -> dict:
-    """Module, distribution and source hash of the run's reward, noise level, backend and learner."""
+    """Module, distribution and source hash of the run's reward, noise level, backend, learner and task."""
     from stairbench import backends
     from stairbench.benchmark.noise import NOISE_ORIGINS
     from stairbench.rewards import REWARDS
@@ -114,13 +113,14 @@ def code_record(spec: RunSpec) -> dict:
     modules = {"reward": getattr(REWARDS.get(spec.condition.reward), "__module__", None),
                "noise": NOISE_ORIGINS.get(spec.condition.noise),
                "backend": getattr(backends.BACKENDS.get(spec.backend), "__module__", None),
-               "learner": getattr(LEARNERS.get(spec.learner), "module", None)}
+               "learner": getattr(LEARNERS.get(spec.learner), "module", None),
+               "task": TASKS.module(spec.task) if spec.task in TASKS else None}
     return {kind: module_record(m) if m else None for kind, m in modules.items()}
 
 
 def manifest_header(spec: RunSpec, config: dict) -> dict:
     cfg = run_config(spec, config)
-    return {"run": spec.relpath, "env_id": ENV_IDS[spec.task], "task": spec.task, "config": cfg, "config_hash": config_hash(cfg),
+    return {"run": spec.relpath, "env_id": get_task(spec.task).env_id, "task": spec.task, "config": cfg, "config_hash": config_hash(cfg),
             "config_name": config.get("name"),
             "plugins": config.get("plugins", []), "code": code_record(spec), "versions": versions(),
             "platform": platform_record(), "command": sys.argv, **git_state()}
@@ -165,7 +165,7 @@ def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
         manifest = verify_run(out_root / spec.relpath, spec.relpath)
     except DamagedRun:
         return False
-    env_id = ENV_IDS[spec.task]
+    env_id = get_task(spec.task).env_id
     return (manifest.get("status") == "completed" and manifest.get("env_id", env_id) == env_id
             and manifest.get("config_hash") == config_hash(run_config(spec, config)))
 

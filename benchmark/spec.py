@@ -12,8 +12,8 @@ MuJoCo, PyBullet and DART worlds cannot drift apart.  Frame conventions shared b
   positive = tip raised above the track plane, for the front and the rear flipper alike.
 * Ascending, the first riser stands at x = 0; the nosing of step k (k = 1..n_steps) is at
   (x, z) = ((k - 1) * tread, k * rise).  The top of step ``n_steps`` is the upper landing.
-* Descending, the same staircase is mirrored about x = 0 and shifted by its last nosing, so that
-  the robot keeps its heading: the upper landing lies before x = 0, the nosings are met in
+* Descending (the task decides, ``stairbench.benchmark.tasks``), the same staircase is mirrored
+  about x = 0 and shifted by its last nosing, so that the robot keeps its heading: the upper landing lies before x = 0, the nosings are met in
   travel order at (x, z) = ((k - 1) * tread, (n_steps - k + 1) * rise), and the last riser, under
   the last nosing, drops to the ground.  The first and the last nosing keep their x, so the
   episode's distances (``Layout``) are the same both ways.
@@ -22,7 +22,7 @@ MuJoCo, PyBullet and DART worlds cannot drift apart.  Frame conventions shared b
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -360,16 +360,6 @@ class Layout:
         """The nosings' x and z as plain floats, for the observation's lookup every step."""
         return tuple(self.stair.nosings[:, 0].tolist()), tuple(self.stair.nosings[:, 1].tolist())
 
-    def arrived(self, x: float, z: float) -> bool:
-        """Success, tip-overs aside: O is D4 beyond the last nosing, and on the upper landing (ascent)
-        or below it (descent).  D4 is the flat robot's half footprint, so a robot whose O is there
-        has every track past the last riser: descending, it stands on the ground, on its tracks or
-        on its flipper tips (which hold O higher than a flat robot on the last step would be, so no
-        height tells the ground from the step)."""
-        if x < self.goal_x:
-            return False
-        return z < self.stair.top_height if self.stair.descending else z > self.stair.top_height
-
     def on_incline(self, x: float) -> bool:
         """Whether G's projection lies between the first and the last nosing."""
         return 0.0 <= x <= self.stair.last_nosing_x
@@ -419,19 +409,3 @@ def held_out_stairs(grid: int = HELD_OUT_GRID, robot: RobotSpec = DEFAULT_ROBOT)
     fractions = (np.arange(grid) + 0.5) / grid
     return [StairSpec(rise=float(lo + f * (hi - lo)), angle=float(BETA_RANGE[0] + g * (BETA_RANGE[1] - BETA_RANGE[0])))
             for f in fractions for g in fractions]
-
-
-TASKS = ("ascent", "descent")
-DEFAULT_TASK = "ascent"
-
-
-def check_task(task) -> str:
-    if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
-    return task
-
-
-def for_task(stair: StairSpec, task: str) -> StairSpec:
-    """``stair`` the way ``task`` traverses it: the generator, Table I and the held-out grid give
-    one set of staircases, climbed in ascent and descended in descent."""
-    return replace(stair, descending=check_task(task) == "descent")

@@ -1,6 +1,6 @@
 """The run store: the format of a run directory, and everything that writes, verifies or reads one.
 
-Layout: ``<root>/[descent/]<backend>/<reward>-<noise>/[<learner>/]seed<k>/`` holds ``metrics.csv``, ``evaluation.csv``,
+Layout: ``<root>/[<task>/]<backend>/<reward>-<noise>/[<learner>/]seed<k>/`` holds ``metrics.csv``, ``evaluation.csv``,
 ``policy.safetensors`` (runs made before policies were stored as tensors have SB3's ``policy.zip``
 instead) and ``manifest.json``.  The manifest records every other file with its size and sha256,
 the config and the provenance of the code that made the run, and is written last, so it marks a
@@ -9,7 +9,7 @@ leaves a half-written file, and one run's failure never touches another's direct
 
 A tree may come from someone else, so reading one trusts nothing in it:
 
-* **A run is its path.**  Its identity is ``[descent/]backend/condition/[learner/]seedK`` under the tree's root; a
+* **A run is its path.**  Its identity is ``[<task>/]backend/condition/[learner/]seedK`` under the tree's root; a
   manifest whose ``run`` field, or whose config, says otherwise is refused, and so is every
   directory of a run that two directories claim.
 * **Names stay inside the run.**  A manifest may record only the files a run can have
@@ -38,7 +38,7 @@ import pandas as pd
 
 from stairbench.benchmark.conditions import Condition, RunSpec, run_path
 from stairbench.benchmark.learners import DEFAULT_LEARNER
-from stairbench.benchmark.spec import DEFAULT_TASK
+from stairbench.benchmark.tasks import DEFAULT_TASK
 
 MANIFEST = "manifest.json"
 RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv")  # what a failed run must not keep
@@ -48,7 +48,7 @@ RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv"
 MAX_BYTES = {MANIFEST: 4 << 20, "metrics.csv": 256 << 20, "evaluation.csv": 64 << 20,
              "policy.safetensors": 64 << 20, "policy.zip": 64 << 20}
 CHUNK = 1 << 20
-RUN_PATH = re.compile(r"(descent/)?[A-Za-z0-9_.+-]+/[A-Za-z0-9_.+-]+/([A-Za-z0-9_.+-]+/)?seed[0-9]+")
+RUN_PATH = re.compile(r"(?:[A-Za-z0-9_.+-]+/){2,4}seed[0-9]+")  # [task/]backend/condition/[learner/]seedK
 
 
 def atomic_write(path: Path, data: bytes) -> None:
@@ -216,7 +216,7 @@ def claimed_run(run_dir: Path, manifest: dict) -> str:
     """The run a manifest says it is, if that names a run and agrees with the manifest's config."""
     run = manifest.get("run")
     if not isinstance(run, str) or not RUN_PATH.fullmatch(run) or ".." in run.split("/"):
-        raise DamagedRun(f"{run_dir}: its manifest's run {run!r} is not [descent/]backend/reward-noise/[learner/]seedK")
+        raise DamagedRun(f"{run_dir}: its manifest's run {run!r} is not [<task>/]backend/reward-noise/[learner/]seedK")
     cfg = manifest.get("config")
     if isinstance(cfg, dict) and {"backend", "reward", "noise", "seed"} <= set(cfg):
         try:
@@ -234,7 +234,7 @@ def check_identity(run_dir: Path, run: str) -> None:
     parts = Path(run).parts
     if Path(run_dir).absolute().parts[-len(parts):] != parts:
         raise DamagedRun(f"{run_dir}: its manifest says it is {run}, which is not its path; a run's identity is its "
-                         "path under the tree ([descent/]backend/reward-noise/[learner/]seedK)")
+                         "path under the tree ([<task>/]backend/reward-noise/[learner/]seedK)")
 
 
 def check_fields(run_dir: Path, manifest: dict) -> None:
@@ -348,7 +348,7 @@ def scan_tree(root: str | os.PathLike) -> Tree:
 
 
 def completed_runs(out_root: str | os.PathLike) -> dict[str, Path]:
-    """Run path (``[descent/]backend/condition/[learner/]seedK``) to directory, for every verified completed run under
+    """Run path (``[<task>/]backend/condition/[learner/]seedK``) to directory, for every verified completed run under
     ``out_root``; a tree with runs that are not their paths' is refused."""
     tree = scan_tree(out_root)
     tree.check(allow_incomplete=True)

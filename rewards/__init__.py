@@ -1,8 +1,8 @@
-"""Reward variants.  Importing this package registers the paper's three and the follow-up's descent reward."""
+"""Reward variants.  Importing this package registers the paper's three and descent's two (``pitch-rate``, ``shock``)."""
 
 from stairbench.rewards.registry import REWARDS, StepMeasures, make_reward, register_reward
 from stairbench.rewards import paper as _paper  # noqa: F401  (registers default, nesm, sp)
-from stairbench.rewards import descent as _descent  # noqa: F401  (registers pitch-rate)
+from stairbench.rewards import descent as _descent  # noqa: F401  (registers pitch-rate and shock)
 
 __all__ = ["REWARDS", "StepMeasures", "make_reward", "register_reward"]
 

@@ -20,9 +20,10 @@ class StepMeasures:
     instability I, the height of G over A' beyond flat (0 off the incline)       m
     projection  P / P_max, the projected support-polygon ratio                   -
     on_incline  whether G's projection lies between the first and last nosing    -
-    pitch_rate  |d(pitch)/dt| of the chassis, averaged over the control          rad/s
-                period's physics substeps
+    pitch_rate  |d(pitch)/dt| of the chassis, the mean of the IMU's samples      rad/s
+                over the control period (``stairbench.backends.base.Motion``)
     tipped_over whether the robot tipped over in this step                       -
+    peak_pitch  the largest |d(pitch)/dt| of the IMU's samples over the period    rad/s
     ==========  ===============================================================  =====
     """
 
@@ -32,6 +33,7 @@ class StepMeasures:
     on_incline: bool
     pitch_rate: float = 0.0
     tipped_over: bool = False
+    peak_pitch: float = 0.0
 
 
 RewardFn = Callable[[StepMeasures], dict[str, float]]

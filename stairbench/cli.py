@@ -19,15 +19,15 @@ from rich.table import Table
 from stairbench import backends
 from stairbench.analysis.verdicts import LEGEND, verdict_grid
 from stairbench.benchmark.conditions import grid
-from stairbench.benchmark.controller import scripted_controller
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.evaluation import fill_in
 from stairbench.benchmark.learners import LEARNERS, get_learner
 from stairbench.benchmark.noise import NOISE_LEVELS, NOISE_ORIGINS
 from stairbench.benchmark.plugins import load_plugins, record, resolved
 from stairbench.benchmark.provenance import origin
 from stairbench.benchmark.runner import LocalExecutor, RayExecutor, is_complete, load_config, sweep
-from stairbench.benchmark.spec import DEFAULT_TASK, TABLE_I, TASKS, check_held_out_grid
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, check_held_out_grid
+from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
 from stairbench.benchmark.store import load_policy, load_run, verify_run
 from stairbench.rewards import REWARDS
 
@@ -57,9 +57,9 @@ def cmd_play(args) -> int:
         raise SystemExit(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
     if args.backend not in backends.BACKENDS:
         raise SystemExit(f"unknown backend {args.backend!r}; valid: {sorted(backends.BACKENDS)}")
-    env = StairClimbEnv(backend=args.backend, reward=args.reward, noise=args.noise, stair=TABLE_I[args.stair],
-                        task=args.task)
-    controller = scripted_controller(args.task)
+    env = TraversalEnv(backend=args.backend, reward=args.reward, noise=args.noise, stair=TABLE_I[args.stair],
+                       task=args.task)
+    controller = env.task.scripted()
     obs, info = env.reset(seed=args.seed)
     table = Table(title=f"scripted controller, {args.task}, {args.backend}, {args.stair} staircase")
     for col in ("step", "p_x", "p_y", "psi_front", "psi_rear", "progress", "I [m]", "P/P_max", "peak pitch rate",
@@ -149,7 +149,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from stairbench.benchmark.calibrate import calibrate, summarise
+    from stairbench.benchmark.calibrate import calibrate, summarise, task_part
 
     if args.backend not in backends.BACKENDS:
         raise ValueError(f"unknown backend {args.backend!r}; valid backends: {sorted(backends.BACKENDS)}")
@@ -167,15 +167,13 @@ def cmd_calibrate(args) -> int:
     rows.to_csv(out, index=False, float_format="%.17g")
     summary.to_csv(summary_path, index=False, float_format="%.6g")
     console.print(f"tidy rows in {out.resolve()}, summary in {summary_path.resolve()}")
-    if args.task == "descent":
-        from stairbench.benchmark.calibrate import descent_difficulty
-
-        postures, check = descent_difficulty(rows)
-        print_table(check.drop(columns="backend"), f"is descent worth learning in {args.backend}? (declared check)")
-        postures.to_csv(out.with_name(out.stem + "_postures.csv"), index=False, float_format="%.6g")
-        check.to_csv(out.with_name(out.stem + "_difficulty.csv"), index=False, float_format="%.6g")
-        console.print(f"postures in {out.with_name(out.stem + '_postures.csv').resolve()}, the check in "
-                      f"{out.with_name(out.stem + '_difficulty.csv').resolve()}")
+    own = task_part(args.task)
+    checks = own.checks(rows, DEFAULT_ROBOT) if own else {}
+    for name, table in checks.items():
+        path = out.with_name(f"{out.stem}_{name}.csv")
+        table.to_csv(path, index=False, float_format="%.6g")
+        print_table(table, f"{args.task} {name}, {args.backend} (declared check)")
+        console.print(f"{name} in {path.resolve()}")
     return 0
 
 
@@ -271,8 +269,9 @@ def add_grid_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, default=10_000, help="environment steps per run (paper: 10,000)")
     p.add_argument("--learner", default=None,
                    help="a registered learner (ppo, the default, sac, td3, or a plugin's); see 'stairbench list'")
-    p.add_argument("--task", choices=TASKS, default=DEFAULT_TASK,
-                   help="ascent (the paper's; default) or descent ('paper' then adds pitch-rate-none)")
+    p.add_argument("--task", default=DEFAULT_TASK,
+                   help="a registered task: ascent (the paper's; default), descent ('paper' then adds its rewards "
+                        "pitch-rate and shock), or a plugin's")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -289,7 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--reward", default="default")
     play.add_argument("--noise", default="none")
     play.add_argument("--seed", type=int, default=0)
-    play.add_argument("--task", choices=TASKS, default=DEFAULT_TASK, help="ascent (default) or descent")
+    play.add_argument("--task", default=DEFAULT_TASK, help="a registered task: ascent (default), descent, or a plugin's")
     play.set_defaults(func=cmd_play)
 
     lst = sub.add_parser("list", parents=[plugins], help="print the experiment grid and where each name comes from")
@@ -315,13 +314,13 @@ def build_parser() -> argparse.ArgumentParser:
     cal = sub.add_parser("calibrate", parents=[plugins], help="task difficulty without training: untrained, fixed and scripted policies")
     cal.add_argument("--backend", default="mujoco")
     cal.add_argument("--learner", default="ppo", help="whose untrained policy the 'untrained' probe runs")
-    cal.add_argument("--task", choices=TASKS, default=DEFAULT_TASK, help="ascent (default) or descent")
+    cal.add_argument("--task", default=DEFAULT_TASK, help="a registered task: ascent (default), descent, or a plugin's")
     cal.add_argument("--episodes", type=int, default=500, help="generator staircases for the untrained policy")
     cal.add_argument("--seed", type=int, default=1000,
                      help="the first generator staircase seed (past the tuning seeds 0-99)")
     cal.add_argument("--no-tuning", action="store_true", help="leave out the untrained policy on the tuning seeds")
     cal.add_argument("--out", default=None,
-                     help="tidy CSV (default: results/calibration/<backend>[-descent][-<learner>].csv)")
+                     help="tidy CSV (default: results/calibration/<backend>[-<task>][-<learner>].csv)")
     cal.set_defaults(func=cmd_calibrate)
 
     ev = sub.add_parser("evaluate", parents=[plugins], help="evaluate stored policies in every backend they lack (resumable)")

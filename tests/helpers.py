@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from stairbench import backends
-from stairbench.benchmark.controller import ScriptedController
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.controller import AscentController
+from stairbench.benchmark.env import TraversalEnv
 
 ALL_BACKENDS = sorted(backends.BACKENDS)
 # The engines the smoke pipeline trains and evaluates in, as `make smoke` does; every registered
@@ -16,7 +16,7 @@ ALL_BACKENDS = sorted(backends.BACKENDS)
 SMOKE_BACKENDS = ["mujoco", "pybullet"]
 
 
-def run_episode(env: StairClimbEnv, policy, seed: int = 0):
+def run_episode(env: TraversalEnv, policy, seed: int = 0):
     """Roll out ``policy(obs) -> normalised action``; return (observations, rewards, infos)."""
     obs, info = env.reset(seed=seed)
     observations, rewards, infos = [obs], [], [info]
@@ -29,12 +29,12 @@ def run_episode(env: StairClimbEnv, policy, seed: int = 0):
             return np.array(observations), np.array(rewards), infos
 
 
-def scripted(env: StairClimbEnv):
-    controller = ScriptedController()
+def scripted(env: TraversalEnv):
+    controller = AscentController()
     return lambda obs: controller(obs, env)
 
 
-def fixed(env: StairClimbEnv, front: float, rear: float):
+def fixed(env: TraversalEnv, front: float, rear: float):
     action = env.angles_to_action(np.array([front, rear]))
     return lambda obs: action
 

@@ -14,7 +14,7 @@ import pytest
 
 from stairbench.benchmark.calibrate import calibrate, summarise
 from stairbench.cli import main
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import ALL_BACKENDS
 
@@ -69,7 +69,7 @@ def test_the_flipper_speed_limit_and_track_speed_are_what_the_spec_says(backend_
     up faster, and Bullet's iterative solver meets maxVelocity only approximately against the
     reaction of the flipper's own driven wheels (measured 5% over).  On flat ground the robot
     drives at track_speed."""
-    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["big"])
+    env = TraversalEnv(backend=backend_name, stair=TABLE_I["big"])
     env.reset(seed=0)
     period, limit, target = env.backend.control_period, DEFAULT_ROBOT.flipper_speed_max, DEFAULT_ROBOT.psi_max
     angles, xs = [env.backend.flipper_angles()[0]], [env.backend.chassis_pose().pos[0]]

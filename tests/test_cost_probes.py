@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from stairbench.backends.params import MUJOCO
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import run_episode, scripted
 
@@ -16,7 +16,7 @@ import cost_probes  # noqa: E402
 
 
 def test_the_timestep_probe_given_the_stored_params_simulates_the_stored_climb():
-    stored = StairClimbEnv("mujoco", stair=TABLE_I["small"])
+    stored = TraversalEnv("mujoco", stair=TABLE_I["small"])
     probed = cost_probes.probe_env("mujoco", TABLE_I["small"], DEFAULT_ROBOT, MUJOCO)
     stored_obs, stored_rewards, _ = run_episode(stored, scripted(stored))
     probed_obs, probed_rewards, _ = run_episode(probed, scripted(probed))

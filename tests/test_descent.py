@@ -10,23 +10,30 @@ from gymnasium.utils.env_checker import check_env
 
 from stairbench.benchmark.conditions import Condition, RunSpec, grid
 from stairbench.benchmark.controller import DescentController
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.metrics import footprint_points
 from stairbench.benchmark.runner import config_hash, load_config, run_config
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, Layout, StairSpec, for_task
+from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, Layout, StairSpec
+from stairbench.benchmark.tasks import get_task
+from stairbench.benchmark.tasks.descent import GROUND_CONTACT_Z
 from stairbench.rewards import StepMeasures, make_reward
-from stairbench.rewards.descent import K_OMEGA
+from stairbench.rewards.descent import K_OMEGA, K_SHOCK, OMEGA_0
 from helpers import FAST_RUN, fixed, run_episode, stairbench
 
 
 def descending(name: str = "medium") -> StairSpec:
-    return for_task(TABLE_I[name], "descent")
+    return get_task("descent").stair(TABLE_I[name])
 
 
 def test_check_env_passes_on_descent(backend_name):
-    env = gym.make("StairDescent-v0", backend=backend_name)
-    assert env.unwrapped.task == "descent"
+    env = gym.make("StairDescent-v1", backend=backend_name)
+    assert env.unwrapped.task.name == "descent"
     check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_the_first_descent_is_deprecated_for_v1():
+    with pytest.raises(gym.error.DeprecatedEnv, match="StairDescent-v1"):
+        gym.make("StairDescent-v0")
 
 
 def test_the_descending_staircase_is_the_ascending_one_mirrored():
@@ -51,7 +58,7 @@ def test_the_descending_staircase_is_the_ascending_one_mirrored():
 
 
 def test_the_robot_starts_on_the_upper_landing(backend_name):
-    env = StairClimbEnv(backend=backend_name, task="descent", stair=TABLE_I["big"])
+    env = TraversalEnv(backend=backend_name, task="descent", stair=TABLE_I["big"])
     obs, info = env.reset(seed=0)
     top = TABLE_I["big"].top_height
     assert info["z"] == pytest.approx(top + DEFAULT_ROBOT.wheel_radius, abs=0.01)
@@ -63,7 +70,7 @@ def test_the_robot_starts_on_the_upper_landing(backend_name):
 def test_a_flat_robot_on_the_incline_has_no_instability_on_the_way_down(backend_name):
     """Flat flippers descend lying on the nosings: whenever the robot lies along the incline, G is
     at its flat riding height over A' (I ~ 0) and the support polygon is the whole footprint."""
-    env = StairClimbEnv(backend=backend_name, task="descent", stair=TABLE_I["medium"])
+    env = TraversalEnv(backend=backend_name, task="descent", stair=TABLE_I["medium"])
     _, _, infos = run_episode(env, fixed(env, 0.0, 0.0))
     beta = TABLE_I["medium"].angle
     flat = [i for i in infos[1:] if abs(i["pitch"] + beta) < 0.04 and env.layout.on_incline(i["x"])]
@@ -75,18 +82,25 @@ def test_a_flat_robot_on_the_incline_has_no_instability_on_the_way_down(backend_
 
 @pytest.mark.parametrize("stair", sorted(TABLE_I))
 def test_the_scripted_rule_descends_every_table_one_staircase(backend_name, stair):
-    env = StairClimbEnv(backend=backend_name, task="descent", stair=TABLE_I[stair])
+    env = TraversalEnv(backend=backend_name, task="descent", stair=TABLE_I[stair])
     controller = DescentController()
     _, rewards, infos = run_episode(env, lambda obs: controller(obs, env))
     final = infos[-1]
     assert final["success"] and not final["tipped_over"], f"stopped at progress {final['progress']:.2f}"
-    # down on the ground: every axle line past the last riser, the lowest at a wheel's height over the ground
+    # off the staircase: every axle line past the last riser, the lowest at a wheel's height over the ground
+    riser = env.layout.stair.last_nosing_x
     chassis, (front, rear) = env.backend.chassis_pose(), env.backend.flipper_poses()
     axles = footprint_points(DEFAULT_ROBOT, chassis, front, rear)
-    assert axles[:, 0].min() > env.layout.stair.last_nosing_x and axles[:, 2].min() < DEFAULT_ROBOT.wheel_radius + 0.02
+    assert axles[:, 0].min() > riser and axles[:, 2].min() < DEFAULT_ROBOT.wheel_radius + 0.02
+    # and resting on the ground: every contact point of the robot past the last riser, at ground height
+    # (DART reports its contacts at the deepest point of a penetration, up to 3 cm below the surface)
+    contacts = env.backend.contacts().points
+    assert len(contacts) and (contacts[:, 0] > riser).all()
+    assert ((contacts[:, 2] < GROUND_CONTACT_Z) & (contacts[:, 2] > -0.03)).all()
+    assert abs(final["pitch_rate"]) < 0.5
     assert rewards.sum() == pytest.approx(1.0, abs=1e-9)
     stats = final["episode_stats"]
-    # the episode's peak is read at every substep, so no control step's own reading exceeds it
+    # the episode's peak is the largest IMU sample, so no control step's last sample exceeds it
     assert stats["peak_pitch_rate"] >= max(abs(i["pitch_rate"]) for i in infos) > 0.5
     assert all(i["pitch_rate_peak"] >= i["pitch_rate_mean"] - 1e-12 for i in infos)
     assert 0 < stats["peak_vertical_accel"] < 1000
@@ -96,7 +110,7 @@ def test_the_pitch_rate_rises_as_the_robot_tips_over_the_top_nosing():
     """A physical check of the substep reading: cruising on the landing (after the first step's
     start, when the tracks take up the load) the robot does not pitch; crossing the top nosing it
     pitches nose down (d(pitch)/dt < 0) by more than 1 rad/s."""
-    env = StairClimbEnv(backend="mujoco", task="descent", stair=TABLE_I["medium"])
+    env = TraversalEnv(backend="mujoco", task="descent", stair=TABLE_I["medium"])
     _, _, infos = run_episode(env, fixed(env, 0.0, 0.0))
     cruising = [i for i in infos[2:] if i["x"] < -0.2]
     assert len(cruising) >= 3 and max(i["pitch_rate_peak"] for i in cruising) < 0.05
@@ -113,8 +127,18 @@ def test_the_pitch_rate_reward_charges_the_incline_and_the_tip_over():
     assert reward(StepMeasures(0.0, 0.0, 1.0, False, tipped_over=True))["tip_over"] == -1.0
 
 
+def test_the_shock_reward_charges_the_peak_above_its_threshold_everywhere():
+    reward = make_reward("shock")
+    below = reward(StepMeasures(0.01, 0.0, 1.0, True, pitch_rate=0.2, peak_pitch=OMEGA_0 - 0.1))
+    assert below == {"progress": 0.01, "shock": 0.0, "tip_over": 0.0}
+    # off the incline too (the last drop), and growing with the square of the excess
+    one, two = (reward(StepMeasures(0.0, 0.0, 1.0, False, peak_pitch=OMEGA_0 + e))["shock"] for e in (1.0, 2.0))
+    assert one == pytest.approx(-K_SHOCK) and two == pytest.approx(4 * one)
+    assert reward(StepMeasures(0.0, 0.0, 1.0, False, tipped_over=True))["tip_over"] == -1.0
+
+
 def test_the_env_reports_the_pitch_rate_terms_it_pays(backend_name):
-    env = StairClimbEnv(backend=backend_name, task="descent", reward="pitch-rate", stair=TABLE_I["small"])
+    env = TraversalEnv(backend=backend_name, task="descent", reward="pitch-rate", stair=TABLE_I["small"])
     _, rewards, infos = run_episode(env, fixed(env, 0.0, 0.0))
     paid = [i["reward_pitch_rate"] for i in infos[1:]]
     assert min(paid) < 0
@@ -126,7 +150,7 @@ def test_the_env_reports_the_pitch_rate_terms_it_pays(backend_name):
 
 def test_the_same_seed_gives_the_same_descent():
     def episode():
-        env = StairClimbEnv(backend="mujoco", task="descent", noise="high")
+        env = TraversalEnv(backend="mujoco", task="descent", noise="high")
         rng = np.random.default_rng(3)
         obs, _ = env.reset(seed=5)
         out = [obs]
@@ -146,7 +170,8 @@ def test_a_descent_run_has_its_task_in_its_path_config_and_hash():
     assert down.relpath == "descent/mujoco/default-none/seed0" and up.relpath == "mujoco/default-none/seed0"
     assert "task" not in run_config(up, config) and run_config(down, config)["task"] == "descent"
     assert config_hash(run_config(up, config)) != config_hash(run_config(down, config))
-    assert [s.condition.name for s in grid(["mujoco"], ["paper"], 1, task="descent")][-1] == "pitch-rate-none"
+    assert [s.condition.name for s in grid(["mujoco"], ["paper"], 1, task="descent")][-2:] == ["pitch-rate-none",
+                                                                                                 "shock-none"]
     assert len(grid(["mujoco"], ["paper"], 1)) == 6
 
 
@@ -166,7 +191,7 @@ def test_a_descent_run_is_stored_with_its_task_and_its_shocks(tmp_path):
     stairbench("run", *FAST_RUN, "--task", "descent", "--conditions", "pitch-rate", "--out", str(out))
     run = out / "descent" / "mujoco" / "pitch-rate-none" / "seed0"
     manifest = json.loads((run / "manifest.json").read_text())
-    assert manifest["status"] == "completed" and manifest["env_id"] == "StairDescent-v0"
+    assert manifest["status"] == "completed" and manifest["env_id"] == "StairDescent-v1"
     assert manifest["task"] == "descent" and manifest["config"]["task"] == "descent"
     import pandas as pd
 
@@ -179,3 +204,39 @@ def test_a_descent_run_is_stored_with_its_task_and_its_shocks(tmp_path):
     gif = tmp_path / "down.gif"
     text = " ".join(stairbench("render", str(run), "--stair", "small", "--out", str(gif)).stdout.split())
     assert "success True" in text and gif.stat().st_size > 0
+
+
+def test_the_shock_reward_ranks_fixed_postures_as_their_peaks_do(backend_name):
+    """The declared check of ``shock`` (docs/descent-preregistration.md) on a 3 x 3 corner-and-middle
+    subset of the posture grid and tuning staircases 0-1: postures with higher shocks earn less,
+    Spearman rho <= -0.8 (the stored calibration runs all 25 on 30 staircases)."""
+    from scipy.stats import spearmanr
+
+    from stairbench.benchmark.calibrate import Episode, fixed_posture, run
+
+    env = TraversalEnv(backend=backend_name, task="descent", reward="shock")
+    angles = np.linspace(DEFAULT_ROBOT.psi_min, DEFAULT_ROBOT.psi_max, 3)
+    returns, peaks = [], []
+    for front in angles:
+        for rear in angles:
+            stats = [run(env, Episode("postures", "tuning", 0, None, seed, fixed_posture(front, rear)), {})
+                     for seed in (0, 1)]
+            returns.append(np.mean([s["return"] for s in stats]))
+            peaks.append(np.mean([s["peak_pitch_rate"] for s in stats]))
+    env.close()
+    assert np.ptp(peaks) > 1.0  # the postures differ in their shocks
+    assert spearmanr(returns, peaks).statistic <= -0.8
+
+
+def test_the_registered_constants_are_what_the_declared_rules_chose():
+    """The stored MuJoCo calibration (results/calibration/mujoco-descent_rewards.csv) applied the
+    quarter rule and the ranking rule; the registered constants are its choices."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    rules = pd.read_csv(Path(__file__).parents[1] / "results" / "calibration" / "mujoco-descent_rewards.csv")
+    chosen = rules[rules["chosen by the rule"]].iloc[0]
+    assert (chosen.omega_0, chosen["K by the rule"]) == (OMEGA_0, K_SHOCK)
+    assert chosen["rho at the registered K"] <= -0.8
+    assert rules[rules.reward == "pitch-rate"].iloc[0]["K by the rule"] == K_OMEGA

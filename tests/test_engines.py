@@ -9,13 +9,13 @@ from stairbench import backends
 from stairbench.backends.mujoco import MujocoBackend
 from stairbench.backends.params import MUJOCO
 from stairbench.benchmark.conditions import grid
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import ALL_BACKENDS, run_episode, scripted
 
 
 def climb(backend: str, stair: str) -> dict:
-    env = StairClimbEnv(backend=backend, stair=TABLE_I[stair])
+    env = TraversalEnv(backend=backend, stair=TABLE_I[stair])
     _, _, infos = run_episode(env, scripted(env))
     return infos[-1]["episode_stats"]
 
@@ -68,7 +68,7 @@ def test_dart_track_servo_accelerates_the_robot_as_mujocos_velocity_actuators_do
 
 
 def test_engines_expose_identical_spaces_and_info_keys():
-    envs = [StairClimbEnv(backend=b, stair=TABLE_I["small"]) for b in ALL_BACKENDS]
+    envs = [TraversalEnv(backend=b, stair=TABLE_I["small"]) for b in ALL_BACKENDS]
     keys = []
     for env in envs:
         assert env.observation_space == envs[0].observation_space

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.spec import TABLE_I
 from helpers import run_episode
 
@@ -33,7 +33,7 @@ def random_policy(seed):
 def test_same_seed_gives_bit_identical_episodes(backend_name, noise):
     runs = []
     for _ in range(2):
-        env = StairClimbEnv(backend=backend_name, noise=noise)
+        env = TraversalEnv(backend=backend_name, noise=noise)
         runs.append(run_episode(env, random_policy(3), seed=11))
         env.close()
     (obs_a, rew_a, info_a), (obs_b, rew_b, info_b) = runs
@@ -44,21 +44,21 @@ def test_same_seed_gives_bit_identical_episodes(backend_name, noise):
 
 
 def test_reset_with_another_seed_draws_another_staircase(backend_name):
-    env = StairClimbEnv(backend=backend_name)
+    env = TraversalEnv(backend=backend_name)
     _, a = env.reset(seed=1)
     _, b = env.reset(seed=2)
     assert (a["stair_rise"], a["stair_angle"]) != (b["stair_rise"], b["stair_angle"])
 
 
 def test_fixed_stair_is_kept_across_resets(backend_name):
-    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["big"])
+    env = TraversalEnv(backend=backend_name, stair=TABLE_I["big"])
     for seed in (1, 2):
         _, info = env.reset(seed=seed)
         assert info["stair_rise"] == TABLE_I["big"].rise
 
 
 def test_info_reports_each_reward_term_and_the_measures(backend_name):
-    env = StairClimbEnv(backend=backend_name, reward="sp")
+    env = TraversalEnv(backend=backend_name, reward="sp")
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(2, dtype=np.float32))
     for key in ("progress", "success", "instability", "projection", "reward_progress", "reward_nesm",
@@ -68,7 +68,7 @@ def test_info_reports_each_reward_term_and_the_measures(backend_name):
 
 
 def test_the_episode_truncates_at_the_horizon(backend_name):
-    env = StairClimbEnv(backend=backend_name, max_steps=7)
+    env = TraversalEnv(backend=backend_name, max_steps=7)
     _, rewards, infos = run_episode(env, random_policy(0))
     assert len(rewards) == 7
     assert "episode_stats" in infos[-1] and infos[-1]["episode_stats"]["length"] == 7
@@ -91,7 +91,7 @@ def test_unknown_names_list_the_valid_ones(kind, value):
     (np.zeros((2, 1)), r"shape \(2,\)"),
 ])
 def test_bad_actions_are_rejected_clearly(backend_name, action, match):
-    env = StairClimbEnv(backend=backend_name)
+    env = TraversalEnv(backend=backend_name)
     env.reset(seed=0)
     with pytest.raises(ValueError, match=match):
         env.step(action)
@@ -99,11 +99,11 @@ def test_bad_actions_are_rejected_clearly(backend_name, action, match):
 
 def test_stair_argument_must_be_a_stair_spec():
     with pytest.raises(ValueError, match="StairSpec"):
-        StairClimbEnv(stair={"rise": 0.2})
+        TraversalEnv(stair={"rise": 0.2})
 
 
 def test_action_maps_linearly_onto_the_command_range():
-    env = StairClimbEnv()
+    env = TraversalEnv()
     r = env.robot
     assert env.action_to_angles(np.array([-1.0, 1.0])) == pytest.approx([r.psi_min, r.psi_max])
     angles = np.array([0.3, -0.2])
@@ -111,7 +111,7 @@ def test_action_maps_linearly_onto_the_command_range():
 
 
 def test_progress_pays_new_ground_only():
-    env = StairClimbEnv(stair=TABLE_I["small"])
+    env = TraversalEnv(stair=TABLE_I["small"])
     env.reset(seed=0)
     lay = env.layout
     xs = [lay.reward_start_x - 0.2, lay.reward_start_x + 0.3, lay.reward_start_x + 0.1,
@@ -122,7 +122,7 @@ def test_progress_pays_new_ground_only():
     assert sum(paid) == pytest.approx(1.0)
 
 
-def poison(env: StairClimbEnv) -> None:
+def poison(env: TraversalEnv) -> None:
     """Put a NaN velocity into the engine's state, the way a diverging simulation would."""
     b = env.backend
     if b.name == "mujoco":
@@ -139,7 +139,7 @@ def poison(env: StairClimbEnv) -> None:
 
 def test_a_physics_blowup_terminates_with_a_flag_and_never_raises(backend_name, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working directory
-    env = StairClimbEnv(backend=backend_name)
+    env = TraversalEnv(backend=backend_name)
     env.reset(seed=0)
     poison(env)
     obs, reward, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
@@ -153,7 +153,7 @@ def test_a_physics_blowup_terminates_with_a_flag_and_never_raises(backend_name, 
 
 
 def test_a_tip_over_terminates_with_a_flag(backend_name):
-    env = StairClimbEnv(backend=backend_name)
+    env = TraversalEnv(backend=backend_name)
     env.reset(seed=0)
     b = env.backend
     if b.name == "mujoco":

@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec
 from helpers import fixed, run_episode, scripted
 
 
 @pytest.mark.parametrize("stair", sorted(TABLE_I))
 def test_scripted_controller_climbs_every_table_one_staircase(backend_name, stair):
-    env = StairClimbEnv(backend=backend_name, stair=TABLE_I[stair])
+    env = TraversalEnv(backend=backend_name, stair=TABLE_I[stair])
     _, rewards, infos = run_episode(env, scripted(env))
     final = infos[-1]
     assert final["success"], f"stopped at progress {final['progress']:.2f}"
@@ -22,7 +22,7 @@ def test_scripted_controller_climbs_every_table_one_staircase(backend_name, stai
 
 
 def test_fixed_flat_flippers_fail_on_the_big_staircase(backend_name):
-    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["big"])
+    env = TraversalEnv(backend=backend_name, stair=TABLE_I["big"])
     _, rewards, infos = run_episode(env, fixed(env, 0.0, 0.0))
     assert not infos[-1]["success"]
     assert rewards.sum() < 0.5
@@ -38,8 +38,8 @@ def test_a_nosing_does_not_wedge_between_neighbouring_wheels(backend_name):
     posture = (0.43, -0.31)
     coarse = RobotSpec(wheel_spacing_max=0.09)
     assert DEFAULT_ROBOT.track_notch_depth < 0.5 * coarse.track_notch_depth
-    dense_env = StairClimbEnv(backend=backend_name, stair=TABLE_I["small"])
-    coarse_env = StairClimbEnv(backend=backend_name, stair=TABLE_I["small"], robot=coarse)
+    dense_env = TraversalEnv(backend=backend_name, stair=TABLE_I["small"])
+    coarse_env = TraversalEnv(backend=backend_name, stair=TABLE_I["small"], robot=coarse)
     dense = run_episode(dense_env, fixed(dense_env, *posture))[2][-1]
     wedged = run_episode(coarse_env, fixed(coarse_env, *posture))[2][-1]
     assert dense["success"]
@@ -48,7 +48,7 @@ def test_a_nosing_does_not_wedge_between_neighbouring_wheels(backend_name):
 
 def test_without_track_effort_the_robot_makes_no_progress(backend_name):
     def displacement(drive: bool) -> tuple[float, float]:
-        env = StairClimbEnv(backend=backend_name, stair=TABLE_I["small"], max_steps=30)
+        env = TraversalEnv(backend=backend_name, stair=TABLE_I["small"], max_steps=30)
         env.reset(seed=0)
         env.backend.set_track_drive(drive)
         x0 = env.backend.chassis_pose().pos[0]
@@ -70,7 +70,7 @@ def test_without_track_effort_the_robot_makes_no_progress(backend_name):
 def test_the_robot_rides_flat_on_the_nosings_with_flat_flippers(backend_name):
     """In simulation: whenever the climbing robot lies along the incline with flat flippers, G is
     at its flat riding height over A' (I ~ 0) and the support polygon is the full footprint."""
-    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["medium"])
+    env = TraversalEnv(backend=backend_name, stair=TABLE_I["medium"])
     _, _, infos = run_episode(env, fixed_after_mount(env))
     beta = TABLE_I["medium"].angle
     flat = [i for i in infos[1:] if abs(i["pitch"] - beta) < 0.04 and env.layout.on_incline(i["x"])]
@@ -92,7 +92,7 @@ def fixed_after_mount(env, front: float = 0.0, rear: float = 0.0):
 
 
 def test_raising_the_flippers_on_the_incline_lowers_the_projection(backend_name):
-    env = StairClimbEnv(backend=backend_name, stair=TABLE_I["medium"])
+    env = TraversalEnv(backend=backend_name, stair=TABLE_I["medium"])
     switch = TABLE_I["medium"].tread * 0.8
 
     def held_projections(front, rear, within):

@@ -115,3 +115,40 @@ def test_condition_names_with_hyphens_parse_longest_reward_first():
     assert parse_condition("default-very-low") == Condition("default", "very-low")
     with pytest.raises(ValueError, match="unknown noise level 'very-high'"):
         parse_condition("stay-low-very-high")
+
+
+FILE_TASK = """
+    from stairbench.benchmark.controller import AscentController
+    from stairbench.benchmark.tasks import Task, register_task
+    from stairbench.benchmark.tasks.ascent import observation_bounds
+
+
+    def past_the_second_nosing(layout, chassis, footprint, backend, motion):
+        return float(chassis.pos[0]) > layout.stair.nosings[1][0] and float(chassis.pos[2]) > layout.stair.nosings[1][1]
+
+
+    register_task(Task(name="two-steps", env_id="StairTwoSteps-v0", descending=False,
+                       observation_bounds=observation_bounds, succeeded=past_the_second_nosing,
+                       scripted=AscentController, conditions=("default-none",)))
+"""
+
+
+def test_a_task_added_by_a_plugin_trains_through_the_cli(tmp_path):
+    """A task is one declared object: from a plugin file, the CLI trains it under its own prefix,
+    with its own success rule and its own grid, and the run records its id."""
+    task = plugin_file(tmp_path, "two_steps", FILE_TASK)
+    out = tmp_path / "runs"
+    stairbench("run", "--plugin", str(task), "--task", "two-steps", *FAST_RUN, "--out", str(out))
+    m = manifest(out / "two-steps/mujoco/default-none/seed0")
+    assert m["status"] == "completed" and m["env_id"] == "StairTwoSteps-v0" and m["config"]["task"] == "two-steps"
+    import pandas as pd
+
+    metrics = pd.read_csv(out / "two-steps/mujoco/default-none/seed0/metrics.csv")
+    learned = metrics[(metrics.phase == "learn") & (metrics.metric == "progress")]
+    # success two nosings up ends an episode before the staircase is climbed
+    successes = metrics[(metrics.phase == "learn") & (metrics.metric == "success") & (metrics.value == 1)]
+    assert len(successes) and learned.value.max() < 1.0
+    text = stairbench("play", "--plugin", str(task), "--task", "two-steps", "--stair", "small").stdout
+    assert "success" in text
+    refused = stairbench("run", "--task", "no-such-task", *FAST_RUN, "--out", str(out), check=False)
+    assert refused.returncode != 0 and "valid tasks: ascent, descent" in refused.stdout + refused.stderr

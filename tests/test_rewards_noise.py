@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.noise import NOISE_LEVELS, noise_xi, register_noise
 from stairbench.benchmark.spec import TABLE_I, held_out_stairs
 from helpers import run_episode, scripted
@@ -28,7 +28,7 @@ def test_reward_formulas():
 def test_penalised_rewards_sum_their_terms_over_a_climb(backend_name, reward):
     # low rise, steep angle (the held-out grid's corner): the scripted climb lifts the centroid off
     # the nosing line there in every engine; on Table I it rides flat, I = 0 in DART
-    env = StairClimbEnv(backend=backend_name, reward=reward, stair=held_out_stairs(4)[3])
+    env = TraversalEnv(backend=backend_name, reward=reward, stair=held_out_stairs(4)[3])
     _, rewards, infos = run_episode(env, scripted(env))
     steps = infos[1:]
     progress = sum(i["reward_progress"] for i in steps)
@@ -59,7 +59,7 @@ def test_registering_a_name_twice_for_another_function_is_refused():
 
 
 def test_noise_corrupts_only_the_distances_with_the_paper_sigma():
-    env = StairClimbEnv(noise="medium", stair=TABLE_I["small"])
+    env = TraversalEnv(noise="medium", stair=TABLE_I["small"])
     env.reset(seed=4)
     diffs = []
     for _ in range(200):
@@ -107,6 +107,7 @@ def test_the_nesm_reward_reads_the_centroids_instability_not_the_chassis_origins
         def set_flippers(self, front, rear): pass
         def set_track_drive(self, on): pass
         def step(self): pass
+        def launch(self, height, pitch_rate): pass
         def motion(self): return Motion(0.0, 0.0, 0.0, 0.0)
         def chassis_pose(self): return Pose(origin.copy(), rot(beta))
         def centre_of_mass(self): return origin + rot(beta) @ np.array(centre_of_mass(r, raised, raised))
@@ -120,7 +121,7 @@ def test_the_nesm_reward_reads_the_centroids_instability_not_the_chassis_origins
 
     register_backend("test-posed")(Posed)
     try:
-        env = StairClimbEnv(backend="test-posed", reward="nesm", stair=stair)
+        env = TraversalEnv(backend="test-posed", reward="nesm", stair=stair)
         env.reset(seed=0)
         _, reward, _, _, info = env.step(np.zeros(2))
         lay = Layout(r, stair)

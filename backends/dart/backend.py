@@ -207,6 +207,12 @@ class DartBackend(Backend):
             # world-frame rates; a rotation about +y lowers the nose
             trace.add(-float(chassis.getAngularVelocity()[1]), float(chassis.getLinearVelocity()[2]))
 
+    def launch(self, height: float, pitch_rate: float) -> None:
+        # the planar root's coordinates are (z, x, pitch about +y), and +y lowers the nose
+        root = self._robot.getJoint(0)
+        root.setPosition(0, root.getPosition(0) + height)
+        root.setVelocities([0.0, 0.0, -pitch_rate])
+
     def motion(self) -> Motion:
         return self._trace.motion()
 

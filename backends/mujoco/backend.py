@@ -198,6 +198,12 @@ class MujocoBackend(Backend):
         ramped_steps(self.model, self.data, self._flipper_act, self._flipper_target, self.n_substeps,
                      self.params.ramp_substeps, self.robot.flipper_speed_max * self.params.timestep, self._trace)
 
+    def launch(self, height: float, pitch_rate: float) -> None:
+        # the root's angular velocity is in the chassis frame, level after a reset; +y lowers the nose
+        self.data.qpos[2] += height
+        self.data.qvel[3:6] = (0.0, -pitch_rate, 0.0)
+        mujoco.mj_forward(self.model, self.data)
+
     def motion(self) -> Motion:
         return self._trace.motion()
 

@@ -157,6 +157,12 @@ class PybulletBackend(Backend):
             # world-frame rates; a rotation about +y lowers the nose
             trace.add(-angular[1], linear[2])
 
+    def launch(self, height: float, pitch_rate: float) -> None:
+        c = self.client
+        centre, orn = p.getBasePositionAndOrientation(self._robot, physicsClientId=c)
+        p.resetBasePositionAndOrientation(self._robot, [centre[0], centre[1], centre[2] + height], orn, physicsClientId=c)
+        p.resetBaseVelocity(self._robot, [0.0, 0.0, 0.0], [0.0, -pitch_rate, 0.0], physicsClientId=c)
+
     def motion(self) -> Motion:
         return self._trace.motion()
 

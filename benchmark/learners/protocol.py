@@ -22,23 +22,17 @@ so every learner's Fig. 5b shares its x axis.  A last round follows the last upd
 from __future__ import annotations
 
 from stairbench.benchmark.conditions import RunSpec
-from stairbench.benchmark.env import DESCENT_STATS, StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.learners import check_schedule
 from stairbench.benchmark.spec import TABLE_I
+from stairbench.benchmark.tasks import get_task
 
-EPISODE_METRICS = ("return", "instability", "instability_chassis", "projection", "projection_incline", "success",
-                   "length", "progress")
-
-
-def episode_metrics(task: str) -> tuple[str, ...]:
-    """The episode statistics a run of ``task`` records (ascent's rows are what they always were)."""
-    return EPISODE_METRICS + DESCENT_STATS if task == "descent" else EPISODE_METRICS
-def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = None) -> StairClimbEnv:
-    return StairClimbEnv(backend=spec.backend, reward=spec.condition.reward, noise=spec.condition.noise,
+def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = None) -> TraversalEnv:
+    return TraversalEnv(backend=spec.backend, reward=spec.condition.reward, noise=spec.condition.noise,
                          stair=stair, render_mode=render_mode, task=spec.task, **config["env"])
 
 
-def run_test_episode(policy, env: StairClimbEnv, seed: int, on_state=None, stair=None) -> dict:
+def run_test_episode(policy, env: TraversalEnv, seed: int, on_state=None, stair=None) -> dict:
     """The deterministic policy on one staircase (``stair``, or the env's own); ``on_state()`` is
     called after the reset and after every step (``stairbench render`` grabs its frames there)."""
     obs, _ = env.reset(seed=seed, options={"stair": stair})
@@ -74,7 +68,7 @@ class Protocol:
         self.test = dict(config["test"])
         check_schedule(self.test, "the run's configuration")
         self.test_envs = {name: make_env(spec, config, stair) for name, stair in TABLE_I.items()}
-        self.metrics = episode_metrics(spec.task)
+        self.metrics = get_task(spec.task).episode_metrics
         self.rows: list[tuple] = []
         self.timesteps = 0
         self.updates = 0

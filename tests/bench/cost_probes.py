@@ -37,7 +37,7 @@ sys.path[:0] = [str(Path(__file__).resolve().parents[2]), str(Path(__file__).res
 
 from stairbench.backends import geometry  # noqa: E402
 from stairbench.backends.params import MUJOCO  # noqa: E402
-from stairbench.benchmark.env import StairClimbEnv  # noqa: E402
+from stairbench.benchmark.env import TraversalEnv  # noqa: E402
 from stairbench.benchmark.runner import load_config  # noqa: E402
 from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs  # noqa: E402
 from helpers import run_episode, scripted  # noqa: E402
@@ -45,9 +45,9 @@ from helpers import run_episode, scripted  # noqa: E402
 CONTROL_PERIOD = load_config()["env"]["control_period"]
 
 
-def probe_env(backend: str, stair: StairSpec, robot: RobotSpec, params=None) -> StairClimbEnv:
+def probe_env(backend: str, stair: StairSpec, robot: RobotSpec, params=None) -> TraversalEnv:
     """The env on ``robot``; with ``params``, its backend is rebuilt with those engine settings."""
-    env = StairClimbEnv(backend, stair=stair, robot=robot, control_period=CONTROL_PERIOD)
+    env = TraversalEnv(backend, stair=stair, robot=robot, control_period=CONTROL_PERIOD)
     if params is not None:
         env.backend.close()
         env.backend = type(env.backend)(robot, CONTROL_PERIOD, params)

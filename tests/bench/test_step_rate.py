@@ -27,7 +27,7 @@ from stairbench.backends.mujoco.backend import ramped_steps
 from stairbench.backends.pybullet.quiet import pybullet as p
 from stairbench.benchmark.controller import DescentController
 from stairbench.benchmark.learners.sb3 import ppo_explore
-from stairbench.benchmark.env import StairClimbEnv
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.spec import TABLE_I, Layout, sample_staircase
 from helpers import ALL_BACKENDS, run_episode, scripted
 
@@ -43,7 +43,7 @@ class Recording:
     episodes: list
 
 
-def record(env: StairClimbEnv, workload: str) -> Recording:
+def record(env: TraversalEnv, workload: str) -> Recording:
     if workload == "scripted":
         observations, _, _ = run_episode(env, scripted(env))
         controller = scripted(env)
@@ -81,13 +81,13 @@ def cycling(recording: Recording, reset, step):
     return one_control_step
 
 
-def flipper_targets(env: StairClimbEnv, action) -> tuple[float, float]:
+def flipper_targets(env: TraversalEnv, action) -> tuple[float, float]:
     """The targets the env sets for ``action``, computed in float64 as the env does: the recorded
     actions are float32, and float32 targets send a replayed DART climb down another trajectory."""
     return tuple(float(v) for v in env.action_to_angles(np.asarray(action, dtype=np.float64)))
 
 
-def raw_stepper(env: StairClimbEnv):
+def raw_stepper(env: TraversalEnv):
     """The engine's bare loop for one control step, from a normalised action to its flipper targets."""
     b = env.backend
     if b.name == "mujoco":
@@ -115,14 +115,14 @@ def raw_stepper(env: StairClimbEnv):
     pytest.skip(f"no raw stepping loop written for backend {b.name!r}")
 
 
-def env_reset(env: StairClimbEnv):
+def env_reset(env: TraversalEnv):
     def reset(stair, seed):
         env.reset(seed=seed, options={"stair": stair})
 
     return reset
 
 
-def raw_reset(env: StairClimbEnv):
+def raw_reset(env: TraversalEnv):
     def reset(stair, seed):
         env.layout = None
         env.backend.build(stair)
@@ -134,7 +134,7 @@ def raw_reset(env: StairClimbEnv):
 @pytest.mark.parametrize("workload", ["scripted", "random"])
 @pytest.mark.parametrize("backend", ALL_BACKENDS)
 def test_env_control_steps(benchmark, record_rate, backend, workload):
-    env = StairClimbEnv(backend=backend)
+    env = TraversalEnv(backend=backend)
     recording = record(env, workload)
     benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1,
                        warmup_rounds=WARMUP)
@@ -144,7 +144,7 @@ def test_env_control_steps(benchmark, record_rate, backend, workload):
 @pytest.mark.parametrize("workload", ["scripted", "random"])
 @pytest.mark.parametrize("backend", ALL_BACKENDS)
 def test_raw_engine_control_steps(benchmark, record_rate, backend, workload):
-    env = StairClimbEnv(backend=backend)
+    env = TraversalEnv(backend=backend)
     recording = record(env, workload)
     benchmark.pedantic(cycling(recording, raw_reset(env), raw_stepper(env)), rounds=ROUNDS, iterations=1,
                        warmup_rounds=WARMUP)
@@ -157,7 +157,7 @@ def test_env_overhead_paired(benchmark, record_overhead, backend, workload):
     """The env's overhead with the machine's drift cancelled: every round times one control step
     through the env and then the same step through the bare loop of a second copy of the engine.
     The two tests above run minutes apart, and on this VM their rates drift by 10-20 %."""
-    env, bare = StairClimbEnv(backend=backend), StairClimbEnv(backend=backend)
+    env, bare = TraversalEnv(backend=backend), TraversalEnv(backend=backend)
     recording = record(env, workload)
     steps = {"env": cycling(recording, env_reset(env), env.step),
              "raw": cycling(recording, raw_reset(bare), raw_stepper(bare))}
@@ -175,7 +175,7 @@ def test_env_overhead_paired(benchmark, record_overhead, backend, workload):
 
 @pytest.mark.parametrize("backend", ALL_BACKENDS)
 def test_descent_env_control_steps(benchmark, record_rate, backend):
-    env = StairClimbEnv(backend=backend, task="descent", stair=TABLE_I["medium"])
+    env = TraversalEnv(backend=backend, task="descent", stair=TABLE_I["medium"])
     controller = DescentController()
     observations, _, _ = run_episode(env, lambda obs: controller(obs, env))
     recording = Recording([(TABLE_I["medium"], 0, [controller(o, env) for o in observations[:-1]])])
