@@ -47,12 +47,12 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q --benchmark-only --benchmark-columns=min,mean,median,ops,rounds tests/bench
 
-# PPO trains the paper's six conditions (descent: and pitch-rate-none); every other learner its
-# three rewards without noise (descent: and pitch-rate)
+# PPO trains the task's paper grid (descent: the paper's six conditions, pitch-rate-none and
+# shock-none); every other learner the paper's three rewards without noise (descent: and its two)
 reproduce: $(STAMP)
 	set -e; for task in $(TASKS); do for learner in $(LEARNERS); do \
 		if [ $$learner = ppo ]; then conditions=paper; else conditions="default nesm sp"; fi; \
-		if [ $$learner != ppo ] && [ $$task = descent ]; then conditions="$$conditions pitch-rate"; fi; \
+		if [ $$learner != ppo ] && [ $$task = descent ]; then conditions="$$conditions pitch-rate shock"; fi; \
 		$(BIN)/stairbench run --task $$task --learner $$learner --conditions $$conditions --backend $(BACKENDS) \
 			--seeds $(SEEDS) --steps $(STEPS) --workers $(WORKERS) --eval-grid $(EVAL_GRID) --out $(OUT); \
 	done; done

@@ -14,6 +14,9 @@ three words:
   at which its interval would be decided if the per-run means and spreads stayed as observed
   (:func:`projected`; Colas et al., 2018), or "> 100", and ``would_be``, the verdict it would reach.
 
+A claim whose quantity is the same in every run (a zero-width interval) is ``uninformative``
+instead, whatever its interval says: no number of runs decides it (``no_spread``).
+
 Margins and bands are declared next to their claims, each with its reason.
 
 Readings.  The paper plots "cumulative reward R(tau)" and defines R(tau) as the distance return
@@ -484,6 +487,14 @@ def runs_needed(value, lo, hi, region, parts, runs: int) -> tuple[int | None, st
     return max(n for n, _ in each), "holds"
 
 
+NO_SPREAD = "uninformative: never decided by more runs (no spread)"
+
+
+def no_spread(value: float, lo: float, hi: float) -> bool:
+    """A claim's quantity that is the same in every run (a zero-width interval): no data can decide it."""
+    return bool(np.isfinite(value) and lo == hi == value)
+
+
 def needed_label(n: int | None) -> str:
     return f"> {MAX_RUNS}" if n is None else str(n)
 
@@ -507,6 +518,8 @@ def evaluate_claims(df: pd.DataFrame, seeds: int | None = None, claims: list[Cla
                 verdict, detail, evaluable = "inconclusive", f"not evaluable on these results: {err}", False
             if runs < 2:  # one run has no interval: a point says nothing about the next run
                 verdict, detail = "inconclusive", f"{runs} run per condition, no interval; {detail}"
+            elif evaluable and no_spread(value, lo, hi):
+                verdict, detail = "uninformative", f"{NO_SPREAD}: {value:.4g} in every run; {detail}"
             elif evaluable and verdict == "inconclusive":
                 n, would_be = runs_needed(value, lo, hi, (region_lo, region_hi), parts[0] if parts else None, runs)
                 needed = needed_label(n)

@@ -3,14 +3,16 @@ follow-up's own claim, the pitch rate, the headline, generalisation and transfer
 
 Everything goes under ``<out>/descent/`` and reads the tree's ``descent/`` runs only; REPORT.md
 gets a short section and ``descent/REPORT.md`` the whole of it.  What is asked, and with which
-margins, was declared in REPRODUCE.md ("Descent") before any descent run:
+margins, was declared before the runs in docs/descent-preregistration.md:
 
 * the paper's claims, with the same verdicts, readings and margins, marked as asked of descent;
 * a claim about the course of learning is **uninformative** in an engine whose untrained policy
   already returns at least ``UNINFORMATIVE_AT`` (the mean R(tau) of each run's first
   ``START_EPISODES`` learning episodes, over every run of the engine): learning has no distance
   to gain there;
-* the follow-up's claim, ``pitch-rate-lowers-peak``.
+* the follow-up's claim, ``pitch-rate-lowers-peak``;
+* the headline: whether the learned policies' peak pitch rate on the held-out grid is below the
+  best fixed posture's and flat flippers' (``headline_claims``).
 
 The run (seed) is the unit of every interval, as in ascent.
 """
@@ -37,6 +39,8 @@ HEADLINE_RETURN = 0.9
 LEARNING_COURSE = ("convergence-175", "convergence-175-steps", "return-0.5-to-1", "max-band-1-by-100",
                    "test-return-rises", "high-noise-slower", "low-medium-noise-alike")
 PEAK = "peak_pitch_rate"
+# descent's generalisation and transfer: its own measure beside success and R(tau)
+TRANSFER_MEASURES = {"success": "success rate", "progress": "mean R(tau)", PEAK: "mean peak pitch rate [rad/s]"}
 FIGURES = {
     "fig_pitch_rate": (PEAK, "peak |pitch rate| [rad/s]"),
     "fig_vertical_accel": ("peak_vertical_accel", "peak vertical accel. [m/s^2]"),
@@ -99,10 +103,11 @@ def descent_claims(df: pd.DataFrame, config: str, claims_at_every_level) -> pd.D
     return claims.assign(task=TASK, source=np.where(paper, "paper, asked of descent", "follow-up"))
 
 
-def final_policies(evaluations: pd.DataFrame) -> pd.DataFrame:
-    """Per run: the final policy on Table I in its own engine, each metric's mean over the three
-    staircases (the evaluation, not the learning's test rounds: the same deterministic policy)."""
-    own = evaluations[(evaluations.test_backend == evaluations.backend) & (evaluations.set == "table1")]
+def final_policies(evaluations: pd.DataFrame, staircases: str = "table1") -> pd.DataFrame:
+    """Per run: the final policy on one staircase set (``table1`` or ``held-out``) in its own engine,
+    each metric's mean over the set (the evaluation, not the learning's test rounds: the same
+    deterministic policy)."""
+    own = evaluations[(evaluations.test_backend == evaluations.backend) & (evaluations.set == staircases)]
     return own.groupby(["backend", "reward", "noise", "seed", "metric"]).value.mean().unstack("metric").reset_index()
 
 
@@ -111,28 +116,81 @@ def interval_text(values) -> str:
     return f"{m:.2f} [{lo:.2f}, {hi:.2f}] (n={len(values)})"
 
 
-def fixed_postures(calibration: Path, backend: str) -> dict[str, str]:
-    """Flat flippers and the best fixed posture on Table I from ``stairbench calibrate --task
-    descent`` (the staircase the unit, n = 3), where that calibration is stored."""
+LEARNED = ("default", "pitch-rate", "shock")  # the rewards whose final policies the headline sets beside the postures
+POSTURES_SHOWN = ("flat", "scripted", "best")
+
+
+def reference_peaks(calibration: Path, backend: str) -> dict[str, pd.Series] | None:
+    """Flat flippers', the scripted rule's and the declared best fixed posture's peak pitch rate per
+    held-out staircase (index = staircase), from ``stairbench calibrate --task descent``, where it
+    is stored; the best posture is chosen on the tuning staircases (``descent_calibration.best_posture``)."""
+    from stairbench.benchmark.tasks import descent_calibration as dc
+
     rows_path, postures_path = calibration / f"{backend}-descent.csv", calibration / f"{backend}-descent_postures.csv"
     if not (rows_path.exists() and postures_path.exists()):
-        return {"flat flippers": "not calibrated", "best fixed posture": "not calibrated"}
+        return None
     rows = pd.read_csv(rows_path)
-    flat = rows[(rows.probe == "flat") & (rows.metric == PEAK)].value.values
+    peaks = rows[(rows.metric == PEAK) & (rows.stair == "held-out")]
     postures = pd.read_csv(postures_path)
-    best = postures.loc[postures["peak pitch rate"].idxmin()]
-    return {"flat flippers": interval_text(flat),
-            "best fixed posture": f"{best['peak pitch rate']:.2f} [{best.peak_lo:.2f}, {best.peak_hi:.2f}] (n=3; "
-                                  f"{best.front:+.2f}, {best.rear:+.2f} rad)"}
+    series = {probe: peaks[peaks.probe == probe].set_index("episode").value for probe in ("flat", "scripted")}
+    if "tuning peak" in postures:  # a calibration without the tuning staircases has no best posture
+        best = int(dc.best_posture(postures).name)
+        grid = peaks[peaks.probe == "postures"]
+        n = len(grid) // len(postures)
+        best_rows = grid[grid.episode // n == best]
+        series["best"] = pd.Series(best_rows.value.values, index=best_rows.episode.values % n)
+    return series
 
 
-def headline(df: pd.DataFrame, finals: pd.DataFrame, calibration: Path) -> pd.DataFrame:
+def headline_claims(evaluations: pd.DataFrame, calibration: Path) -> pd.DataFrame:
+    """``learned-below-<posture>-<reward>`` per engine: per run, the final policy's mean peak pitch
+    rate over the held-out grid minus the posture's mean over the same staircases (the posture's is
+    one number: deterministic, and measured once); holds when the 95% bootstrap interval over runs
+    lies below 0, contradicted above 0, inconclusive otherwise (docs/descent-preregistration.md)."""
+    own = evaluations[(evaluations.test_backend == evaluations.backend) & (evaluations.set == "held-out")
+                      & (evaluations.metric == PEAK)]
+    rows = []
+    for backend, g in own.groupby("backend"):
+        refs = reference_peaks(calibration, backend)
+        if refs is None:
+            continue
+        index = sorted(g.stair.unique(), key=lambda name: int(name[1:]))
+        for posture in [p for p in ("best", "flat") if p in refs]:
+            ref = float(refs[posture].loc[[int(name[1:]) for name in index]].mean())
+            for reward in LEARNED:
+                per_run = g[(g.reward == reward) & (g.noise == "none")].groupby("seed").value.mean().values
+                if not len(per_run):
+                    continue
+                m, lo, hi = mean_ci(per_run - ref)
+                verdict = "holds" if hi < 0 else "contradicted" if lo > 0 else "inconclusive"
+                rows.append({"backend": backend, "claim": f"learned-below-{posture}-{reward}", "reward": reward,
+                             "posture": posture, "runs": len(per_run), "posture peak": ref, "value": m, "ci_low": lo,
+                             "ci_high": hi, "verdict": verdict,
+                             "detail": f"{reward} policies' held-out peak minus the {posture} posture's "
+                                       f"{m:+.3f} [{lo:+.3f}, {hi:+.3f}] rad/s (< 0)"})
+    return pd.DataFrame(rows)
+
+
+def fixed_postures(calibration: Path, backend: str) -> dict[str, str]:
+    """Flat flippers, the scripted rule and the best fixed posture (chosen on the tuning staircases) on
+    Table I and the held-out grid, from the stored ``<backend>-descent_difficulty.csv``."""
+    path = calibration / f"{backend}-descent_difficulty.csv"
+    shown = {f"{p} {s}": "not calibrated" for p in POSTURES_SHOWN for s in ("table1", "held-out")}
+    if not path.exists():
+        return shown
+    row = pd.read_csv(path).iloc[0]
+    return {key: str(row[key]) if key in row else "not calibrated" for key in shown}
+
+
+def headline(df: pd.DataFrame, evaluations: pd.DataFrame, calibration: Path) -> pd.DataFrame:
     """Per engine: how many default-reward runs end (last test round) at R(tau) >= 0.9 with no
-    tip-over, at seeds 0-2 and over every seed; and the peak pitch rate on Table I of the final
-    pitch-rate and default policies, beside flat flippers and the best fixed posture."""
+    tip-over, at seeds 0-2 and over every seed; the final default, pitch-rate and shock policies'
+    peak pitch rate on Table I and the held-out grid (mean over each run's staircases, interval over
+    runs), beside flat flippers, the scripted rule and the best fixed posture."""
     tests = df[(df.phase == "test") & (df.reward == "default") & (df.noise == "none")]
     last = tests[tests.episode == tests.groupby(["backend", "seed"]).episode.transform("max")]
     per_run = last.pivot_table(index=["backend", "seed"], columns="metric", values="value", aggfunc="mean")
+    finals = {s: final_policies(evaluations, s) for s in ("table1", "held-out")}
     out = []
     for backend, g in per_run.groupby(level="backend"):
         ok = (g[RETURN] >= HEADLINE_RETURN) & (g.get("tipped_over", 0) == 0)
@@ -140,13 +198,39 @@ def headline(df: pd.DataFrame, finals: pd.DataFrame, calibration: Path) -> pd.Da
         row = {"backend": backend, "seeds 0-2": f"{int(first.sum())} of {len(first)}",
                "verdict (2 of 3)": "holds" if first.sum() >= 2 else "does not hold",
                "all seeds": f"{int(ok.sum())} of {len(ok)}"}
-        own = finals[finals.backend == backend]
-        for reward in ("pitch-rate", "default"):
-            peaks = own[(own.reward == reward) & (own.noise == "none")][PEAK].dropna().values
-            row[f"{reward} policies"] = interval_text(peaks) if len(peaks) else "no runs"
+        for reward in LEARNED:
+            for staircases, own in finals.items():
+                mine = own[(own.backend == backend) & (own.reward == reward) & (own.noise == "none")]
+                peaks = mine[PEAK].dropna().values if PEAK in mine else []
+                row[f"{reward} {staircases}"] = interval_text(peaks) if len(peaks) else "no runs"
         row.update(fixed_postures(calibration, backend))
         out.append(row)
     return pd.DataFrame(out)
+
+
+def headline_lines(head: pd.DataFrame, beats: pd.DataFrame) -> list[str]:
+    """Three lines per engine: the default reward's headline, the held-out peaks of the learned policies
+    beside the fixed ones, and whether learning beats the best fixed posture and flat flippers."""
+    from stairbench.analysis.verdicts import SYMBOLS
+
+    lines = []
+    for r in head.to_dict(orient="records"):
+        b = r["backend"]
+        lines += [f"- {b}: the default reward's final test R(tau) >= 0.9 with no tip-over in {r['seeds 0-2']} of "
+                  f"seeds 0-2 -> **{r['verdict (2 of 3)']}** (all seeds: {r['all seeds']}); peak pitch rate on the "
+                  "held-out grid [rad/s]:",
+                  "  " + ", ".join(f"{reward} policies {r[f'{reward} held-out']}" for reward in LEARNED),
+                  "  " + ", ".join(f"{name} {r[f'{p} held-out']}" for p, name in
+                                   (("flat", "flat flippers"), ("scripted", "the scripted rule"),
+                                    ("best", "the best fixed posture")))]
+        mine = beats[beats.backend == b] if len(beats) else beats
+        postures = [p for p in ("best", "flat") if len(mine) and (mine.posture == p).any()]
+        if postures:
+            lines.append("  learned policies below " + "; ".join(
+                f"{'the best fixed posture' if posture == 'best' else 'flat flippers'}: " + ", ".join(
+                    f"{c.reward} {SYMBOLS[c.verdict]} {c.value:+.2f} [{c.ci_low:+.2f}, {c.ci_high:+.2f}]"
+                    for c in mine[mine.posture == posture].itertuples()) for posture in postures))
+    return lines
 
 
 def write_descent_figures(df: pd.DataFrame, out_dir: Path) -> None:
@@ -168,9 +252,10 @@ def difficulty_lines(calibration: Path, backends: list[str]) -> list[str]:
         path = calibration / f"{backend}-descent_difficulty.csv"
         if path.exists():
             row = pd.read_csv(path).iloc[0]
-            lines.append(f"- {backend}: **{row['worth learning'].split(' ')[0]}**: fixed postures' peaks span "
-                         f"{row['spread over postures']:.2f} rad/s; the best is {row['best below flat']:.0%} below flat "
-                         f"flippers; the scripted rule {row['scripted rule']} rad/s")
+            lines.append(f"- {backend}: **{row['worth learning'].split(' ')[0]}**: fixed postures' peaks on Table I span "
+                         f"{row['spread over postures']:.2f} rad/s; the lowest is {row['lowest below flat']:.0%} below "
+                         f"flat flippers'; the best posture, chosen on the tuning staircases, "
+                         f"{row.get('best posture', 'unknown')}")
         else:
             lines.append(f"- {backend}: not calibrated (`stairbench calibrate --backend {backend} --task descent`)")
     return lines
@@ -207,3 +292,87 @@ def summary_lines(claims: pd.DataFrame) -> list[str]:
                                                  subsequent_indent="  ", break_on_hyphens=False)))
     return lines
 
+
+def analyze(root: Path, out: Path, allow_incomplete: bool, tree, figures: bool = True) -> list[str]:
+    """Descent's tables, figures, claims, headline, generalisation and transfer under
+    ``out/descent/`` and its own REPORT.md there; returns the short section of the main REPORT.md
+    (``stairbench analyze`` calls it through ``Task.analysis``).  The main learner's runs (PPO's) only."""
+    from stairbench.analysis.figures import write_figures
+    from stairbench.analysis.generalisation import generalisation, summarise
+    from stairbench.analysis.report import (claims_at_every_level, configuration_of, details, load_tree, md,
+                                            problems_lines, split_learners, transfer_default, transfer_lines,
+                                            was_drawn)
+    from stairbench.analysis.tables import write_tables
+    from stairbench.analysis.transfer import write_transfer
+    from stairbench.analysis.verdicts import LEGEND, verdict_grid
+    from stairbench.benchmark.evaluation import load_evaluations
+
+    runs, ms, problems, everything = load_tree(root, allow_incomplete, TASK, tree)
+    main, runs, ms, df, _ = split_learners(runs, ms, everything)
+    name, where = configuration_of(ms), out / TASK
+    drawn = where / "figures" if figures else None
+    tables = write_tables(df, where / "tables", beside_paper=False)
+    if drawn:
+        write_figures(df, drawn)
+        write_descent_figures(df, drawn)
+    claims = descent_claims(df, name, claims_at_every_level)
+    claims.to_csv(where / "claims.csv", index=False)
+    grid = verdict_grid(claims)
+    grid.to_csv(where / "tables" / "verdicts.csv", index=False)
+    evaluations = load_evaluations(root, runs)
+    general = generalisation(evaluations, (PEAK,))
+    general.to_csv(where / "generalisation.csv", index=False)
+    transfer, lost = write_transfer(evaluations, where / "tables", drawn, TRANSFER_MEASURES)
+    calibration = out / "calibration"
+    head = headline(df, evaluations, calibration)
+    head.to_csv(where / "tables" / "headline.csv", index=False)
+    beats = headline_claims(evaluations, calibration)
+    beats.to_csv(where / "tables" / "headline_claims.csv", index=False)
+    untrained = untrained_return(df)
+    backends = sorted(df.backend.unique())
+    seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
+    commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
+    intro = [textwrap.fill(f"{len(ms)} completed descent runs of `{name}` (seeds per condition: {seeds}), made at "
+                           f"commit {', '.join(commits)}; the paper's claims asked of descent, and the follow-up's, "
+                           "are not the paper's.", 190, break_on_hyphens=False)]
+    if problems:
+        intro.append(f"**Incomplete: {len(problems)} runs of the descent grid are missing, failed or damaged.**")
+    heads = headline_lines(head, beats)
+    summary = ["Each claim asked of descent, at each engine's most runs:", ""]
+    summary += summary_lines(claims)
+    untrained_text = ", ".join(f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in untrained.itertuples())
+    whole = ["# stairbench report: descent", ""] + problems_lines(problems) + intro + [""]
+    whole += ["## Is descent worth learning? (declared before its runs in docs/descent-preregistration.md)", ""]
+    whole += difficulty_lines(out / "calibration", backends) + [""]
+    whole += ["## Headline: does learning beat a fixed posture?", ""] + heads + ["", md(head, index=False), "",
+                                                                          md(beats, index=False) if len(beats) else "", ""]
+    whole += ["## The claims asked of descent", "", LEGEND + "; ○: the quantity has no spread over the runs, or the "
+              "untrained policy already returns about 1.", "",
+              md(grid, index=False), "",
+              f"The untrained policy's R(tau), first {START_EPISODES} learning episodes, mean over runs: "
+              f"{untrained_text}.", ""]
+    whole += [f"![{caption}](figures/{n}.png)" for n, caption in
+              (("fig_pitch_rate", "peak pitch rate"), ("fig_vertical_accel", "peak vertical acceleration"),
+               ("fig5_return", "R(tau)"), ("fig5_shaped_return", "shaped return"), ("fig6_instability", "I at G"),
+               ("fig6_instability_chassis", "I at O"), ("fig7_projection", "P/P_max"),
+               ("fig8_return_noise", "R(tau) under noise"), ("transfer", "transfer"))
+              if was_drawn(drawn, n)] + [""]
+    whole += ["## Tables II and III, descended", "",
+              "Under each reading, as in ascent (REPORT.md); the paper measured ascent only, so nothing is beside them.", ""]
+    whole += [line for backend in backends for phase, n in (("learning", 2), ("testing", 3))
+              for line in (f"**{backend}, {phase}**", "", md(tables[f"table{n}_{phase}_{backend}"], index=False), "")]
+    whole += ["## Generalisation and transfer", "",
+              md(summarise(general, {PEAK: "mean peak pitch rate"}).reset_index(), index=False)
+              if len(general) else "no policies", "",
+              transfer_lines(lost, TRANSFER_MEASURES), "",
+              transfer_default(transfer, TRANSFER_MEASURES), ""]
+    whole += ["## Every claim at each engine's most runs", "", md(
+        claims[claims.seeds == claims.groupby("backend").seeds.transform("max")]
+        [["backend", "text", "reading", "runs", "value", "ci_low", "ci_high", "verdict", "runs_needed", "detail"]],
+        index=False), ""]
+    (where / "REPORT.md").write_text("\n".join(whole) + "\n")
+    lines = ["## Descent: the follow-up's task", ""] + intro + [""] + heads + [""] + summary + [""]
+    lines += details("The descent verdict grid (the task as a dimension of the claims)", [LEGEND + ".", "",
+                                                                                        md(grid, index=False)])
+    lines += ["Its tables, figures (the pitch rate among them) and transfer: [descent/REPORT.md](descent/REPORT.md).", ""]
+    return lines

@@ -12,14 +12,18 @@ import pandas as pd
 KEYS = ["backend", "reward", "noise", "seed", "stair", "rise", "angle_deg"]
 
 
-def generalisation(evaluations: pd.DataFrame) -> pd.DataFrame:
-    """One row per policy and held-out staircase in the policy's own engine: success and R(tau) (Eq. 4)."""
+def generalisation(evaluations: pd.DataFrame, measures: tuple[str, ...] = ()) -> pd.DataFrame:
+    """One row per policy and held-out staircase in the policy's own engine: success and R(tau)
+    (Eq. 4), and each of a task's own ``measures`` (descent: the peak pitch rate)."""
     own = evaluations[(evaluations.backend == evaluations.test_backend) & (evaluations.set == "held-out")]
     wide = own.pivot_table(index=KEYS, columns="metric", values="value").reset_index()
-    return wide[["backend", "reward", "noise", "seed", "rise", "angle_deg", "success", "progress"]]
+    return wide[["backend", "reward", "noise", "seed", "rise", "angle_deg", "success", "progress", *measures]]
 
 
-def summarise(df: pd.DataFrame) -> pd.DataFrame:
+def summarise(df: pd.DataFrame, measures: dict[str, str] | None = None) -> pd.DataFrame:
+    """Per engine and condition: the success rate, mean R(tau) and the mean of each of ``measures``
+    (column -> label) over policies and staircases."""
     g = df.groupby(["backend", "reward", "noise"])
-    return pd.DataFrame({"success rate": g.success.mean(), "mean R(tau)": g["progress"].mean(),
-                         "policies": g.seed.nunique(), "staircases": g.rise.count() // g.seed.nunique()}).round(3)
+    out = {"success rate": g.success.mean(), "mean R(tau)": g["progress"].mean()}
+    out.update({label: g[column].mean() for column, label in (measures or {}).items()})
+    return pd.DataFrame({**out, "policies": g.seed.nunique(), "staircases": g.rise.count() // g.seed.nunique()}).round(3)

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
+import importlib
 import platform
-import textwrap
 from pathlib import Path
 
 import pandas as pd
 
-from stairbench.analysis import descent
 from stairbench.analysis.aggregates import write_aggregates
 from stairbench.analysis.claims import (CHASSIS_I, CONVERGENCE_BAND, PAPER_CONVERGENCE, PAPER_STEPS_PER_EPISODE,
                                        REWARD_CLAIMS, REWARDS, convergence, evaluate_claims)
@@ -16,7 +15,7 @@ from stairbench.analysis.figures import claims_figure, configuration_overlay, wr
 from stairbench.benchmark.stats import mean_ci, stratified_mean_ci
 from stairbench.analysis.generalisation import generalisation, summarise
 from stairbench.analysis.learners import compare_learners
-from stairbench.analysis.transfer import cell, write_transfer
+from stairbench.analysis.transfer import FIGURES as TRANSFER_FIGURES, cell, write_transfer
 from stairbench.analysis.verdicts import (ENGINE_ORDER, LEGEND, SYMBOLS, learner_verdicts, projection_check,
                                          summary_lists, under_every_learner, verdict_grid)
 from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table, write_tables
@@ -43,9 +42,9 @@ def task_of(manifest: dict) -> str:
 
 
 def expected_runs(manifests: list[dict]) -> list:
-    """The grid a tree's runs belong to: for PPO, the paper's six conditions in every engine found
-    (descent: and pitch-rate-none); for another learner, the paper's three rewards without noise
-    (descent: and pitch-rate) and any other condition it has; each task, engine and learner with as
+    """The grid a tree's runs belong to: for PPO, the task's ``paper`` conditions in every engine
+    found; for another learner, the paper's three rewards without noise and the task's own
+    (``Task.rewards``) and any other condition it has; each task, engine and learner with as
     many seeds as its highest seed found (DART's PPO baselines have 3 seeds, MuJoCo's 30)."""
     specs = []
     for task, learner in sorted({(task_of(m), learner_of(m)) for m in manifests}):
@@ -193,24 +192,24 @@ def timing(ms: list[dict]) -> pd.DataFrame:
     return t.round(3).reset_index().astype({"runs": str})
 
 
-def transfer_lines(lost: pd.DataFrame) -> str:
+def transfer_lines(lost: pd.DataFrame, measures: dict = TRANSFER_FIGURES) -> str:
     if lost.empty:
         return "one engine only: nothing to transfer to"
     lines = []
     for r in lost.to_dict(orient="records"):
-        success, ret = (cell(r[f"{f} change"], r[f"{f} change_lo"], r[f"{f} change_hi"]) for f in ("success", "progress"))
-        lines.append(f"- trained in {r['train']}, tested in {r['test']}, {r['set']} ({r['runs']} runs): "
-                     f"success rate change {success}, mean R(tau) change {ret}")
+        changes = ", ".join(f"{label} change {cell(r[f'{f} change'], r[f'{f} change_lo'], r[f'{f} change_hi'])}"
+                            for f, label in measures.items())
+        lines.append(f"- trained in {r['train']}, tested in {r['test']}, {r['set']} ({r['runs']} runs): {changes}")
     return "\n".join(lines)
 
 
-def transfer_default(transfer: pd.DataFrame) -> str:
+def transfer_default(transfer: pd.DataFrame, measures: dict = TRANSFER_FIGURES) -> str:
     sel = transfer[transfer.condition == "default-none"]
     if sel.empty:
         return "no default/none runs"
+    labels = {"success": "success", **{f: label for f, label in measures.items() if f != "success"}}
     shown = sel[["train", "test", "set", "runs"]].assign(
-        success=[cell(*v) for v in zip(sel.success, sel.success_lo, sel.success_hi)],
-        **{"mean R(tau)": [cell(*v) for v in zip(sel["progress"], sel.progress_lo, sel.progress_hi)]})
+        **{labels[f]: [cell(*v) for v in zip(sel[f], sel[f"{f}_lo"], sel[f"{f}_hi"])] for f in measures})
     return md(shown, index=False)
 
 
@@ -384,84 +383,14 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
     backends = sorted(df.backend.unique())
     lines = report_lines(root, drawn, ms, problems, df, name, frames, variants, all_claims, grid, check, tables,
                          backends, aggregate, improvement, general, transfer, lost, all_ms, by_learner)
-    if any(task_of(m) == "descent" for m in tree.manifests.values()):
-        at = lines.index("## Wall time per run")
-        lines[at:at] = analyze_descent(root, out, allow_incomplete, tree, figures)
+    for task in sorted({task_of(m) for m in tree.manifests.values()} - {DEFAULT_TASK}):
+        own = get_task(task).analysis  # the task's own analysis module: its section and its report
+        if own:
+            at = lines.index("## Wall time per run")
+            lines[at:at] = importlib.import_module(own).analyze(root, out, allow_incomplete, tree, figures)
     report = out / "REPORT.md"
     report.write_text("\n".join(lines) + "\n")
     return report
-
-
-def analyze_descent(root: Path, out: Path, allow_incomplete: bool, tree, figures: bool = True) -> list[str]:
-    """Descent's tables, figures, claims, headline, generalisation and transfer under
-    ``out/descent/`` and its own REPORT.md there (:mod:`stairbench.analysis.descent`); returns the
-    short section of the main REPORT.md.  The main learner's runs (PPO's) only."""
-    runs, ms, problems, everything = load_tree(root, allow_incomplete, "descent", tree)
-    main, runs, ms, df, _ = split_learners(runs, ms, everything)
-    name, where = configuration_of(ms), out / "descent"
-    drawn = where / "figures" if figures else None
-    tables = write_tables(df, where / "tables", beside_paper=False)
-    if drawn:
-        write_figures(df, drawn)
-        descent.write_descent_figures(df, drawn)
-    claims = descent.descent_claims(df, name, claims_at_every_level)
-    claims.to_csv(where / "claims.csv", index=False)
-    grid = verdict_grid(claims)
-    grid.to_csv(where / "tables" / "verdicts.csv", index=False)
-    evaluations = load_evaluations(root, runs)
-    general = generalisation(evaluations)
-    general.to_csv(where / "generalisation.csv", index=False)
-    transfer, lost = write_transfer(evaluations, where / "tables", drawn)
-    head = descent.headline(df, descent.final_policies(evaluations), out / "calibration")
-    head.to_csv(where / "tables" / "headline.csv", index=False)
-    untrained = descent.untrained_return(df)
-    backends = sorted(df.backend.unique())
-    seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
-    commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
-    intro = [textwrap.fill(f"{len(ms)} completed descent runs of `{name}` (seeds per condition: {seeds}), made at "
-                           f"commit {', '.join(commits)}; the paper's claims asked of descent, and the follow-up's, "
-                           "are not the paper's.", 190, break_on_hyphens=False)]
-    if problems:
-        intro.append(f"**Incomplete: {len(problems)} runs of the descent grid are missing, failed or damaged.**")
-    heads = []
-    for r in head.itertuples(index=False):
-        heads += [f"- {r.backend}: the default reward's final test R(tau) >= 0.9 with no tip-over in {r[1]} of "
-                  f"seeds 0-2 -> **{r[2]}** (all seeds: {r[3]}); peak pitch rate on Table I [rad/s]:",
-                  f"  pitch-rate policies {r[4]}, default policies {r[5]}, flat flippers {r[6]}, best fixed posture {r[7]}"]
-    summary = ["Each claim asked of descent, at each engine's most runs:", ""]
-    summary += descent.summary_lines(claims)
-    untrained_text = ", ".join(f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in untrained.itertuples())
-    whole = ["# stairbench report: descent", ""] + problems_lines(problems) + intro + [""]
-    whole += ["## Is descent worth learning? (declared in REPRODUCE.md before its runs)", ""]
-    whole += descent.difficulty_lines(out / "calibration", backends) + [""]
-    whole += ["## Headline", ""] + heads + ["", md(head, index=False), ""]
-    whole += ["## The claims asked of descent", "", LEGEND + "; ○: the untrained policy already returns about 1.", "",
-              md(grid, index=False), "",
-              f"The untrained policy's R(tau), first {descent.START_EPISODES} learning episodes, mean over runs: "
-              f"{untrained_text}.", ""]
-    whole += [f"![{caption}](figures/{n}.png)" for n, caption in
-              (("fig_pitch_rate", "peak pitch rate"), ("fig_vertical_accel", "peak vertical acceleration"),
-               ("fig5_return", "R(tau)"), ("fig5_shaped_return", "shaped return"), ("fig6_instability", "I at G"),
-               ("fig6_instability_chassis", "I at O"), ("fig7_projection", "P/P_max"),
-               ("fig8_return_noise", "R(tau) under noise"), ("transfer", "transfer"))
-              if was_drawn(drawn, n)] + [""]
-    whole += ["## Tables II and III, descended", "",
-              "Under each reading, as in ascent (REPORT.md); the paper measured ascent only, so nothing is beside them.", ""]
-    whole += [line for backend in backends for phase, n in (("learning", 2), ("testing", 3))
-              for line in (f"**{backend}, {phase}**", "", md(tables[f"table{n}_{phase}_{backend}"], index=False), "")]
-    whole += ["## Generalisation and transfer", "",
-              md(summarise(general).reset_index(), index=False) if len(general) else "no policies", "",
-              transfer_lines(lost), "", transfer_default(transfer), ""]
-    whole += ["## Every claim at each engine's most runs", "", md(
-        claims[claims.seeds == claims.groupby("backend").seeds.transform("max")]
-        [["backend", "text", "reading", "runs", "value", "ci_low", "ci_high", "verdict", "runs_needed", "detail"]],
-        index=False), ""]
-    (where / "REPORT.md").write_text("\n".join(whole) + "\n")
-    lines = ["## Descent: the follow-up's task", ""] + intro + [""] + heads + [""] + summary + [""]
-    lines += details("The descent verdict grid (the task as a dimension of the claims)", [LEGEND + ".", "",
-                                                                                        md(grid, index=False)])
-    lines += ["Its tables, figures (the pitch rate among them) and transfer: [descent/REPORT.md](descent/REPORT.md).", ""]
-    return lines
 
 
 def problems_lines(problems: list[str]) -> list[str]:

@@ -24,27 +24,27 @@ SETS = {"table1": "Table I", "held-out": "held-out grid"}
 FIGURES = {"success": "success rate", "progress": "mean R(tau)"}  # R(tau) of Eq. 4, on one scale for every reward
 
 
-def per_run(evaluations: pd.DataFrame) -> pd.DataFrame:
-    """One row per run, test engine and staircase set: its success rate and mean R(tau)."""
-    sel = evaluations[evaluations.metric.isin(list(FIGURES))]
+def per_run(evaluations: pd.DataFrame, figures: dict = FIGURES) -> pd.DataFrame:
+    """One row per run, test engine and staircase set: its mean of each figure (success rate, mean R(tau))."""
+    sel = evaluations[evaluations.metric.isin(list(figures))]
     keys = ["backend", "reward", "noise", "seed", "test_backend", "set"]
     out = sel.groupby(keys + ["metric"]).value.mean().unstack("metric").reset_index()
     out.insert(1, "condition", out.reward + "-" + out.noise)
     return out.rename(columns={"backend": "train_backend"})
 
 
-def matrix(runs: pd.DataFrame) -> pd.DataFrame:
+def matrix(runs: pd.DataFrame, figures: dict = FIGURES) -> pd.DataFrame:
     """Per condition, train engine, test engine and set: each figure's mean over runs with its interval."""
     rows = []
     for (cond, train, test, group), g in runs.groupby(["condition", "train_backend", "test_backend", "set"]):
         row = {"condition": cond, "train": train, "test": test, "set": group, "runs": len(g)}
-        for figure in FIGURES:
+        for figure in figures:
             row[figure], row[f"{figure}_lo"], row[f"{figure}_hi"] = mean_ci(g[figure])
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def losses(runs: pd.DataFrame) -> pd.DataFrame:
+def losses(runs: pd.DataFrame, figures: dict = FIGURES) -> pd.DataFrame:
     """Per direction (train -> test engine, test != train) and set: the cross-engine figure minus the
     same policy's own-engine figure, paired by run, pooled over conditions, with its interval."""
     keys = ["train_backend", "condition", "seed", "set"]
@@ -54,7 +54,7 @@ def losses(runs: pd.DataFrame) -> pd.DataFrame:
             ["train_backend", "test_backend", "set"]):
         g = g.set_index(keys)
         row = {"train": train, "test": test, "set": group, "runs": len(g)}
-        for figure in FIGURES:
+        for figure in figures:
             diff = g[figure] - own.loc[g.index, figure]
             row[f"{figure} change"], row[f"{figure} change_lo"], row[f"{figure} change_hi"] = mean_ci(diff)
         rows.append(row)
@@ -65,9 +65,9 @@ def cell(m: float, lo: float, hi: float) -> str:
     return f"{m:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
-def markdown(table: pd.DataFrame) -> str:
+def markdown(table: pd.DataFrame, figures: dict = FIGURES) -> str:
     shown = table[["condition", "train", "test", "set", "runs"]].copy()
-    for figure, label in FIGURES.items():
+    for figure, label in figures.items():
         shown[label] = [cell(*v) for v in zip(table[figure], table[f"{figure}_lo"], table[f"{figure}_hi"])]
     return shown.to_markdown(index=False)
 
@@ -106,11 +106,14 @@ def figure(table: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
-def write_transfer(evaluations: pd.DataFrame, tables: Path, figures: Path | None) -> tuple[pd.DataFrame, pd.DataFrame]:
-    runs = per_run(evaluations)
-    table, lost = matrix(runs), losses(runs)
+def write_transfer(evaluations: pd.DataFrame, tables: Path, figures: Path | None,
+                   measures: dict = FIGURES) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The transfer matrix and losses of ``measures`` (metric -> label; the success rate first, which
+    the heatmap draws)."""
+    runs = per_run(evaluations, measures)
+    table, lost = matrix(runs, measures), losses(runs, measures)
     table.to_csv(tables / "transfer.csv", index=False)
-    (tables / "transfer.md").write_text(markdown(table) + "\n")
+    (tables / "transfer.md").write_text(markdown(table, measures) + "\n")
     if figures:
         figure(table, figures / "transfer.png")
     return table, lost

@@ -56,7 +56,8 @@ class DescentController:
 
     Chosen from 48 rules (16 fixed postures and 32 of this form) as the one with the lowest mean
     peak pitch rate that descends all of the first 30 tuning staircases (seeds 0-29) in MuJoCo
-    (REPRODUCE.md, "Descent"): 2.59 rad/s, against 2.62 for both flippers held at -0.4 rad.
+    (docs/descent-preregistration.md, v0): 2.59 rad/s, against 2.62 for both flippers held at -0.4 rad;
+    under v1's episode it still descends all of them (2.47 rad/s), so it was kept.
     """
 
     reach: float = 0.3

@@ -27,7 +27,7 @@ from stairbench.benchmark.plugins import load_plugins, record, resolved
 from stairbench.benchmark.provenance import origin
 from stairbench.benchmark.runner import LocalExecutor, RayExecutor, is_complete, load_config, sweep
 from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, check_held_out_grid
-from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
+from stairbench.benchmark.tasks import DEFAULT_TASK
 from stairbench.benchmark.store import load_policy, load_run, verify_run
 from stairbench.rewards import REWARDS
 
@@ -154,7 +154,8 @@ def cmd_calibrate(args) -> int:
     if args.backend not in backends.BACKENDS:
         raise ValueError(f"unknown backend {args.backend!r}; valid backends: {sorted(backends.BACKENDS)}")
     explore = get_learner(args.learner).explore
-    rows = calibrate(args.backend, args.episodes, args.seed, tuning=not args.no_tuning, explore=explore,
+    rows = calibrate(args.backend, args.episodes, args.seed, grid=check_held_out_grid(args.grid),
+                     tuning=not args.no_tuning, explore=explore,
                      task=args.task)
     summary = summarise(rows)
     print_table(summary.drop(columns="backend"),
@@ -318,7 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--episodes", type=int, default=500, help="generator staircases for the untrained policy")
     cal.add_argument("--seed", type=int, default=1000,
                      help="the first generator staircase seed (past the tuning seeds 0-99)")
-    cal.add_argument("--no-tuning", action="store_true", help="leave out the untrained policy on the tuning seeds")
+    cal.add_argument("--no-tuning", action="store_true", help="leave out the probes on the tuning staircases")
+    cal.add_argument("--grid", type=int, default=4, help="side of the held-out grid (default 4, the runs' own)")
     cal.add_argument("--out", default=None,
                      help="tidy CSV (default: results/calibration/<backend>[-<task>][-<learner>].csv)")
     cal.set_defaults(func=cmd_calibrate)

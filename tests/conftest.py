@@ -65,10 +65,11 @@ def mujoco_copy(smoke, tmp_path):
 
 @pytest.fixture(scope="session")
 def with_descent(tmp_path_factory):
-    """The paper's six ascent conditions in MuJoCo (one seed) and descent's seven beside them (two
+    """The paper's six ascent conditions in MuJoCo (one seed) and descent's eight beside them (two
     seeds), 128 steps each, evaluated in MuJoCo, analysed with MuJoCo's descent calibration (a
-    small one: 5 generator staircases); and the ascent runs analysed alone, for comparison.  Its
-    own runs, not the smoke tree's, so that its tests need not wait for the smoke pipeline."""
+    small one: 5 generator staircases, a 2 x 2 held-out grid and no tuning staircases, so no best
+    fixed posture); and the ascent runs analysed alone, for comparison.  Its own runs, not the
+    smoke tree's, so that its tests need not wait for the smoke pipeline."""
     from helpers import stairbench
 
     root = tmp_path_factory.mktemp("descent")
@@ -77,7 +78,7 @@ def with_descent(tmp_path_factory):
     stairbench("run", *quick, "--seeds", "1", "--out", str(root / "ascent-runs"))
     shutil.copytree(root / "ascent-runs", runs)
     stairbench("run", "--task", "descent", *quick, "--seeds", "2", "--out", str(runs))
-    stairbench("calibrate", "--backend", "mujoco", "--task", "descent", "--episodes", "5", "--no-tuning",
+    stairbench("calibrate", "--backend", "mujoco", "--task", "descent", "--episodes", "5", "--no-tuning", "--grid", "2",
                "--out", str(report / "calibration" / "mujoco-descent.csv"))
     stairbench("analyze", str(runs), "--out", str(report))
     stairbench("analyze", str(root / "ascent-runs"), "--out", str(alone), "--no-figures")  # its tables only

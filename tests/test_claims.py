@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from stairbench.analysis.claims import (c_nesm_not_safer, c_sp_most_traction, directional, evaluate_claims, slightly,
-                             within)
+from stairbench.analysis.claims import (CLAIMS, c_nesm_not_safer, c_sp_most_traction, directional, evaluate_claims,
+                                       slightly, within)
 from stairbench.benchmark.stats import iqm, probability_of_improvement, stratified_diff_ci
 
 COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep", "metric", "value"]
@@ -167,3 +167,18 @@ def test_smoothed_claims_read_the_ema_curve_not_the_raw_episodes():
     assert start[0] == pytest.approx(ema(one, 0.95)[:20].mean())
     episodes, steps = convergence(df, "default", "none"), convergence(df, "default", "none", "steps")
     assert steps == pytest.approx(60 * (episodes + 1))
+
+
+def test_a_claim_whose_quantity_has_no_spread_is_uninformative_however_many_runs():
+    """Every run of every condition at the same projection: the difference is 0 [0, 0], which no
+    number of runs moves, so the claim says so instead of asking for "> 100" runs."""
+    same = [0.9] * 5
+    df = frame(*(learning_rows(r, "projection", same, 30, jitter=0.0) for r in ("sp", "default", "nesm")))
+    row = evaluate_claims(df, claims=[c for c in CLAIMS if c.key == "sp-highest-projection"]).iloc[0]
+    assert row.ci_low == row.ci_high == row.value
+    assert row.verdict == "uninformative" and row.runs_needed == ""
+    assert row.detail.startswith("uninformative: never decided by more runs (no spread)")
+    # the same rows with a spread over runs are decided as before
+    spread = frame(learning_rows("sp", "projection", [0.95, 0.96, 0.97, 0.95, 0.96], 30),
+                   *(learning_rows(r, "projection", same, 30) for r in ("default", "nesm")))
+    assert c_sp_most_traction(spread)[3] == "holds"

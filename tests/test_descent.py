@@ -208,7 +208,7 @@ def test_a_descent_run_is_stored_with_its_task_and_its_shocks(tmp_path):
 
 def test_the_shock_reward_ranks_fixed_postures_as_their_peaks_do(backend_name):
     """The declared check of ``shock`` (docs/descent-preregistration.md) on a 3 x 3 corner-and-middle
-    subset of the posture grid and tuning staircases 0-1: postures with higher shocks earn less,
+    subset of the posture grid and tuning staircase 0: postures with higher shocks earn less,
     Spearman rho <= -0.8 (the stored calibration runs all 25 on 30 staircases)."""
     from scipy.stats import spearmanr
 
@@ -220,7 +220,7 @@ def test_the_shock_reward_ranks_fixed_postures_as_their_peaks_do(backend_name):
     for front in angles:
         for rear in angles:
             stats = [run(env, Episode("postures", "tuning", 0, None, seed, fixed_posture(front, rear)), {})
-                     for seed in (0, 1)]
+                     for seed in (0,)]
             returns.append(np.mean([s["return"] for s in stats]))
             peaks.append(np.mean([s["peak_pitch_rate"] for s in stats]))
     env.close()

@@ -39,8 +39,12 @@ def test_the_report_has_a_descent_section_and_descent_its_own_report(with_descen
     check_report(report / "REPORT.md")
     text = (report / "REPORT.md").read_text()
     section = text.split("## Descent: the follow-up's task", 1)[1].split("\n## ", 1)[0]
-    assert "peak pitch rate on Table I [rad/s]:\n  pitch-rate policies" in section  # two lines per engine
-    assert "flat flippers" in section and "best fixed posture" in section and "not calibrated" not in section
+    # the learned policies' held-out peaks, then the fixed ones' (the fixture's calibration has no
+    # tuning staircases, so no best fixed posture), then whether learning is below them
+    assert "peak pitch rate on the held-out grid [rad/s]:\n  default policies" in section
+    assert "flat flippers 2." in section or "flat flippers 3." in section or "flat flippers 4." in section
+    assert "the best fixed posture not calibrated" in section
+    assert "learned policies below flat flippers: default" in section
     assert "The descent verdict grid" in section and "mujoco ppo2 n=2" in section
     whole = (report / "descent" / "REPORT.md").read_text()
     assert "## Is descent worth learning?" in whole and "- mujoco: **yes**" in whole
@@ -48,6 +52,9 @@ def test_the_report_has_a_descent_section_and_descent_its_own_report(with_descen
     assert (report / "descent" / "figures" / "fig_pitch_rate.png").stat().st_size > 10_000
     head = pd.read_csv(report / "descent" / "tables" / "headline.csv")
     assert list(head.backend) == ["mujoco"] and head["all seeds"].iloc[0].endswith("of 2")
+    beats = pd.read_csv(report / "descent" / "tables" / "headline_claims.csv")
+    assert set(beats.claim) == {"learned-below-flat-default", "learned-below-flat-pitch-rate", "learned-below-flat-shock"}
+    assert (beats.runs == 2).all() and beats.verdict.isin(["holds", "contradicted", "inconclusive"]).all()
 
 
 def tidy(peaks: dict[str, list[float]], returns: dict[str, list[float]]) -> pd.DataFrame:

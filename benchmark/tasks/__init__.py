@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from stairbench.benchmark.registry import Registry
-from stairbench.benchmark.spec import Layout, RobotSpec, StairSpec
+from stairbench.benchmark.spec import RobotSpec, StairSpec
 
 DEFAULT_TASK = "ascent"
 # the paper's six conditions: its three rewards without noise, the default reward under its three noise levels
@@ -49,6 +49,10 @@ class Task:
                         beyond ascent's), ``tallies() -> {name: f(StepMeasures)}`` (summed over
                         each episode) and ``checks(rows, robot) -> {suffix: DataFrame}`` (the
                         declared checks, written beside the rows)
+    analysis            the module of the task's part of ``stairbench analyze``, or None (named,
+                        as ``calibration`` is: the analysis is above the task); its
+                        ``analyze(root, out, allow_incomplete, tree, figures)`` writes the task's
+                        files under ``<out>/<name>/`` and returns its section of REPORT.md
     ==================  =======================================================================
     """
 
@@ -62,6 +66,7 @@ class Task:
     rewards: tuple[str, ...] = ()
     metrics: tuple[str, ...] = ()
     calibration: str | None = None
+    analysis: str | None = None
 
     @property
     def episode_metrics(self) -> tuple[str, ...]:

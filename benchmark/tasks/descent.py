@@ -62,4 +62,5 @@ DESCENT = register_task(Task(name="descent", env_id="StairDescent-v1", descendin
                              observation_bounds=observation_bounds, succeeded=off_the_staircase,
                              scripted=DescentController, rewards=("pitch-rate", "shock"), metrics=METRICS,
                              conditions=PAPER_CONDITIONS + ("pitch-rate-none", "shock-none"),
-                             calibration="stairbench.benchmark.tasks.descent_calibration"))
+                             calibration="stairbench.benchmark.tasks.descent_calibration",
+                             analysis="stairbench.analysis.descent"))
