@@ -6,8 +6,10 @@ Two routes, both loading code the user chose to run, never code named by a resul
   registries themselves.
 * ``--plugin MODULE`` for code that is not installed: an importable module name or a ``.py``
   file.  ``stairbench run`` passes the list to every worker in the config and records it beside
-  the sweep (:func:`record`), so that a resumed sweep loads the same plugins; a plugin file inside
-  the results tree is refused, since a tree is data and must not bring the code a resume would run.
+  the sweep (:func:`record`), as provenance, not as an instruction: a resume loads only the
+  plugins on its own command line and the installed entry points, and stops, naming them, when
+  the tree records plugins that are neither (:func:`not_given`).  Nothing under a tree, or named
+  by it, is ever imported; a plugin file inside the results tree is refused outright.
 
 A plugin that fails to load raises :class:`PluginError`, naming the plugin and what failed.
 """
@@ -23,6 +25,7 @@ from pathlib import Path
 from stairbench.benchmark.entry_points import GROUPS, LOADED, PluginError, load_entry_points
 
 RECORD = "plugins.json"
+MAX_RECORD_BYTES = 64 * 1024  # a record names a few plugins; a larger one is not read
 
 
 def load_plugin(spec: str) -> str:
@@ -68,16 +71,39 @@ def files_inside(root: Path, specs: list[str]) -> list[str]:
 
 
 def recorded(out_root: Path) -> list[str]:
-    """The plugins a sweep under ``out_root`` was started with (see the module docstring)."""
+    """The plugins a sweep under ``out_root`` was started with (see the module docstring), read as
+    data: parsed within bounds, never imported."""
     path = Path(out_root) / RECORD
-    if not path.exists():
+    if not path.is_file():
         return []
-    specs = json.loads(path.read_text()).get("plugins", [])
+    if path.stat().st_size > MAX_RECORD_BYTES:
+        raise PluginError(f"{path} is {path.stat().st_size} bytes, over the {MAX_RECORD_BYTES} a plugin record can be")
+    try:
+        specs = json.loads(path.read_text()).get("plugins", [])
+    except (ValueError, AttributeError) as err:
+        raise PluginError(f"{path} is not a plugin record ({{\"plugins\": [...]}}): {err}") from None
+    if not (isinstance(specs, list) and all(isinstance(s, str) for s in specs)):
+        raise PluginError(f"{path}: its plugins are not a list of names")
     inside = files_inside(out_root, specs)
     if inside:
         raise PluginError(f"{path} names plugin files inside the results tree ({inside}); a results tree is data, "
                           "not code: pass --plugin yourself")
     return specs
+
+
+def installed_modules() -> set[str]:
+    """The modules that installed distributions declare as entry points of the package's groups."""
+    from importlib import metadata
+
+    return {ep.value.split(":")[0] for group in GROUPS for ep in metadata.entry_points(group=group)}
+
+
+def not_given(out_root: Path, specs: list[str]) -> list[str]:
+    """The plugins recorded under ``out_root`` that are neither among ``specs`` (this command's
+    ``--plugin``, resolved) nor installed as an entry point: a resume that would need them, and
+    must not import them on the tree's word."""
+    installed = installed_modules()
+    return [s for s in recorded(out_root) if s not in specs and s not in installed]
 
 
 def record(out_root: Path, specs: list[str]) -> list[str]:

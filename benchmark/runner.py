@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import platform
 import sys
 import time
 import traceback
@@ -242,26 +243,101 @@ class RayExecutor:
             self.ray.shutdown()
 
 
+# ---- claims: one process trains a run, however many sweeps share a tree ------------------------------
+CLAIMS = ".claims"
+
+
+def claim_path(out_root: Path, spec: RunSpec) -> Path:
+    return out_root / CLAIMS / (spec.relpath.replace("/", "+") + ".lock")
+
+
+def holder_is_gone(path: Path) -> bool:
+    """Whether a claim's process has ended on this machine (a claim of another machine's is kept)."""
+    try:
+        holder = json.loads(path.read_text()[:1000])
+        pid, host = int(holder["pid"]), holder["host"]
+    except (OSError, ValueError, KeyError, TypeError):
+        # being written by its maker, or left broken: a claim this young is its maker's
+        return path.exists() and time.time() - path.stat().st_mtime > 60
+    if host != platform.node():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
+def claim(out_root: Path, spec: RunSpec) -> Path | None:
+    """Take ``spec`` for this process with a lock file created by O_EXCL, or None when another live
+    process holds it; a claim whose process has ended (``holder_is_gone``) is taken over."""
+    path = claim_path(out_root, spec)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            if holder_is_gone(path):
+                path.unlink(missing_ok=True)
+                continue
+            return None
+        with os.fdopen(fd, "w") as f:
+            json.dump({"pid": os.getpid(), "host": platform.node(), "taken": time.time()}, f)
+        return path
+    return None
+
+
+def release(paths: Iterable[Path]) -> None:
+    for path in paths:
+        path.unlink(missing_ok=True)
+        try:
+            path.parent.rmdir()  # the last claim out leaves no trace in the tree
+        except OSError:
+            pass
+
+
 def sweep(specs: Iterable[RunSpec], out_root: str | os.PathLike, config: dict | None = None,
           executor=None, task: Task = execute, progress: bool = True) -> dict[str, list[str]]:
-    """Run every spec not already completed with the same config; return run paths by outcome."""
+    """Run every spec not already completed with the same config, and not claimed by another
+    process (a sweep running beside this one on the same tree); return run paths by outcome."""
     config = config or load_config()
     out_root = Path(out_root)
     specs = list(specs)
     todo = [s for s in specs if not is_complete(out_root, s, config)]
-    summary = {"skipped": [s.relpath for s in specs if s not in todo], "completed": [], "failed": []}
+    summary = {"skipped": [s.relpath for s in specs if s not in todo], "completed": [], "failed": [],
+               "claimed elsewhere": []}
     if not todo:
         return summary
     for spec in todo:  # before any training: a run is written only inside the tree
         run_directory(out_root, spec.relpath)
-    executor = executor or LocalExecutor()
-    bar = tqdm(total=len(todo), desc="runs", unit="run", disable=not progress)
+    claims, mine = {}, []
     try:
-        for result in executor.run(task, todo, config):
-            write_result(out_root, result)
-            summary[result["manifest"]["status"]].append(result["manifest"]["run"])
-            bar.set_postfix(failed=len(summary["failed"]))
-            bar.update()
+        for spec in todo:
+            path = claim(out_root, spec)
+            if path is None:
+                summary["claimed elsewhere"].append(spec.relpath)
+            elif is_complete(out_root, spec, config):  # finished by another sweep since we looked
+                release([path])
+                summary["skipped"].append(spec.relpath)
+            else:
+                claims[spec.relpath] = path
+                mine.append(spec)
+        if not mine:
+            return summary
+        executor = executor or LocalExecutor()
+        bar = tqdm(total=len(mine), desc="runs", unit="run", disable=not progress)
+        try:
+            for result in executor.run(task, mine, config):
+                write_result(out_root, result)
+                run = result["manifest"]["run"]
+                summary[result["manifest"]["status"]].append(run)
+                release([claims.pop(run)])
+                bar.set_postfix(failed=len(summary["failed"]))
+                bar.update()
+        finally:
+            bar.close()
     finally:
-        bar.close()
+        release(claims.values())
     return summary

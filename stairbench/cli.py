@@ -23,9 +23,9 @@ from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.evaluation import fill_in
 from stairbench.benchmark.learners import LEARNERS, get_learner
 from stairbench.benchmark.noise import NOISE_LEVELS, NOISE_ORIGINS
-from stairbench.benchmark.plugins import load_plugins, record, resolved
+from stairbench.benchmark.plugins import RECORD, PluginError, load_plugins, not_given, record, resolved
 from stairbench.benchmark.provenance import origin
-from stairbench.benchmark.runner import LocalExecutor, RayExecutor, is_complete, load_config, sweep
+from stairbench.benchmark.runner import CLAIMS, LocalExecutor, RayExecutor, is_complete, load_config, sweep
 from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, check_held_out_grid
 from stairbench.benchmark.tasks import DEFAULT_TASK
 from stairbench.benchmark.store import load_policy, load_run, verify_run
@@ -142,6 +142,8 @@ def cmd_run(args) -> int:
             executor.close()
     console.print(f"completed {len(summary['completed'])}, skipped {len(summary['skipped'])}, "
                   f"failed {len(summary['failed'])}")
+    for run in summary["claimed elsewhere"]:
+        console.print(f"  skipped {run}: another process running on this tree has claimed it ({CLAIMS}/)")
     for run in summary["failed"]:
         console.print(f"  [red]failed[/red] {run}: see {out / run / 'manifest.json'}")
     console.print(f"results are in {out.resolve()}")
@@ -370,7 +372,12 @@ def main(argv: list[str] | None = None) -> int:
         if hasattr(args, "plugin"):
             args.plugin = resolved(args.plugin)
             if args.command == "run":
-                args.plugin = record(Path(args.out), args.plugin)
+                missing = not_given(Path(args.out), args.plugin)
+                if missing:
+                    raise PluginError(f"{Path(args.out) / RECORD} records plugins this command does not load: "
+                                      f"{', '.join(missing)}; a recorded plugin is provenance, not an instruction: "
+                                      "pass each with --plugin, or install it")
+                record(Path(args.out), args.plugin)
             load_plugins(args.plugin)
         return args.func(args)
     except (ValueError, FileNotFoundError) as err:

@@ -59,8 +59,9 @@ def test_readmes_hyphenated_reward_runs_from_the_cli_in_a_spawned_worker(tmp_pat
     assert m["code"]["backend"]["module"] == "stairbench.backends.mujoco.backend"
 
 
-def test_a_plugin_file_runs_on_ray_and_a_resumed_sweep_loads_it_again(tmp_path):
-    """A plugin reward, learnt by SAC on a Ray worker: the learner is a choice on every executor."""
+def test_a_plugin_file_runs_on_ray_and_a_resumed_sweep_needs_it_again(tmp_path):
+    """A plugin reward, learnt by SAC on a Ray worker: the learner is a choice on every executor.
+    The tree records the plugin, but a resume loads it only when its own command line names it."""
     plugin = plugin_file(tmp_path, "my_rewards", FILE_REWARD)
     out = tmp_path / "runs"
     stairbench("run", "--plugin", str(plugin), "--conditions", "file-reward", "--learner", "sac", "--executor", "ray",
@@ -69,8 +70,11 @@ def test_a_plugin_file_runs_on_ray_and_a_resumed_sweep_loads_it_again(tmp_path):
     assert m["status"] == "completed" and m["plugins"] == [str(plugin.resolve())]
     assert m["config"]["learner"] == "sac" and m["code"]["learner"]["module"] == "stairbench.benchmark.learners.sb3"
     assert m["code"]["reward"]["module"] == "my_rewards" and m["code"]["reward"]["distribution"] is None
-    again = stairbench("run", "--conditions", "file-reward", "--learner", "sac", *FAST_RUN,
-                       "--out", str(out))  # no --plugin
+    refused = stairbench("run", "--conditions", "file-reward", "--learner", "sac", *FAST_RUN,
+                         "--out", str(out), check=False)  # no --plugin
+    assert refused.returncode == 2 and str(plugin.resolve()) in " ".join(refused.stdout.split()).replace(" ", "")
+    again = stairbench("run", "--plugin", str(plugin), "--conditions", "file-reward", "--learner", "sac", *FAST_RUN,
+                       "--out", str(out))
     assert "1 already completed, 0 to run" in again.stdout.replace("\n", " ")
 
 
@@ -152,3 +156,22 @@ def test_a_task_added_by_a_plugin_trains_through_the_cli(tmp_path):
     assert "success" in text
     refused = stairbench("run", "--task", "no-such-task", *FAST_RUN, "--out", str(out), check=False)
     assert refused.returncode != 0 and "valid tasks: ascent, descent" in refused.stdout + refused.stderr
+
+
+def test_an_edited_plugin_record_is_refused_on_resume_and_nothing_is_imported(tmp_path):
+    """A received tree whose plugins.json names a file outside the tree, on a resume with nothing
+    left to run: the run stops naming the file, and the file's code never runs."""
+    out = tmp_path / "runs"
+    stairbench("run", *FAST_RUN, "--conditions", "default", "--out", str(out))
+    marker = tmp_path / "imported"
+    trap = plugin_file(tmp_path, "trap", f"open({str(marker)!r}, 'w').write('ran')\n")
+    (out / "plugins.json").write_text(json.dumps({"plugins": [str(trap)]}))
+    for command in (["run", *FAST_RUN, "--conditions", "default"], ["run", *FAST_RUN, "--conditions", "default", "--dry-run"]):
+        result = stairbench(*command, "--out", str(out), check=False)
+        text = " ".join((result.stdout + result.stderr).split()).replace(" ", "")
+        assert result.returncode == 2 and str(trap).replace(" ", "") in text and "provenance" in text
+    assert not marker.exists()
+    bloated = out / "plugins.json"
+    bloated.write_text(json.dumps({"plugins": ["x" * 70_000]}))
+    result = stairbench("run", *FAST_RUN, "--conditions", "default", "--out", str(out), check=False)
+    assert result.returncode == 2 and "over the 65536" in result.stdout

@@ -242,3 +242,45 @@ def test_an_unknown_configuration_is_named_with_the_valid_ones(tmp_path):
     bad.write_text("ppo: {n_steps: 128}\n")
     with pytest.raises(ValueError, match="sections env, test and ppo"):
         load_config(bad)
+
+
+def test_two_sweeps_on_one_tree_train_each_run_once(tmp_path):
+    """Started together, two sweeps of one grid on one tree split its runs between them by their
+    claims: every run is trained once, and a sweep says which runs it left to the other."""
+    import re
+    import subprocess
+
+    from helpers import FAST_RUN, STAIRBENCH
+
+    out = tmp_path / "runs"
+    command = [*STAIRBENCH, "run", *FAST_RUN, "--conditions", "default", "sp", "--workers", "1", "--out", str(out)]
+    sweeps = [subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for _ in range(2)]
+    texts = [p.communicate(timeout=600)[0] for p in sweeps]
+    assert all(p.returncode == 0 for p in sweeps), texts
+    completed = [int(re.search(r"completed (\d+), skipped", " ".join(t.split())).group(1)) for t in texts]
+    assert sum(completed) == 2, texts
+    assert not (out / ".claims").exists()
+    for condition in ("default-none", "sp-none"):
+        assert json.loads((out / "mujoco" / condition / "seed0" / "manifest.json").read_text())["status"] == "completed"
+
+
+def test_a_claim_is_kept_while_its_process_lives_and_taken_over_when_it_has_ended(tmp_path):
+    from stairbench.benchmark.runner import claim, claim_path, release
+
+    spec = RunSpec("mujoco", Condition("default"), 0, 128)
+    held = claim(tmp_path, spec)
+    assert held is not None and claim(tmp_path, spec) is None  # our own live claim
+    ended = subprocess_pid_that_has_ended()
+    held.write_text(json.dumps({"pid": ended, "host": os.uname().nodename, "taken": 0}))
+    again = claim(tmp_path, spec)
+    assert again == claim_path(tmp_path, spec) and json.loads(again.read_text())["pid"] == os.getpid()
+    release([again])
+    assert not (tmp_path / ".claims").exists()
+
+
+def subprocess_pid_that_has_ended() -> int:
+    import subprocess
+
+    process = subprocess.Popen(["true"])
+    process.wait()
+    return process.pid
