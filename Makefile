@@ -7,8 +7,9 @@ BACKENDS ?= mujoco pybullet
 SEEDS ?= 3
 STEPS ?= 10000
 WORKERS ?= $(shell nproc)
-OUT ?= results/runs
-REPORT_DIR ?= results
+# make reproduce writes under results/reproduce/ only: the stored results beside it stay as committed
+OUT ?= results/reproduce/runs
+REPORT_DIR ?= results/reproduce
 BASELINE ?= results/baselines
 EVAL_GRID ?= 4
 # the learners to train: ppo (the paper's) alone by default; LEARNERS="ppo sac td3" adds the others

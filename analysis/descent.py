@@ -293,7 +293,8 @@ def summary_lines(claims: pd.DataFrame) -> list[str]:
     return lines
 
 
-def analyze(root: Path, out: Path, allow_incomplete: bool, tree, figures: bool = True) -> list[str]:
+def analyze(root: Path, out: Path, allow_incomplete: bool, tree, figures: bool = True,
+            calibration: Path = Path("results/calibration")) -> list[str]:
     """Descent's tables, figures, claims, headline, generalisation and transfer under
     ``out/descent/`` and its own REPORT.md there; returns the short section of the main REPORT.md
     (``stairbench analyze`` calls it through ``Task.analysis``).  The main learner's runs (PPO's) only."""
@@ -323,7 +324,6 @@ def analyze(root: Path, out: Path, allow_incomplete: bool, tree, figures: bool =
     general = generalisation(evaluations, (PEAK,))
     general.to_csv(where / "generalisation.csv", index=False)
     transfer, lost = write_transfer(evaluations, where / "tables", drawn, TRANSFER_MEASURES)
-    calibration = out / "calibration"
     head = headline(df, evaluations, calibration)
     head.to_csv(where / "tables" / "headline.csv", index=False)
     beats = headline_claims(evaluations, calibration)
@@ -343,7 +343,7 @@ def analyze(root: Path, out: Path, allow_incomplete: bool, tree, figures: bool =
     untrained_text = ", ".join(f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in untrained.itertuples())
     whole = ["# stairbench report: descent", ""] + problems_lines(problems) + intro + [""]
     whole += ["## Is descent worth learning? (declared before its runs in docs/descent-preregistration.md)", ""]
-    whole += difficulty_lines(out / "calibration", backends) + [""]
+    whole += difficulty_lines(calibration, backends) + [""]
     whole += ["## Headline: does learning beat a fixed posture?", ""] + heads + ["", md(head, index=False), "",
                                                                           md(beats, index=False) if len(beats) else "", ""]
     whole += ["## The claims asked of descent", "", LEGEND + "; ○: the quantity has no spread over the runs, or the "

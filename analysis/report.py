@@ -327,12 +327,14 @@ def split_learners(runs: dict[str, Path], ms: list[dict], df: pd.DataFrame):
 
 
 def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dict[str, Path] | None = None,
-            figures: bool = True) -> Path:
+            figures: bool = True, calibration: Path = Path("results/calibration")) -> Path:
     """Tables, figures, claims and REPORT.md from the files of ``root`` and of each variant tree
     (another PPO configuration's runs, named); steps no engine.  The paper's tables and figures are
     made of the main learner's runs (PPO's); every learner's runs enter the claims, under their
     configuration's name, and the comparison of learners.  Without ``figures`` (nine tenths of an
-    analysis' time) every table, claim and REPORT.md is written the same, without its images."""
+    analysis' time) every table, claim and REPORT.md is written the same, without its images.
+    ``calibration``: the folder of ``stairbench calibrate``'s files that a task's report reads
+    (descent's fixed postures), wherever the report is written."""
     tree = scanned(root)
     all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete, tree=tree)
     main, runs, ms, df, others = split_learners(all_runs, all_ms, everything)
@@ -387,7 +389,8 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
         own = get_task(task).analysis  # the task's own analysis module: its section and its report
         if own:
             at = lines.index("## Wall time per run")
-            lines[at:at] = importlib.import_module(own).analyze(root, out, allow_incomplete, tree, figures)
+            lines[at:at] = importlib.import_module(own).analyze(root, out, allow_incomplete, tree, figures,
+                                                                calibration)
     report = out / "REPORT.md"
     report.write_text("\n".join(lines) + "\n")
     return report

@@ -193,7 +193,8 @@ def cmd_analyze(args) -> int:
     from stairbench.analysis.report import analyze, parse_variant
 
     variants = dict(parse_variant(v) for v in args.variant)
-    report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete, variants, figures=not args.no_figures)
+    report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete, variants, figures=not args.no_figures,
+                     calibration=Path(args.calibration))
     out = Path(args.out).resolve()
     print_grid(pd.read_csv(out / "claims.csv"))
     figures = "figures not drawn" if args.no_figures else f"figures in {out / 'figures'}"
@@ -343,6 +344,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="report on the runs there are when some are missing, failed or damaged")
     ana.add_argument("--no-figures", action="store_true",
                      help="every table, claim and REPORT.md, without drawing the figures (nine tenths of the time)")
+    ana.add_argument("--calibration", default="results/calibration",
+                     help="the folder of 'stairbench calibrate' files a task's report reads (default: the stored ones)")
     ana.set_defaults(func=cmd_analyze)
 
     cmp_ = sub.add_parser("compare", help="compare final metrics with stored baselines; non-zero exit if outside")

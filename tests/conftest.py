@@ -80,6 +80,6 @@ def with_descent(tmp_path_factory):
     stairbench("run", "--task", "descent", *quick, "--seeds", "2", "--out", str(runs))
     stairbench("calibrate", "--backend", "mujoco", "--task", "descent", "--episodes", "5", "--no-tuning", "--grid", "2",
                "--out", str(report / "calibration" / "mujoco-descent.csv"))
-    stairbench("analyze", str(runs), "--out", str(report))
+    stairbench("analyze", str(runs), "--out", str(report), "--calibration", str(report / "calibration"))
     stairbench("analyze", str(root / "ascent-runs"), "--out", str(alone), "--no-figures")  # its tables only
     return runs, report, alone

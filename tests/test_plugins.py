@@ -154,7 +154,7 @@ def test_a_task_added_by_a_plugin_trains_through_the_cli(tmp_path):
     assert len(successes) and learned.value.max() < 1.0
     text = stairbench("play", "--plugin", str(task), "--task", "two-steps", "--stair", "small").stdout
     assert "success" in text
-    refused = stairbench("run", "--task", "no-such-task", *FAST_RUN, "--out", str(out), check=False)
+    refused = stairbench("run", "--task", "no-such-task", *FAST_RUN, "--out", str(tmp_path / "other"), check=False)
     assert refused.returncode != 0 and "valid tasks: ascent, descent" in refused.stdout + refused.stderr
 
 

@@ -51,7 +51,7 @@ class Task:
                         declared checks, written beside the rows)
     analysis            the module of the task's part of ``stairbench analyze``, or None (named,
                         as ``calibration`` is: the analysis is above the task); its
-                        ``analyze(root, out, allow_incomplete, tree, figures)`` writes the task's
+                        ``analyze(root, out, allow_incomplete, tree, figures, calibration)`` writes the task's
                         files under ``<out>/<name>/`` and returns its section of REPORT.md
     ==================  =======================================================================
     """
