@@ -169,7 +169,9 @@ RAISES = """
     from stairbench.benchmark.learners import register_learner
     from stairbench.benchmark.learners.sb3 import build_ppo, packaged
 
-    @register_learner("raises", configs={"raises": {**packaged("ppo2"), "raises": {}}}, build_policy=build_ppo)
+    ppo2 = {section: values for section, values in packaged("ppo2").items() if section != "ppo"}
+
+    @register_learner("raises", configs={"raises": {**ppo2, "raises": {}}}, build_policy=build_ppo)
     def train(env, protocol, config, seed):
         raise RuntimeError("this learner cannot learn")
 """
@@ -181,7 +183,8 @@ def test_a_broken_learner_plugin_is_named_in_its_error(tmp_path):
     out = stairbench("run", "--plugin", str(bad), "--learner", "half-done", *FAST_RUN, "--out", str(tmp_path / "a"),
                      check=False)
     text = " ".join((out.stdout + out.stderr).split())
-    assert out.returncode == 2 and "half_done.py" in text and "learner 'half-done'" in text and "test" in text
+    assert out.returncode == 2 and "half_done.py" in text and "learner 'half-done'" in text
+    assert "missing section(s) test, evaluation" in text
     raises = tmp_path / "raises.py"
     raises.write_text(textwrap.dedent(RAISES))
     runs = tmp_path / "b"
@@ -217,3 +220,69 @@ def test_calibrate_runs_the_learners_own_untrained_behaviour():
     assert np.abs(ppo).max() <= 1 and np.abs(sac).max() <= 1
     assert 0.25 < (np.abs(ppo) == 1).mean() < 0.4 and (np.abs(sac) == 1).mean() == 0
     assert abs(sac.std() - 1 / np.sqrt(3)) < 0.02
+
+
+@pytest.mark.parametrize("edit, complaint", [
+    (lambda c: c.pop("evaluation"), "missing section(s) evaluation"),
+    (lambda c: c.update(evaluaton={"grid": 4}), "unknown section(s) evaluaton"),
+    (lambda c: c["env"].update(max_step=100), "env section has unknown key(s) max_step"),
+    (lambda c: c["env"].update(control_period=-0.3), "env.control_period must be a number > 0"),
+    (lambda c: c["evaluation"].update(grid=3), "evaluation section must be"),
+])
+def test_a_configuration_is_refused_at_registration_naming_the_section_and_the_learner(edit, complaint):
+    """Before any run: a plugin learner's configuration without ``evaluation`` used to register and
+    then crash ``stairbench run`` with a KeyError."""
+    from stairbench.benchmark.learners import register_learner
+    from stairbench.benchmark.learners.sb3 import packaged
+
+    config = {section: dict(values) for section, values in packaged("sac").items()}
+    config["checked"] = config.pop("sac")
+    edit(config)
+    with pytest.raises(ValueError, match="learner 'checked'") as refused:
+        register_learner("checked", configs={"checked": config}, build_policy=None)(lambda *a: None)
+    assert complaint in str(refused.value)
+
+
+class StillPolicy:
+    """A policy that holds both flippers at the middle of their range."""
+
+    def predict(self, obs, deterministic=True):
+        return np.zeros(2, dtype=np.float32), None
+
+
+def rehearse(protocol: Protocol, offer_every: int, steps: int) -> None:
+    """A learner's calls, without its learning: a step report each step, its policy offered every
+    ``offer_every`` steps (from the start), and the last round."""
+    policy = StillPolicy()
+    for t in range(steps):
+        if t % offer_every == 0:
+            protocol.between_updates(policy, t // offer_every)
+        protocol.after_step({}, t // offer_every)
+    protocol.finish(policy, steps // offer_every)
+
+
+def test_a_learner_that_offers_its_policy_rarely_is_tested_at_every_scheduled_step():
+    """Offered every 2,048 steps (where the honour system tested 4 rounds, at 2,048 ... 8,192),
+    the protocol still tests at 128, 1,152, ..., 9,344 and after the last step: eleven rounds."""
+    run = spec("sac", 10_000)
+    protocol = Protocol(run, load_config(learner="sac"))
+    try:
+        rehearse(protocol, 2048, 10_000)
+    finally:
+        protocol.close()
+    assert [t for _, t in protocol.tested_at] == [128 + 1024 * k for k in range(10)] + [10_000]
+
+
+def test_a_learner_that_steps_past_its_budget_is_stopped_naming_it():
+    from stairbench.benchmark.learners.protocol import ProtocolError
+
+    protocol = Protocol(spec("sac", 300), load_config(learner="sac"))
+    try:
+        with pytest.raises(ProtocolError, match="learner 'sac' reported step 301 of a budget of 300"):
+            rehearse(protocol, 100, 301)
+    finally:
+        protocol.close()
+    # PPO's last rollout is whole: 10,000 steps at 128 per rollout end at 10,112, and no later
+    ppo = Protocol(spec("ppo", 10_000), load_config())
+    assert ppo.limit == 10_112
+    ppo.close()

@@ -159,10 +159,11 @@ def test_a_task_added_by_a_plugin_trains_through_the_cli(tmp_path):
 
 
 def test_an_edited_plugin_record_is_refused_on_resume_and_nothing_is_imported(tmp_path):
-    """A received tree whose plugins.json names a file outside the tree, on a resume with nothing
-    left to run: the run stops naming the file, and the file's code never runs."""
+    """A received tree whose plugins.json names a file outside the tree: the run stops naming the
+    file before it looks at the grid (so whether anything is left to run does not matter), and the
+    file's code never runs."""
     out = tmp_path / "runs"
-    stairbench("run", *FAST_RUN, "--conditions", "default", "--out", str(out))
+    out.mkdir()
     marker = tmp_path / "imported"
     trap = plugin_file(tmp_path, "trap", f"open({str(marker)!r}, 'w').write('ran')\n")
     (out / "plugins.json").write_text(json.dumps({"plugins": [str(trap)]}))

@@ -48,6 +48,8 @@ class Learner:
     configs: dict[str, dict] = field(default_factory=dict)
     default_config: str | None = None
     explore: Callable[[np.random.Generator], np.ndarray] = uniform_actions
+    # steps past the budget its last rollout may take, (config, budget) -> int: PPO collects whole rollouts
+    overshoot: Callable[[dict, int], int] = lambda config, budget: 0
 
     @property
     def module(self) -> str:
@@ -68,11 +70,12 @@ LEARNERS: dict[str, Learner] = {}
 
 
 def register_learner(name: str, *, configs: dict[str, dict], build_policy: Callable, default_config: str | None = None,
-                     explore: Callable = uniform_actions):
+                     explore: Callable = uniform_actions, overshoot: Callable[[dict, int], int] | None = None):
     """Function decorator: make ``train`` available to the runner under ``name``.
 
-    ``configs`` maps configuration names to config mappings with the sections ``env``, ``test`` and
-    one named after the learner (its hyperparameters); ``default_config`` defaults to the first.
+    ``configs`` maps configuration names to config mappings (the sections are checked, see
+    ``check_config``); ``default_config`` defaults to the first; ``overshoot(config, budget)``, the
+    steps past the budget a learner's last rollout may take (default none).
     """
     check_name("learner", name)
     if not configs:
@@ -81,7 +84,8 @@ def register_learner(name: str, *, configs: dict[str, dict], build_policy: Calla
         check_config(name, config_name, config)
 
     def decorate(train: Callable) -> Callable:
-        learner = Learner(name, train, build_policy, dict(configs), default_config or next(iter(configs)), explore)
+        learner = Learner(name, train, build_policy, dict(configs), default_config or next(iter(configs)), explore,
+                          overshoot or (lambda config, budget: 0))
         if name in LEARNERS and LEARNERS[name].train is not train:
             from stairbench.benchmark.provenance import origin
 
@@ -93,13 +97,64 @@ def register_learner(name: str, *, configs: dict[str, dict], build_policy: Calla
     return decorate
 
 
+# A learner's configuration, checked when it is registered or read (README, "Adding a learner"):
+#
+# ==============  ==========  ================================================================
+# section         required    what it holds
+# ==============  ==========  ================================================================
+# <learner>       yes         the learner's hyperparameters, a mapping it reads itself
+# env             yes         the env's episode: control_period (s, > 0), max_steps (>= 1)
+# test            yes         the protocol's test schedule (check_schedule)
+# evaluation      yes         grid: the held-out grid's side (even, >= 2); backends: engines
+# policy          no          the policy network's shape, which the learner's build_policy reads
+# ==============  ==========  ================================================================
+REQUIRED_SECTIONS = ("env", "test", "evaluation")
+OPTIONAL_SECTIONS = ("policy",)
+ENV_KEYS = {"control_period": float, "max_steps": int}
+
+
 def check_config(learner: str, name: str, config: dict) -> None:
-    """A configuration has the sections every run reads, and a test schedule the protocol knows."""
-    if not isinstance(config, dict) or not {"env", "test", learner} <= set(config):
-        raise ValueError(f"configuration {name!r} of learner {learner!r} must be a mapping with the sections env, "
-                         f"test and {learner} (its hyperparameters), got "
-                         f"{sorted(config) if isinstance(config, dict) else type(config).__name__}")
-    check_schedule(config["test"], f"configuration {name!r} of learner {learner!r}")
+    """A configuration has every section a run reads and no other, each of the form it must have."""
+    where = f"configuration {name!r} of learner {learner!r}"
+    if not isinstance(config, dict):
+        raise ValueError(f"{where} must be a mapping of sections, got {type(config).__name__}")
+    sections = set(config) - {"name", "learner"}
+    allowed = {learner, *REQUIRED_SECTIONS, *OPTIONAL_SECTIONS}
+    missing = [s for s in (learner, *REQUIRED_SECTIONS) if s not in sections]
+    unknown = sorted(sections - allowed)
+    if missing or unknown:
+        raise ValueError(f"{where}: " + "; ".join(
+            ([f"missing section(s) {', '.join(missing)}"] if missing else [])
+            + ([f"unknown section(s) {', '.join(unknown)}"] if unknown else []))
+            + f"; the sections are {learner} (its hyperparameters), {', '.join(REQUIRED_SECTIONS)} and optionally "
+            + ", ".join(OPTIONAL_SECTIONS))
+    for section in (learner, *REQUIRED_SECTIONS, *OPTIONAL_SECTIONS):
+        if section in config and not isinstance(config[section], dict):
+            raise ValueError(f"{where}: its section {section} must be a mapping, got {type(config[section]).__name__}")
+    check_env_section(config["env"], where)
+    check_schedule(config["test"], where)
+    check_evaluation(config["evaluation"], where)
+
+
+def check_env_section(env: dict, where: str) -> None:
+    unknown = sorted(set(env) - set(ENV_KEYS))
+    if unknown:
+        raise ValueError(f"{where}: its env section has unknown key(s) {', '.join(unknown)}; valid: "
+                         f"{', '.join(ENV_KEYS)}")
+    for key, kind in ENV_KEYS.items():
+        value = env.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                  or (kind is int and not float(value).is_integer()) or not value > 0):
+            raise ValueError(f"{where}: env.{key} must be a number > 0{' and whole' if kind is int else ''}, "
+                             f"got {value!r}")
+
+
+def check_evaluation(evaluation: dict, where: str) -> None:
+    unknown = sorted(set(evaluation) - {"grid", "backends"})
+    grid = evaluation.get("grid")
+    if unknown or not (isinstance(grid, int) and not isinstance(grid, bool) and grid >= 2 and grid % 2 == 0):
+        raise ValueError(f"{where}: its evaluation section must be {{grid: an even whole number >= 2, and "
+                         f"optionally backends: [engines]}}, got {evaluation!r}")
 
 
 SCHEDULES = ({"first_timestep", "every_timesteps"}, {"first_update", "every_updates"})

@@ -6,26 +6,40 @@ deterministic policy on each Table I staircase) when one is due.  A configuratio
 section sets when, in one of two units:
 
 ==============================  =========================================================================
-``test`` keys                   a round is due between updates ...
+``test`` keys                   a round is run ...
 ==============================  =========================================================================
-``first_timestep``,             once ``first_timestep``, then each further ``every_timesteps``
-``every_timesteps``             environment steps have been spent (``sac``, ``td3``, plugins)
+``first_timestep``,             at time step ``first_timestep`` and every ``every_timesteps`` after it,
+``every_timesteps``             by construction (``sac``, ``td3``, plugins): when the learner offers its
+                                policy at that step, or else when it reports the next step, with the
+                                policy it last offered (:meth:`Protocol.after_step`)
 ``first_update``,               after update ``first_update`` and then every ``every_updates``
-``every_updates``               updates (PPO's configurations, as the paper states it)
+``every_updates``               updates, as the learner counts them (PPO's configurations, as the
+                                paper states it)
 ==============================  =========================================================================
 
 Under ``ppo2`` (128 steps per update) the update schedule falls on the time steps of the
 timestep schedule that every other learner uses, 128 and then every 1,024 (updates 1, 9, ..., 73),
 so every learner's Fig. 5b shares its x axis.  A last round follows the last update.
+
+``updates`` is the one word for the learner's own counter of its policy updates, as it counts them
+(PPO: one per rollout's optimisation; SAC and TD3: one per gradient step); it is recorded beside
+every row (``update``) and schedules nothing but an update schedule's rounds.  The budget is
+enforced: a learner that reports a step beyond ``budget`` plus the remainder of a rollout it
+declared (:attr:`Learner.overshoot`; PPO's last rollout of 128 ends 112 steps past 10,000) is
+stopped with a :class:`ProtocolError` that names it.
 """
 
 from __future__ import annotations
 
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.env import TraversalEnv
-from stairbench.benchmark.learners import check_schedule
+from stairbench.benchmark.learners import check_schedule, get_learner
 from stairbench.benchmark.spec import TABLE_I
 from stairbench.benchmark.tasks import get_task
+
+class ProtocolError(RuntimeError):
+    """A learner that did not keep to the protocol: it is named, and its run fails."""
+
 
 def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = None) -> TraversalEnv:
     return TraversalEnv(backend=spec.backend, reward=spec.condition.reward, noise=spec.condition.noise,
@@ -67,6 +81,8 @@ class Protocol:
         self.budget = spec.steps
         self.test = dict(config["test"])
         check_schedule(self.test, "the run's configuration")
+        self.limit = self.budget + get_learner(spec.learner).overshoot(config, self.budget)
+        self.policy = None  # the policy the learner last offered, which a round due by time step tests
         self.test_envs = {name: make_env(spec, config, stair) for name, stair in TABLE_I.items()}
         self.metrics = get_task(spec.task).episode_metrics
         self.rows: list[tuple] = []
@@ -87,6 +103,12 @@ class Protocol:
                           self.updates, self.timesteps, metric, float(value)))
 
     def after_step(self, info: dict, updates: int) -> None:
+        if "first_timestep" in self.test and self.scheduled(self.timesteps) and not self.tested_at_step(self.timesteps):
+            self._test_offered()  # the learner stepped on past a scheduled step without offering its policy
+        if self.timesteps >= self.limit:
+            raise ProtocolError(f"learner {self.spec.learner!r} reported step {self.timesteps + 1} of a budget of "
+                                f"{self.budget} (its declared overshoot allows {self.limit - self.budget} more): "
+                                "a learner stops at its budget")
         self.timesteps += 1
         self.updates = updates
         stats = info.get("episode_stats")
@@ -98,18 +120,32 @@ class Protocol:
         self._row("learn", "random", self.episodes, "stair_angle", info["stair_angle"])
         self.episodes += 1
 
+    def scheduled(self, timestep: int) -> bool:
+        """Whether the timestep schedule has a round at ``timestep``."""
+        first, every = self.test["first_timestep"], self.test["every_timesteps"]
+        return timestep == first or (timestep > first and (timestep - first) % every == 0)
+
+    def tested_at_step(self, timestep: int) -> bool:
+        return any(t == timestep for _, t in self.tested_at)
+
     def due(self) -> bool:
         if "first_update" in self.test:
             u, first, every = self.updates, self.test["first_update"], self.test["every_updates"]
             done = {t[0] for t in self.tested_at}
             return u not in done and (u == first or (u > first and (u - first) % every == 0))
-        rounds = sum(1 for _, t in self.tested_at if t >= self.test["first_timestep"])
-        return self.timesteps >= self.test["first_timestep"] + rounds * self.test["every_timesteps"]
+        return self.scheduled(self.timesteps) and not self.tested_at_step(self.timesteps)
 
     def between_updates(self, policy, updates: int) -> None:
         self.updates = updates
+        self.policy = policy
         if self.due():
             self._test(policy)
+
+    def _test_offered(self) -> None:
+        if self.policy is None:
+            raise ProtocolError(f"learner {self.spec.learner!r} reached time step {self.timesteps}, where a test round "
+                                "is scheduled, without offering a policy (Protocol.between_updates)")
+        self._test(self.policy)
 
     def finish(self, policy, updates: int) -> None:
         self.updates = updates

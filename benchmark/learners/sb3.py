@@ -105,8 +105,14 @@ def build_td3(config, observation_space, action_space):
     return TD3Policy(observation_space, action_space, lambda _: 0.0, **off_policy_kwargs(config))
 
 
+def ppo_overshoot(config: dict, budget: int) -> int:
+    """SB3's PPO completes the rollout in which the budget falls: 10,000 steps at n_steps 128 are 10,112."""
+    n_steps = int(config["ppo"].get("n_steps", 2048))
+    return -budget % n_steps
+
+
 @register_learner("ppo", configs={"ppo2": packaged("ppo2"), "sb3": packaged("sb3")}, build_policy=build_ppo,
-                  explore=ppo_explore)
+                  explore=ppo_explore, overshoot=ppo_overshoot)
 def train_ppo(env, protocol, config: dict, seed: int):
     """PPO: a policy update after every ``n_steps`` of data, each of ``n_epochs`` passes."""
     from stable_baselines3 import PPO
