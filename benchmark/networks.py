@@ -34,12 +34,13 @@ class BoundsScaler(FlattenExtractor):
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 
 
-def checked_arch(policy: dict) -> list[int]:
-    """The ``policy`` section's layer widths, refused unless within :data:`MAX_LAYERS` and :data:`MAX_WIDTH`."""
-    arch = policy["net_arch"]
+def checked_arch(policy: dict, key: str = "net_arch") -> list[int]:
+    """The ``policy`` section's layer widths under ``key`` (``net_arch``, the actor's; a critic's or a
+    value network's own), refused unless within :data:`MAX_LAYERS` and :data:`MAX_WIDTH`."""
+    arch = policy[key]
     if not (isinstance(arch, list) and 1 <= len(arch) <= MAX_LAYERS
             and all(isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_WIDTH for w in arch)):
-        raise ValueError(f"policy.net_arch must be a list of 1 to {MAX_LAYERS} layer widths from 1 to {MAX_WIDTH}, "
+        raise ValueError(f"policy.{key} must be a list of 1 to {MAX_LAYERS} layer widths from 1 to {MAX_WIDTH}, "
                          f"got {arch!r}")
     return list(arch)
 

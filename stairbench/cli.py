@@ -180,6 +180,18 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def cmd_tune(args) -> int:
+    from stairbench.benchmark.tune import tune
+
+    out = Path(args.out or f"results/tuning/{args.learner}")
+    done = tune(args.learner, args.trials, args.steps, out, backend=args.backend, seeds=args.seeds,
+                sampler_seed=args.seed, staircases=args.staircases, progress=True)
+    console.print(f"best trial {done['best']}, mean R(tau) {done['score']:.3f} on the tuning staircases, "
+                  f"{done['seconds']:.0f} s; trials in {done['trials'].resolve()}, the study in "
+                  f"{done['storage'].resolve()}, the configuration in {done['config'].resolve()}", soft_wrap=True)
+    return 0
+
+
 def cmd_evaluate(args) -> int:
     summary = fill_in(Path(args.runs), args.backend, replace=args.replace)
     for reason in summary["refused"]:
@@ -327,6 +339,19 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--out", default=None,
                      help="tidy CSV (default: results/calibration/<backend>[-<task>][-<learner>].csv)")
     cal.set_defaults(func=cmd_calibrate)
+
+    tun = sub.add_parser("tune", parents=[plugins],
+                         help="tune a learner's hyperparameters with Optuna, the same budget for every learner")
+    tun.add_argument("--learner", required=True, help="ppo, sac or td3")
+    tun.add_argument("--trials", type=int, default=40)
+    tun.add_argument("--steps", type=int, default=10_000, help="environment steps per training run (paper: 10,000)")
+    tun.add_argument("--seeds", type=int, default=2, help="training seeds per trial (90000, 90001, ...)")
+    tun.add_argument("--backend", default="mujoco")
+    tun.add_argument("--seed", type=int, default=0, help="the sampler's seed")
+    tun.add_argument("--staircases", type=int, default=20,
+                     help="tuning-range generator staircases a trial is scored on (seeds 0 to N-1, N <= 100)")
+    tun.add_argument("--out", default=None, help="default: results/tuning/<learner>")
+    tun.set_defaults(func=cmd_tune)
 
     ev = sub.add_parser("evaluate", parents=[plugins], help="evaluate stored policies in every backend they lack (resumable)")
     ev.add_argument("runs", help="a directory written by 'stairbench run'")

@@ -76,14 +76,16 @@ class Protocol:
     ``updates`` is the learner's own count of policy updates, recorded beside each row.
     """
 
-    def __init__(self, spec: RunSpec, config: dict):
+    def __init__(self, spec: RunSpec, config: dict, tests: bool = True):
         self.spec = spec
         self.budget = spec.steps
         self.test = dict(config["test"])
         check_schedule(self.test, "the run's configuration")
         self.limit = self.budget + get_learner(spec.learner).overshoot(config, self.budget)
         self.policy = None  # the policy the learner last offered, which a round due by time step tests
-        self.test_envs = {name: make_env(spec, config, stair) for name, stair in TABLE_I.items()}
+        # tests=False: the budget and the learning episodes only, no round on Table I (``stairbench tune``)
+        self.tests = tests
+        self.test_envs = {name: make_env(spec, config, stair) for name, stair in TABLE_I.items()} if tests else {}
         self.metrics = get_task(spec.task).episode_metrics
         self.rows: list[tuple] = []
         self.timesteps = 0
@@ -103,7 +105,7 @@ class Protocol:
                           self.updates, self.timesteps, metric, float(value)))
 
     def after_step(self, info: dict, updates: int) -> None:
-        if "first_timestep" in self.test and self.scheduled(self.timesteps) and not self.tested_at_step(self.timesteps):
+        if self.tests and "first_timestep" in self.test and self.scheduled(self.timesteps) and not self.tested_at_step(self.timesteps):
             self._test_offered()  # the learner stepped on past a scheduled step without offering its policy
         if self.timesteps >= self.limit:
             raise ProtocolError(f"learner {self.spec.learner!r} reported step {self.timesteps + 1} of a budget of "
@@ -138,7 +140,7 @@ class Protocol:
     def between_updates(self, policy, updates: int) -> None:
         self.updates = updates
         self.policy = policy
-        if self.due():
+        if self.tests and self.due():
             self._test(policy)
 
     def _test_offered(self) -> None:
@@ -149,7 +151,7 @@ class Protocol:
 
     def finish(self, policy, updates: int) -> None:
         self.updates = updates
-        if not self.tested_at or self.tested_at[-1] != (self.updates, self.timesteps):
+        if self.tests and (not self.tested_at or self.tested_at[-1] != (self.updates, self.timesteps)):
             self._test(policy)
 
     def _test(self, policy) -> None:

@@ -49,12 +49,28 @@ def protocol_callback(protocol, updates):
     return ProtocolCallback()
 
 
+def action_noise(spec: dict | None, n_actions: int = 2):
+    """SB3's exploration noise from a configuration's ``action_noise: {type: normal |
+    ornstein-uhlenbeck, std: s}`` (rl-zoo3's two kinds), or None."""
+    if spec is None:
+        return None
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    kinds = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
+    if not (isinstance(spec, dict) and spec.get("type") in kinds and isinstance(spec.get("std"), (int, float))):
+        raise ValueError(f"action_noise must be {{type: {' | '.join(kinds)}, std: a number}}, got {spec!r}")
+    return kinds[spec["type"]](mean=np.zeros(n_actions), sigma=float(spec["std"]) * np.ones(n_actions))
+
+
 def learn(algorithm, env, protocol, config: dict, seed: int, section: str, policy_kwargs: dict, updates):
     """Train SB3's ``algorithm`` with the config's ``section`` of hyperparameters; return its policy."""
     from stable_baselines3.common.logger import Logger
 
+    hyperparameters = dict(config[section])
+    if "action_noise" in hyperparameters:
+        hyperparameters["action_noise"] = action_noise(hyperparameters["action_noise"])
     model = algorithm("MlpPolicy", env, seed=seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs,
-                      **config[section])
+                      **hyperparameters)
     model.set_logger(Logger(folder=None, output_formats=[]))
     model.learn(total_timesteps=protocol.budget, callback=protocol_callback(protocol, updates))
     return model.policy
@@ -73,17 +89,20 @@ def ppo_kwargs(config: dict) -> dict:
 
     policy = config["policy"]
     arch = checked_arch(policy)
-    return dict(net_arch=dict(pi=arch, vf=arch), activation_fn=activation(policy), ortho_init=policy["ortho_init"],
+    value = checked_arch(policy, "value_net_arch") if "value_net_arch" in policy else arch
+    return dict(net_arch=dict(pi=arch, vf=value), activation_fn=activation(policy), ortho_init=policy["ortho_init"],
                 log_std_init=policy["log_std_init"], features_extractor_class=observation_extractor(policy))
 
 
 def off_policy_kwargs(config: dict) -> dict:
-    """The actor and each critic get the configured layers (SB3's ``net_arch`` for pi and qf)."""
+    """The actor gets the configured layers, and each critic too unless ``critic_net_arch`` gives its own
+    (SB3's ``net_arch`` for pi and qf)."""
     from stairbench.benchmark.networks import activation, checked_arch
 
     policy = config["policy"]
     arch = checked_arch(policy)
-    return dict(net_arch=dict(pi=arch, qf=arch), activation_fn=activation(policy),
+    critic = checked_arch(policy, "critic_net_arch") if "critic_net_arch" in policy else arch
+    return dict(net_arch=dict(pi=arch, qf=critic), activation_fn=activation(policy),
                 features_extractor_class=observation_extractor(policy))
 
 
@@ -121,7 +140,16 @@ def train_ppo(env, protocol, config: dict, seed: int):
                  updates=lambda model: model._n_updates // model.n_epochs)
 
 
-@register_learner("sac", configs={"sac": packaged("sac")}, build_policy=build_sac)
+def off_policy_overshoot(section: str):
+    """SB3's off-policy learners collect ``train_freq`` steps between updates, the last batch whole."""
+    def overshoot(config: dict, budget: int) -> int:
+        return -budget % int(config[section].get("train_freq", 1))
+
+    return overshoot
+
+
+@register_learner("sac", configs={"sac": packaged("sac")}, build_policy=build_sac,
+                  overshoot=off_policy_overshoot("sac"))
 def train_sac(env, protocol, config: dict, seed: int):
     """SAC: one gradient step per environment step after ``learning_starts``; an update is one step."""
     from stable_baselines3 import SAC
@@ -130,7 +158,8 @@ def train_sac(env, protocol, config: dict, seed: int):
                  updates=lambda model: model._n_updates)
 
 
-@register_learner("td3", configs={"td3": packaged("td3")}, build_policy=build_td3)
+@register_learner("td3", configs={"td3": packaged("td3")}, build_policy=build_td3,
+                  overshoot=off_policy_overshoot("td3"))
 def train_td3(env, protocol, config: dict, seed: int):
     """TD3: as SAC, with the actor updated every ``policy_delay`` critic steps; an update is a critic step."""
     from stable_baselines3 import TD3

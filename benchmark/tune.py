@@ -1,0 +1,212 @@
+"""``stairbench tune --learner L``: the same tuning budget for every learner, PPO included (Optuna).
+
+Every learner gets the same study: ``trials`` trials of ``steps`` environment steps on each of the
+tuning training seeds, one TPE sampler and one median pruner, both seeded.  A trial trains the
+learner's default configuration with the sampled hyperparameters on the ``default`` reward without
+noise, with no test round (the protocol's Table I is never run), and is scored by its final
+deterministic policy's mean R(tau) on generator staircases of the tuning range (staircase seeds
+0-99, on which the robot model was swept; ``calibrate.TUNING_SEEDS``): never Table I, the held-out
+grid or the evaluation seeds.  The training seeds, from ``TRAIN_SEED``, are disjoint from every
+baseline's.
+
+The search spaces follow rl-zoo3's ``hyperparams_opt.py`` (DLR-RM/rl-baselines3-zoo, the
+``sample_ppo_params``, ``sample_sac_params`` and ``sample_td3_params`` samplers; read at commit
+0a9df503), with two changes, each for this protocol: the actor stays the paper's policy, 2 x 32 tanh,
+for every learner, so the activation is not searched and a size is searched for the critics and
+PPO's value network only; and the values of ``learning_starts`` that exceed the 10,000-step budget
+are left out (and SAC's ``log_std_init``, which only gSDE reads).  TD3's action noise (normal or Ornstein-Uhlenbeck, or none) is among them.
+
+Written under ``out``: ``trials.csv`` (every trial: its number, state, score, intermediate scores,
+hyperparameters and seconds), ``study.db`` (Optuna's SQLite storage) and ``<learner>-tuned.yaml``,
+the winning configuration, each tuned value commented with the trial that chose it, loadable by
+``stairbench run --config``.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from stairbench.benchmark.conditions import Condition, RunSpec
+from stairbench.benchmark.learners import check_config, get_learner
+from stairbench.benchmark.learners.protocol import Protocol, make_env
+from stairbench.benchmark.runner import load_config
+
+TRAIN_SEED = 90_000  # tuning's training seeds: 90000, 90001, ...; no baseline goes near them
+SCORE_STAIRCASES = 20  # generator staircases of the tuning range a trial is scored on (seeds 0-19)
+CONDITION = Condition("default", "none")
+# the value networks' and critics' sizes rl-zoo3 searches
+VALUE_SIZES = {"tiny": [64], "small": [64, 64], "medium": [256, 256]}
+CRITIC_SIZES = {"small": [64, 64], "medium": [256, 256], "big": [400, 300]}
+
+
+def sample_ppo(trial) -> dict:
+    """rl-zoo3's PPO space; ``policy.value_net_arch`` for its net_arch (the actor stays the paper's)."""
+    n_steps = trial.suggest_categorical("n_steps", [32, 64, 128, 256, 512, 1024, 2048])
+    batch_size = trial.suggest_categorical("batch_size", [32, 64, 128, 256, 512])
+    return {"ppo": {
+        "n_steps": n_steps,
+        "batch_size": min(batch_size, n_steps),  # a minibatch is at most the rollout
+        "gamma": 1 - trial.suggest_float("one_minus_gamma", 0.0001, 0.03, log=True),
+        "gae_lambda": 1 - trial.suggest_float("one_minus_gae_lambda", 0.0001, 0.1, log=True),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 0.002, log=True),
+        "ent_coef": trial.suggest_float("ent_coef", 1e-8, 0.1, log=True),
+        "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3, 0.4]),
+        "n_epochs": trial.suggest_categorical("n_epochs", [1, 5, 10, 20]),
+        "max_grad_norm": trial.suggest_float("max_grad_norm", 0.3, 2.0),
+    }, "policy": {"value_net_arch": VALUE_SIZES[trial.suggest_categorical("value_net", list(VALUE_SIZES))]}}
+
+
+def off_policy_common(trial, learning_starts: bool) -> dict:
+    train_freq = trial.suggest_categorical("train_freq", [1, 4, 8, 16, 32, 64, 128, 256, 512])
+    out = {
+        "gamma": trial.suggest_categorical("gamma", [0.9, 0.95, 0.98, 0.99, 0.995, 0.999, 0.9999]),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1.0, log=True),
+        "batch_size": trial.suggest_categorical("batch_size", [16, 32, 64, 128, 256, 512, 1024, 2048]),
+        "buffer_size": trial.suggest_categorical("buffer_size", [10_000, 100_000, 1_000_000]),
+        "tau": trial.suggest_categorical("tau", [0.001, 0.005, 0.01, 0.02, 0.05, 0.08]),
+        "train_freq": train_freq,
+        "gradient_steps": train_freq,  # rl-zoo3: as many gradient steps as environment steps between them
+    }
+    if learning_starts:
+        out["learning_starts"] = trial.suggest_categorical("learning_starts", [0, 1000])  # rl-zoo3's below 10,000
+    return out
+
+
+def sample_sac(trial) -> dict:
+    """rl-zoo3's SAC space (its ent_coef "auto" is the configuration's own; its log_std_init, which
+    only gSDE reads, is left out)."""
+    section = off_policy_common(trial, learning_starts=True)
+    policy = {"critic_net_arch": CRITIC_SIZES[trial.suggest_categorical("critic_net", list(CRITIC_SIZES))]}
+    return {"sac": section, "policy": policy}
+
+
+def sample_td3(trial) -> dict:
+    """rl-zoo3's TD3 space, its action noise included."""
+    section = off_policy_common(trial, learning_starts=False)
+    noise = trial.suggest_categorical("noise_type", ["ornstein-uhlenbeck", "normal", "none"])
+    std = trial.suggest_float("noise_std", 0.0, 1.0)
+    section["action_noise"] = None if noise == "none" else {"type": noise, "std": std}
+    policy = {"critic_net_arch": CRITIC_SIZES[trial.suggest_categorical("critic_net", list(CRITIC_SIZES))]}
+    return {"td3": section, "policy": policy}
+
+
+SPACES = {"ppo": sample_ppo, "sac": sample_sac, "td3": sample_td3}
+
+
+def trial_config(base: dict, learner: str, sampled: dict) -> dict:
+    """The learner's configuration with the sampled values in their sections."""
+    config = copy.deepcopy(base)
+    for section, values in sampled.items():
+        config.setdefault(section, {}).update(values)
+    if learner == "td3" and config["td3"].get("action_noise") is None:
+        config["td3"].pop("action_noise", None)
+    check_config(learner, "tuned", {k: v for k, v in config.items() if k not in ("name", "learner", "plugins")})
+    return config
+
+
+def score(policy, spec: RunSpec, config: dict, staircases: int = SCORE_STAIRCASES) -> float:
+    """The deterministic ``policy``'s mean R(tau) on generator staircases 0 .. staircases - 1 of the
+    tuning range, in the trial's engine: ``reset(seed=s)`` samples staircase s as the calibration's
+    tuning probe does."""
+    from stairbench.benchmark.calibrate import TUNING_SEEDS
+
+    env = make_env(spec, config)
+    progress = []
+    try:
+        for seed in list(TUNING_SEEDS)[:staircases]:
+            obs, _ = env.reset(seed=seed)
+            while True:
+                action, _ = policy.predict(obs, deterministic=True)
+                obs, _, terminated, truncated, info = env.step(action)
+                if terminated or truncated:
+                    progress.append(info["episode_stats"]["progress"])
+                    break
+    finally:
+        env.close()
+    return float(np.mean(progress))
+
+
+def train_trial(learner: str, config: dict, backend: str, seed: int, steps: int):
+    """One training run without test rounds; its final policy."""
+    from stairbench.benchmark.training import configure_torch
+
+    configure_torch()
+    spec = RunSpec(backend, CONDITION, seed, steps, learner)
+    env = make_env(spec, config)
+    protocol = Protocol(spec, config, tests=False)
+    try:
+        return get_learner(learner).train(env, protocol, config, seed), spec
+    finally:
+        env.close()
+        protocol.close()
+
+
+def tune(learner: str, trials: int, steps: int, out: Path, backend: str = "mujoco", seeds: int = 2,
+         sampler_seed: int = 0, staircases: int = SCORE_STAIRCASES, progress: bool = True) -> dict:
+    """Run the study (see the module docstring); return where it wrote its files and the best trial."""
+    import optuna
+
+    if learner not in SPACES:
+        raise ValueError(f"stairbench tune has search spaces for {', '.join(SPACES)}, not {learner!r}")
+    if not (isinstance(trials, int) and trials >= 1 and isinstance(steps, int) and steps >= 1 and seeds >= 1):
+        raise ValueError(f"tune needs trials >= 1, steps >= 1 and seeds >= 1, got {trials}, {steps}, {seeds}")
+    if not 1 <= staircases <= 100:
+        raise ValueError(f"a trial is scored on 1 to 100 tuning staircases (seeds 0-99), got {staircases}")
+    base = load_config(learner=learner)
+    out.mkdir(parents=True, exist_ok=True)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = f"sqlite:///{(out / 'study.db').resolve()}"
+    study = optuna.create_study(study_name=f"{learner}-tuning", storage=storage, direction="maximize",
+                                load_if_exists=True, sampler=optuna.samplers.TPESampler(seed=sampler_seed),
+                                pruner=optuna.pruners.MedianPruner(n_startup_trials=5))
+
+    def objective(trial) -> float:
+        sampled = SPACES[learner](trial)
+        config = trial_config(base, learner, sampled)
+        trial.set_user_attr("sampled", sampled)
+        scores = []
+        for k in range(seeds):
+            policy, spec = train_trial(learner, config, backend, TRAIN_SEED + k, steps)
+            scores.append(score(policy, spec, config, staircases))
+            trial.report(float(np.mean(scores)), k)
+            if trial.should_prune():
+                raise optuna.TrialPruned()
+        return float(np.mean(scores))
+
+    started = time.perf_counter()
+    done = len([t for t in study.trials if t.state.is_finished()])
+    study.optimize(objective, n_trials=max(0, trials - done), show_progress_bar=progress)
+    frame = study.trials_dataframe(attrs=("number", "state", "value", "params", "intermediate_values", "duration"))
+    frame.to_csv(out / "trials.csv", index=False)
+    best = study.best_trial
+    path = out / f"{learner}-tuned.yaml"
+    path.write_text(tuned_yaml(learner, base, best, trials, steps, seeds, backend, staircases))
+    return {"trials": out / "trials.csv", "storage": out / "study.db", "config": path, "best": best.number,
+            "score": best.value, "seconds": time.perf_counter() - started}
+
+
+def tuned_yaml(learner: str, base: dict, best, trials: int, steps: int, seeds: int, backend: str,
+               staircases: int) -> str:
+    """The winning configuration as YAML, each tuned value commented with the trial that chose it."""
+    tuned = best.user_attrs["sampled"]
+    config = {k: v for k, v in trial_config(base, learner, tuned).items() if k not in ("name", "learner")}
+    header = [f"# {learner}, tuned by `stairbench tune --learner {learner} --trials {trials} --steps {steps}` "
+              f"({seeds} training seeds from {TRAIN_SEED}, {backend}): trial {best.number} of {trials}, "
+              f"mean R(tau) {best.value:.3f} on tuning staircases 0-{staircases - 1}.",
+              "# Every value marked 'trial N' was chosen by the study; the rest are the learner's default "
+              "configuration's.", f"learner: {learner}"]
+    lines = []
+    for section, values in config.items():
+        lines.append(f"{section}:")
+        for key, value in values.items():
+            mark = f"  # trial {best.number}" if key in tuned.get(section, {}) else ""
+            if key == "action_noise" and value is None:
+                continue
+            lines.append(f"  {key}: {yaml.safe_dump(value, default_flow_style=True).strip().removesuffix(chr(10) + '...')}"
+                         f"{mark}")
+    return "\n".join(header + lines) + "\n"

@@ -1,0 +1,59 @@
+"""`stairbench tune`: one budget for every learner, and nothing tuned on what is reported."""
+
+import pytest
+import yaml
+
+from helpers import stairbench
+from stairbench.benchmark.spec import TABLE_I, held_out_stairs
+
+
+def test_tune_writes_its_study_and_a_configuration_run_can_read(tmp_path):
+    out = tmp_path / "td3"
+    text = " ".join(stairbench("tune", "--learner", "td3", "--trials", "2", "--steps", "300", "--seeds", "1",
+                               "--staircases", "4", "--out", str(out)).stdout.split())
+    assert "best trial" in text
+    assert (out / "study.db").stat().st_size > 0
+    trials = (out / "trials.csv").read_text().splitlines()
+    assert len(trials) == 3 and "params_noise_type" in trials[0]  # TD3's action noise is searched
+    config_text = (out / "td3-tuned.yaml").read_text()
+    config = yaml.safe_load(config_text)
+    assert config["learner"] == "td3" and config["policy"]["net_arch"] == [32, 32]  # the paper's actor
+    assert "# trial " in config_text
+    dry = stairbench("run", "--config", str(out / "td3-tuned.yaml"), "--learner", "td3", "--backend", "mujoco",
+                     "--conditions", "default", "--seeds", "1", "--out", str(tmp_path / "runs"), "--dry-run")
+    assert "would run mujoco/default-none/td3/seed0" in dry.stdout
+
+
+def test_tuning_never_touches_table_one_or_the_held_out_staircases(tmp_path, monkeypatch):
+    """Every staircase a study's trials train and score on is a generator staircase: none is a Table
+    I staircase or one of the held-out grid's, and no Table I test round is run."""
+    from stairbench.benchmark import tune as tuning
+    from stairbench.benchmark.env import TraversalEnv
+    from stairbench.benchmark.learners.protocol import Protocol
+
+    seen, built = [], []
+    reset, init = TraversalEnv.reset, Protocol.__init__
+
+    def recording_reset(self, *, seed=None, options=None):
+        obs, info = reset(self, seed=seed, options=options)
+        seen.append(self.layout.stair)
+        return obs, info
+
+    def recording_init(self, spec, config, tests=True):
+        built.append(tests)
+        init(self, spec, config, tests)
+
+    monkeypatch.setattr(TraversalEnv, "reset", recording_reset)
+    monkeypatch.setattr(Protocol, "__init__", recording_init)
+    tuning.tune("sac", trials=1, steps=200, out=tmp_path / "sac", seeds=1, staircases=3, progress=False)
+    reported = list(TABLE_I.values()) + held_out_stairs(4)
+    reported = {(round(s.rise, 12), round(s.angle, 12)) for s in reported}
+    assert seen and built == [False]
+    assert not {(round(s.rise, 12), round(s.angle, 12)) for s in seen} & reported
+
+
+def test_tune_refuses_a_learner_it_has_no_space_for(tmp_path):
+    from stairbench.benchmark.tune import tune
+
+    with pytest.raises(ValueError, match="search spaces for ppo, sac, td3, not 'cem'"):
+        tune("cem", 1, 100, tmp_path)
