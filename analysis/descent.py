@@ -155,8 +155,9 @@ def headline_claims(evaluations: pd.DataFrame, calibration: Path) -> pd.DataFram
         if refs is None:
             continue
         index = sorted(g.stair.unique(), key=lambda name: int(name[1:]))
-        for posture in [p for p in ("best", "flat") if p in refs]:
-            ref = float(refs[posture].loc[[int(name[1:]) for name in index]].mean())
+        staircases = [int(name[1:]) for name in index]
+        for posture in [p for p in ("best", "flat") if p in refs and set(staircases) <= set(refs[p].index)]:
+            ref = float(refs[posture].loc[staircases].mean())
             for reward in LEARNED:
                 per_run = g[(g.reward == reward) & (g.noise == "none")].groupby("seed").value.mean().values
                 if not len(per_run):
@@ -250,8 +251,10 @@ def difficulty_lines(calibration: Path, backends: list[str]) -> list[str]:
     lines = []
     for backend in backends:
         path = calibration / f"{backend}-descent_difficulty.csv"
-        if path.exists():
-            row = pd.read_csv(path).iloc[0]
+        row = pd.read_csv(path).iloc[0] if path.exists() else None
+        if row is not None and "lowest below flat" not in row:
+            lines.append(f"- {backend}: calibrated for v0 only (`stairbench calibrate --backend {backend} --task descent`)")
+        elif row is not None:
             lines.append(f"- {backend}: **{row['worth learning'].split(' ')[0]}**: fixed postures' peaks on Table I span "
                          f"{row['spread over postures']:.2f} rad/s; the lowest is {row['lowest below flat']:.0%} below "
                          f"flat flippers'; the best posture, chosen on the tuning staircases, "

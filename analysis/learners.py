@@ -145,14 +145,77 @@ def overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
 
 
 def compare_learners(frames: dict[str, pd.DataFrame], learners: dict[str, str], tables: Path,
-                     figures: Path | None) -> dict[str, pd.DataFrame]:
+                     figures: Path | None, evaluations: dict[str, pd.DataFrame] | None = None) -> dict[str, pd.DataFrame]:
     """The learner tables (written to ``tables/learners_*.csv``) and ``figures/fig5_learners.png``;
-    the first configuration of ``frames`` is the reference of the probability of improvement."""
+    the first configuration of ``frames`` is the reference of the probability of improvement.
+    ``evaluations``: each configuration's final policies' rows, for the side-by-side table."""
     reference = next(iter(frames))
     out = {"aggregates": aggregates(frames, learners), "improvement": improvement(frames, learners, reference),
            "headline": headline(frames)}
+    if evaluations is not None:
+        out["table"] = learner_table(frames, learners, evaluations, reference)
     for key, table in out.items():
         table.to_csv(tables / f"learners_{key}.csv", index=False)
     if figures:
         overlay(frames, figures / "fig5_learners.png")
     return out
+
+
+def configuration_label(config: str, learner: str) -> str:
+    """What a configuration is: the paper's PPO, a library's defaults, or a tuned one."""
+    from stairbench.benchmark.learners import LEARNERS
+
+    if config == "ppo2":
+        return "the paper's PPO (ppo2)"
+    if config.endswith("-tuned"):
+        return "tuned (stairbench tune)"
+    if learner in LEARNERS and config == LEARNERS[learner].default_config:
+        return "the library's defaults"
+    return config
+
+
+def held_out_success(evaluations: pd.DataFrame, backend: str, reward: str, test_backend: str) -> np.ndarray:
+    """Per run trained in ``backend`` on ``reward`` without noise: its success rate on the held-out grid
+    in ``test_backend``."""
+    sel = evaluations[(evaluations.backend == backend) & (evaluations.reward == reward) & (evaluations.noise == "none")
+                      & (evaluations.test_backend == test_backend) & (evaluations.set == "held-out")
+                      & (evaluations.metric == "success")]
+    return sel.groupby("seed").value.mean().values
+
+
+def cell(values: np.ndarray, stat=mean_ci) -> str:
+    if not len(values):
+        return "–"
+    m, lo, hi = stat(np.asarray(values, dtype=float))
+    return f"{m:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def learner_table(frames: dict[str, pd.DataFrame], learners: dict[str, str],
+                  evaluations: dict[str, pd.DataFrame], reference: str) -> pd.DataFrame:
+    """Per configuration, engine and reward without noise, side by side: the final Table I success and
+    test R(tau) (the last test round), the IQM of that R(tau), held-out success in the training engine
+    and in each other engine (each run's final policy), and P(X > ``reference``) of the final test
+    R(tau); every figure over runs, 95% bootstrap intervals."""
+    rows = []
+    for backend in engines(frames):
+        for reward, _, _ in REWARD_LINES:
+            returns = finals(frames, backend, reward)
+            for config, values in returns.items():
+                learner = learners[config]
+                success = finals({config: frames[config]}, backend, reward, "success").get(config, np.array([]))
+                evals = evaluations.get(config)
+                row = {"configuration": config, "what it is": configuration_label(config, learner), "learner": learner,
+                       "backend": backend, "reward": reward, "runs": len(values),
+                       "Table I success": cell(success), "test R(tau)": cell(values), "IQM R(tau)": cell(values, iqm_ci)}
+                tests = sorted(set(evals.test_backend)) if evals is not None and len(evals) else []
+                row["held-out success, own engine"] = (cell(held_out_success(evals, backend, reward, backend))
+                                                       if backend in tests else "–")
+                row["held-out success elsewhere"] = "; ".join(
+                    f"{t} {cell(held_out_success(evals, backend, reward, t))}" for t in tests if t != backend) or "–"
+                if config != reference and reference in returns:
+                    p, lo, hi = probability_of_improvement(values, returns[reference])
+                    row[f"P(X > {reference})"] = f"{p:.2f} [{lo:.2f}, {hi:.2f}]"
+                else:
+                    row[f"P(X > {reference})"] = "–"
+                rows.append(row)
+    return pd.DataFrame(rows)

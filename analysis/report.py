@@ -232,6 +232,16 @@ def claims_at_every_level(frame: pd.DataFrame, config: str, claims=None) -> pd.D
     return pd.concat(parts, ignore_index=True).assign(configuration=config)
 
 
+def configuration_evaluations(root: Path, runs: dict[str, Path], ms: list[dict], configs) -> dict[str, pd.DataFrame]:
+    """Each configuration's ascent runs' evaluation rows, by configuration name."""
+    out = {}
+    for config in configs:
+        own = {m["run"]: runs[m["run"]] for m in ms if configuration_of([m]) == config and task_of(m) == DEFAULT_TASK}
+        if own:
+            out[config] = load_evaluations(root, own)
+    return out
+
+
 def learner_section(drawn: Path | None, by_learner: dict[str, pd.DataFrame]) -> list[str]:
     """Learners side by side: Fig. 5 with a line per learner, and folded, IQM and mean and the
     probability of improvement over PPO (:mod:`stairbench.analysis.learners`); the headline per
@@ -247,6 +257,12 @@ def learner_section(drawn: Path | None, by_learner: dict[str, pd.DataFrame]) -> 
                       md(poi.assign(**{"P(X > Y)": [f"{p:.2f} [{lo:.2f}, {hi:.2f}]" for p, lo, hi in
                                                     zip(poi["P(X > Y)"], poi.lo, poi.hi)]})
                          [["backend", "reward", "X", "Y", "runs", "P(X > Y)"]], index=False) if len(poi) else ""])
+    if "table" in by_learner and len(by_learner["table"]):
+        lines += details("Every learner and configuration side by side: Table I, the held-out grid in every engine, "
+                         "P(X > the paper's PPO)",
+                         ["Learning curves include each learner's own exploration (PPO's Gaussian, SAC's entropy, "
+                          "TD3's noise, if any); test rounds and evaluations are deterministic.", "",
+                          md(by_learner["table"], index=False)])
     return lines
 
 
@@ -371,8 +387,9 @@ def analyze(root: Path, out: Path, allow_incomplete: bool = False, variants: dic
         configuration_overlay({c: f for c, f in frames.items() if learners[c] == main},
                               drawn / "fig5a_configurations.png")
     aggregate, improvement = write_aggregates(df, out / "tables", drawn)
-    by_learner = (compare_learners({c: f for c, f in frames.items() if c == name or c in others}, learners,
-                                   out / "tables", drawn) if others else None)
+    compared = {c: f for c, f in frames.items() if c == name or c in others}
+    by_learner = (compare_learners(compared, learners, out / "tables", drawn,
+                                   configuration_evaluations(root, all_runs, all_ms, compared)) if others else None)
     evaluations = load_evaluations(root, runs)
     general = generalisation(evaluations)
     general.to_csv(out / "generalisation.csv", index=False)

@@ -142,6 +142,13 @@ def test_the_learners_are_a_dimension_of_the_claims_and_the_report(with_sac):
     assert set(poi.X) == {"sac"} and set(poi.Y) == {"ppo2"} and set(poi.reward) == {"default", "nesm", "sp"}
     assert "| mujoco    | sac       |" in text.split("## Wall time per run", 1)[1]
     assert "and of other learners 3 of `sac`" in text
+    # the side-by-side table: what each configuration is, and its final policies in every engine
+    table = pd.read_csv(report / "tables" / "learners_table.csv").set_index(["configuration", "reward"])
+    assert table.loc[("sac", "default"), "what it is"] == "the library's defaults"
+    assert table.loc[("ppo2", "default"), "what it is"] == "the paper's PPO (ppo2)"
+    assert table.loc[("sac", "default"), "runs"] == 1 and table.loc[("sac", "default"), "P(X > ppo2)"] != "–"
+    assert table.loc[("sac", "default"), "held-out success, own engine"] != "–"
+    assert "Every learner and configuration side by side" in text and "include each learner's own exploration" in text
 
 
 def test_a_missing_run_of_another_learner_is_named(with_sac, tmp_path):
