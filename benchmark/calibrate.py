@@ -26,6 +26,7 @@ staircase, one seeded policy) being the unit.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import math
 from dataclasses import dataclass
@@ -80,7 +81,13 @@ def fixed_posture(front: float, rear: float):
 
 
 def scripted(obs, env, rng) -> np.ndarray:
-    return env.task.scripted()(obs, env)
+    return scripted_rule(env.task.name)(obs, env)
+
+
+@functools.lru_cache(maxsize=None)
+def scripted_rule(task: str):
+    """The task's scripted rule, made once (``Task.scripted``)."""
+    return get_task(task).scripted()
 
 
 def posture_angles(robot: RobotSpec) -> np.ndarray:
