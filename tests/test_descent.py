@@ -240,3 +240,8 @@ def test_the_registered_constants_are_what_the_declared_rules_chose():
     assert (chosen.omega_0, chosen["K by the rule"]) == (OMEGA_0, K_SHOCK)
     assert chosen["rho at the registered K"] <= -0.8
     assert rules[rules.reward == "pitch-rate"].iloc[0]["K by the rule"] == K_OMEGA
+    # the check in every engine, at the registered constants
+    for engine in ("mujoco", "pybullet", "dart"):
+        stored = pd.read_csv(Path(__file__).parents[1] / "results" / "calibration" / f"{engine}-descent_rewards.csv")
+        registered = stored[(stored.reward == "shock") & (stored.omega_0 == OMEGA_0)].iloc[0]
+        assert registered["registered K"] == K_SHOCK and registered["rho at the registered K"] <= -0.8, engine
