@@ -240,7 +240,7 @@ def test_an_unknown_configuration_is_named_with_the_valid_ones(tmp_path):
         load_config("ppo3")
     bad = tmp_path / "bad.yaml"
     bad.write_text("ppo: {n_steps: 128}\n")
-    with pytest.raises(ValueError, match="sections env, test and ppo"):
+    with pytest.raises(ValueError, match=r"missing section\(s\) env, test, evaluation"):
         load_config(bad)
 
 
