@@ -1,19 +1,15 @@
 """One registry type: named things of one kind, each registered once, looked up with an error that
-lists what is valid.  This module imports nothing of the package, so that every part can use it.
+lists what is valid.  The task registry is its first user; names are checked as every registry
+checks them (``rewards.registry.check_name``).
 """
 
 from __future__ import annotations
 
 from typing import Generic, Iterator, TypeVar
 
+from stairbench.rewards.registry import check_name
+
 T = TypeVar("T")
-
-
-def check_name(kind: str, name: str) -> None:
-    """A registered name is a path component of every run directory: a non-empty string without
-    '/' or whitespace.  Hyphens are allowed; conditions are parsed with the registries."""
-    if not (isinstance(name, str) and name and "/" not in name and not any(c.isspace() for c in name)):
-        raise ValueError(f"{kind} name {name!r} must be a non-empty string without '/' or whitespace")
 
 
 class Registry(Generic[T]):
