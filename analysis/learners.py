@@ -184,10 +184,10 @@ def held_out_success(evaluations: pd.DataFrame, backend: str, reward: str, test_
 
 
 def cell(values: np.ndarray, stat=mean_ci) -> str:
-    if not len(values):
-        return "–"
-    m, lo, hi = stat(np.asarray(values, dtype=float))
-    return f"{m:.2f} [{lo:.2f}, {hi:.2f}]"
+    """``stat`` over runs as "m [lo, hi]" (:func:`stairbench.analysis.transfer.cell`), or "–" for none."""
+    from stairbench.analysis.transfer import cell as interval
+
+    return interval(*stat(np.asarray(values, dtype=float))) if len(values) else "–"
 
 
 def learner_table(frames: dict[str, pd.DataFrame], learners: dict[str, str],
@@ -206,7 +206,8 @@ def learner_table(frames: dict[str, pd.DataFrame], learners: dict[str, str],
                 evals = evaluations.get(config)
                 row = {"configuration": config, "what it is": configuration_label(config, learner), "learner": learner,
                        "backend": backend, "reward": reward, "runs": len(values),
-                       "Table I success": cell(success), "test R(tau)": cell(values), "IQM R(tau)": cell(values, iqm_ci)}
+                       "Table I success": cell(success), "test R(tau)": cell(values),
+                       "IQM R(tau)": cell(values, iqm_ci)}
                 tests = sorted(set(evals.test_backend)) if evals is not None and len(evals) else []
                 row["held-out success, own engine"] = (cell(held_out_success(evals, backend, reward, backend))
                                                        if backend in tests else "–")

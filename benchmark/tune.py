@@ -14,7 +14,8 @@ The search spaces follow rl-zoo3's ``hyperparams_opt.py`` (DLR-RM/rl-baselines3-
 0a9df503), with two changes, each for this protocol: the actor stays the paper's policy, 2 x 32 tanh,
 for every learner, so the activation is not searched and a size is searched for the critics and
 PPO's value network only; and the values of ``learning_starts`` that exceed the 10,000-step budget
-are left out (and SAC's ``log_std_init``, which only gSDE reads).  TD3's action noise (normal or Ornstein-Uhlenbeck, or none) is among them.
+are left out (and SAC's ``log_std_init``, which only gSDE reads).  TD3's action noise (normal or
+Ornstein-Uhlenbeck, or none) is among them.
 
 Written under ``out``: ``trials.csv`` (every trial: its number, state, score, intermediate scores,
 hyperparameters and seconds), ``study.db`` (Optuna's SQLite storage) and ``<learner>-tuned.yaml``,
@@ -33,7 +34,7 @@ import yaml
 
 from stairbench.benchmark.conditions import Condition, RunSpec
 from stairbench.benchmark.learners import check_config, get_learner
-from stairbench.benchmark.learners.protocol import Protocol, make_env
+from stairbench.benchmark.learners.protocol import Protocol, make_env, run_test_episode
 from stairbench.benchmark.runner import load_config
 
 TRAIN_SEED = 90_000  # tuning's training seeds: 90000, 90001, ...; no baseline goes near them
@@ -116,19 +117,11 @@ def score(policy, spec: RunSpec, config: dict, staircases: int = SCORE_STAIRCASE
     from stairbench.benchmark.calibrate import TUNING_SEEDS
 
     env = make_env(spec, config)
-    progress = []
     try:
-        for seed in list(TUNING_SEEDS)[:staircases]:
-            obs, _ = env.reset(seed=seed)
-            while True:
-                action, _ = policy.predict(obs, deterministic=True)
-                obs, _, terminated, truncated, info = env.step(action)
-                if terminated or truncated:
-                    progress.append(info["episode_stats"]["progress"])
-                    break
+        seeds = list(TUNING_SEEDS)[:staircases]
+        return float(np.mean([run_test_episode(policy, env, seed)["progress"] for seed in seeds]))
     finally:
         env.close()
-    return float(np.mean(progress))
 
 
 def train_trial(learner: str, config: dict, backend: str, seed: int, steps: int):
@@ -207,6 +200,6 @@ def tuned_yaml(learner: str, base: dict, best, trials: int, steps: int, seeds: i
             mark = f"  # trial {best.number}" if key in tuned.get(section, {}) else ""
             if key == "action_noise" and value is None:
                 continue
-            lines.append(f"  {key}: {yaml.safe_dump(value, default_flow_style=True).strip().removesuffix(chr(10) + '...')}"
-                         f"{mark}")
+            text = yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("\n...")
+            lines.append(f"  {key}: {text}{mark}")
     return "\n".join(header + lines) + "\n"
