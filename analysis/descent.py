@@ -143,10 +143,11 @@ def reference_peaks(calibration: Path, backend: str) -> dict[str, pd.Series] | N
 
 
 def headline_claims(evaluations: pd.DataFrame, calibration: Path) -> pd.DataFrame:
-    """``learned-below-<posture>-<reward>`` per engine: per run, the final policy's mean peak pitch
-    rate over the held-out grid minus the posture's mean over the same staircases (the posture's is
-    one number: deterministic, and measured once); holds when the 95% bootstrap interval over runs
-    lies below 0, contradicted above 0, inconclusive otherwise (docs/descent-preregistration.md)."""
+    """``learned-below-best-posture-<reward>`` and ``learned-below-flat-<reward>`` per engine: per
+    run, the final policy's mean peak pitch rate over the held-out grid minus the posture's mean
+    over the same staircases (the posture's is one number: deterministic, and measured once); holds
+    when the 95% bootstrap interval over runs lies below 0, contradicted above 0, inconclusive
+    otherwise (docs/descent-preregistration.md)."""
     own = evaluations[(evaluations.test_backend == evaluations.backend) & (evaluations.set == "held-out")
                       & (evaluations.metric == PEAK)]
     rows = []
@@ -164,7 +165,8 @@ def headline_claims(evaluations: pd.DataFrame, calibration: Path) -> pd.DataFram
                     continue
                 m, lo, hi = mean_ci(per_run - ref)
                 verdict = "holds" if hi < 0 else "contradicted" if lo > 0 else "inconclusive"
-                rows.append({"backend": backend, "claim": f"learned-below-{posture}-{reward}", "reward": reward,
+                key = "best-posture" if posture == "best" else posture  # the declared names
+                rows.append({"backend": backend, "claim": f"learned-below-{key}-{reward}", "reward": reward,
                              "posture": posture, "runs": len(per_run), "posture peak": ref, "value": m, "ci_low": lo,
                              "ci_high": hi, "verdict": verdict,
                              "detail": f"{reward} policies' held-out peak minus the {posture} posture's "

@@ -105,3 +105,34 @@ def test_the_short_summary_wraps_claim_keys_whole():
     [item] = summary_lines(claims)
     assert item.count("\n") >= 1 and all(key in item.replace("\n  ", " ") for key in keys)
     assert all(line.startswith(("- holds (12): claim-", "  claim-")) for line in item.splitlines())
+
+
+def test_the_headline_claims_set_each_run_beside_the_best_posture_chosen_on_the_tuning_staircases(tmp_path):
+    """Synthetic calibration and evaluation rows, no engine: the best posture is the one lowest on the
+    tuning staircases (posture 3 here, though posture 0 is lowest on the held-out grid), and each
+    claim is the runs' held-out peaks minus that posture's on the same staircases."""
+    from stairbench.analysis.descent import headline_claims
+
+    tuning = [2.6, 2.5, 2.4, 2.0] + [3.0] * 21
+    rows = [("mujoco", "flat", "held-out", i, "peak_pitch_rate", 3.0) for i in range(4)]
+    rows += [("mujoco", "postures", "held-out", k * 4 + i, "peak_pitch_rate", 1.0 if k == 0 else 2.0 + 0.1 * k)
+             for k in range(25) for i in range(4)]
+    pd.DataFrame(rows, columns=["backend", "probe", "stair", "episode", "metric", "value"]).to_csv(
+        tmp_path / "mujoco-descent.csv", index=False)
+    pd.DataFrame({"front": 0.0, "rear": 0.0, "tuning peak": tuning, "tuning successes": 30,
+                  "tuning episodes": 30}).to_csv(tmp_path / "mujoco-descent_postures.csv", index=False)
+    evaluations = pd.DataFrame(
+        [("mujoco", reward, "none", seed, "mujoco", "held-out", f"h{i}", 0.2, 25.0, "peak_pitch_rate", 2.0 + 0.02 * seed)
+         for reward in ("default", "pitch-rate", "shock") for seed in range(5) for i in range(4)],
+        columns=["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric",
+                 "value"])
+    claims = headline_claims(evaluations, tmp_path).set_index("claim")
+    best = claims.loc["learned-below-best-posture-shock"]
+    assert best["posture peak"] == pytest.approx(2.3) and best.runs == 5
+    assert best.value == pytest.approx(2.04 - 2.3) and best.verdict == "holds"
+    flat = claims.loc["learned-below-flat-default"]
+    assert flat.value == pytest.approx(2.04 - 3.0) and flat.verdict == "holds"
+    evaluations["value"] += 1.5  # every run above the best posture, and above flat flippers too
+    again = headline_claims(evaluations, tmp_path).set_index("claim")
+    assert again.loc["learned-below-best-posture-default", "verdict"] == "contradicted"
+    assert again.loc["learned-below-flat-pitch-rate", "verdict"] == "contradicted"
