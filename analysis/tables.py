@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
 
 NOISE_ORDER = ["none", "low", "medium", "high"]
 NOISE_TITLE = {"none": "Without", "low": "Low", "medium": "Medium", "high": "High"}

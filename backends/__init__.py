@@ -6,6 +6,6 @@ from stairbench.backends import mujoco as _mujoco  # noqa: F401  (registers "muj
 __all__ = ["BACKENDS", "Backend", "Contacts", "Pose", "make_backend", "register_backend"]
 from stairbench.backends import pybullet as _pybullet  # noqa: F401,E402  (registers "pybullet")
 from stairbench.backends import dart as _dart  # noqa: F401,E402  (registers "dart")
-from stairbench.benchmark.entry_points import load_entry_points  # noqa: E402
+from stairbench.core.entry_points import load_entry_points  # noqa: E402
 
 load_entry_points("stairbench.backends")

@@ -1,7 +1,7 @@
 """What a physics engine must answer for the stair-climbing task, and nothing about rewards.
 
 A backend knows physics only (dm_control's *physics* half): it builds a world from a
-:class:`~stairbench.benchmark.spec.RobotSpec` and a :class:`~stairbench.benchmark.spec.StairSpec`, takes flipper targets,
+:class:`~stairbench.core.spec.RobotSpec` and a :class:`~stairbench.core.spec.StairSpec`, takes flipper targets,
 advances one control period and answers physical queries.  Observation, reward and termination are
 the task's, in :mod:`stairbench.benchmark.env`, written once above every backend.
 """
@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stairbench.benchmark.spec import RobotSpec, StairSpec
+from stairbench.core.registry import Registry, check_name
+from stairbench.core.spec import RobotSpec, StairSpec
 
 
 @dataclass(frozen=True)
@@ -203,24 +204,16 @@ class Backend(ABC):
         """Release engine resources; the default has none to release."""
 
 
-BACKENDS: dict[str, type[Backend]] = {}
+BACKENDS: Registry[type[Backend]] = Registry("backend", describe=lambda cls: f" ({cls.__qualname__})")
 
 
 def register_backend(name: str):
     """Class decorator: make a Backend available to the env and the runner under ``name``."""
-
-    from stairbench.rewards.registry import check_name
-
     check_name("backend", name)
 
     def decorate(cls: type[Backend]) -> type[Backend]:
-        if name in BACKENDS and BACKENDS[name] is not cls:
-            from stairbench.benchmark.provenance import origin
-
-            raise ValueError(f"backend {name!r} is registered twice: by {origin(BACKENDS[name].__module__)} "
-                             f"({BACKENDS[name].__qualname__}) and by {origin(cls.__module__)} ({cls.__qualname__})")
+        BACKENDS.add(name, cls, cls.__module__)
         cls.name = name
-        BACKENDS[name] = cls
         return cls
 
     return decorate
@@ -228,6 +221,4 @@ def register_backend(name: str):
 
 def make_backend(name: str, robot: RobotSpec, control_period: float) -> Backend:
     """Instantiate the registered backend ``name``."""
-    if name not in BACKENDS:
-        raise ValueError(f"unknown backend {name!r}; valid backends: {sorted(BACKENDS)}")
     return BACKENDS[name](robot, control_period)

@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
-from stairbench.benchmark.spec import RobotSpec
+from stairbench.core.spec import RobotSpec
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Everything that must differ between engines, in one place.
 
-The geometry comes from :mod:`stairbench.benchmark.spec` for every engine; what is here is how each engine is
+The geometry comes from :mod:`stairbench.core.spec` for every engine; what is here is how each engine is
 asked to simulate it.  Change an engine's numbers here and nowhere else.
 
 ==================  ==========================  ===========================  ==========================

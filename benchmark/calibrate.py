@@ -38,7 +38,7 @@ from tqdm import tqdm
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.stats import mean_ci
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
 from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
 
 COLUMNS = ["backend", "probe", "stair", "episode", "metric", "value"]

@@ -66,7 +66,7 @@ from stairbench.backends import Pose, make_backend
 from stairbench.backends.base import Motion
 from stairbench.benchmark.metrics import chassis_instability, footprint_points, footprint_ratio, instability
 from stairbench.benchmark.noise import noise_xi
-from stairbench.benchmark.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
+from stairbench.core.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
 from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
 from stairbench.rewards import StepMeasures, make_reward
 

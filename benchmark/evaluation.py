@@ -1,7 +1,7 @@
 """A final policy, evaluated once, in every engine: the rows behind generalisation and transfer.
 
 Each trained policy runs deterministically on the three Table I staircases and on the held-out
-grid (:func:`stairbench.benchmark.spec.held_out_stairs`) in every registered backend, its own included.  The
+grid (:func:`stairbench.core.spec.held_out_stairs`) in every registered backend, its own included.  The
 runner does it inside the worker right after training, so the cost runs in parallel with the other
 runs and ``stairbench analyze`` only reads; ``stairbench evaluate RUNS`` fills in what is missing
 (runs made before this stage, or a backend registered after them) without retraining anything, and
@@ -20,7 +20,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from stairbench.benchmark.conditions import RunSpec
-from stairbench.benchmark.spec import HELD_OUT_GRID, TABLE_I, held_out_stairs
+from stairbench.core.spec import HELD_OUT_GRID, TABLE_I, held_out_stairs
 
 COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric",
            "value"]
@@ -99,7 +99,7 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     """
     from stairbench import backends
     from stairbench.benchmark.policies import UnsafePolicy
-    from stairbench.benchmark.provenance import git_state, platform_record, versions
+    from stairbench.core.provenance import git_state, platform_record, versions
     from stairbench.benchmark.store import read_run_file, scan_tree, write_files
 
     if replace and not test_backends:

@@ -23,7 +23,7 @@ import numpy as np
 
 from stairbench.backends.base import Pose
 from stairbench.backends.geometry import resting_centroid_height
-from stairbench.benchmark.spec import Layout, RobotSpec
+from stairbench.core.spec import Layout, RobotSpec
 
 
 def _rectangle(length_from: float, length_to: float, half_width: float) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 Two routes, both loading code the user chose to run, never code named by a results tree:
 
-* **Entry points** of installed distributions (:mod:`stairbench.benchmark.entry_points`), loaded with the
+* **Entry points** of installed distributions (:mod:`stairbench.core.entry_points`), loaded with the
   registries themselves.
 * ``--plugin MODULE`` for code that is not installed: an importable module name or a ``.py``
   file.  ``stairbench run`` passes the list to every worker in the config and records it beside
@@ -22,7 +22,7 @@ import json
 import sys
 from pathlib import Path
 
-from stairbench.benchmark.entry_points import GROUPS, LOADED, PluginError, load_entry_points
+from stairbench.core.entry_points import GROUPS, LOADED, PluginError, load_entry_points
 
 RECORD = "plugins.json"
 MAX_RECORD_BYTES = 64 * 1024  # a record names a few plugins; a larger one is not read

@@ -35,7 +35,7 @@ from safetensors.torch import load as load_tensors
 from safetensors.torch import save as save_tensors
 
 from stairbench.benchmark.env import spaces
-from stairbench.benchmark.spec import RobotSpec
+from stairbench.core.spec import RobotSpec
 from stairbench.benchmark.tasks import DEFAULT_TASK
 
 POLICY_FILE = "policy.safetensors"

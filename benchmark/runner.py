@@ -30,8 +30,8 @@ from tqdm import tqdm
 
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.learners import DEFAULT_LEARNER, LEARNERS, check_config, get_learner
-from stairbench.benchmark.provenance import git_state, module_record, platform_record, versions
-from stairbench.benchmark.spec import DEFAULT_ROBOT
+from stairbench.core.provenance import git_state, module_record, platform_record, versions
+from stairbench.core.spec import DEFAULT_ROBOT
 from stairbench.benchmark.tasks import TASKS, get_task
 from stairbench.benchmark.store import DamagedRun, run_directory, verify_run, write_result
 
@@ -108,15 +108,14 @@ def config_hash(cfg: dict) -> str:
 def code_record(spec: RunSpec) -> dict:
     """Module, distribution and source hash of the run's reward, noise level, backend, learner and task."""
     from stairbench import backends
-    from stairbench.benchmark.noise import NOISE_ORIGINS
+    from stairbench.benchmark.noise import NOISE_LEVELS
     from stairbench.rewards import REWARDS
 
-    modules = {"reward": getattr(REWARDS.get(spec.condition.reward), "__module__", None),
-               "noise": NOISE_ORIGINS.get(spec.condition.noise),
-               "backend": getattr(backends.BACKENDS.get(spec.backend), "__module__", None),
-               "learner": getattr(LEARNERS.get(spec.learner), "module", None),
-               "task": TASKS.module(spec.task) if spec.task in TASKS else None}
-    return {kind: module_record(m) if m else None for kind, m in modules.items()}
+    named = {"reward": (REWARDS, spec.condition.reward), "noise": (NOISE_LEVELS, spec.condition.noise),
+             "backend": (backends.BACKENDS, spec.backend), "learner": (LEARNERS, spec.learner),
+             "task": (TASKS, spec.task)}
+    return {kind: module_record(registry.module(name)) if name in registry else None
+            for kind, (registry, name) in named.items()}
 
 
 def manifest_header(spec: RunSpec, config: dict) -> dict:

@@ -6,6 +6,6 @@ from stairbench.rewards import descent as _descent  # noqa: F401  (registers pit
 
 __all__ = ["REWARDS", "StepMeasures", "make_reward", "register_reward"]
 
-from stairbench.benchmark.entry_points import load_entry_points  # noqa: E402
+from stairbench.core.entry_points import load_entry_points  # noqa: E402
 
 load_entry_points("stairbench.rewards")

@@ -5,8 +5,10 @@ The env sums the terms into the step reward and reports each in ``info`` as ``re
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
+
+from stairbench.core.registry import Registry, check_name
 
 
 @dataclass(frozen=True)
@@ -37,14 +39,7 @@ class StepMeasures:
 
 
 RewardFn = Callable[[StepMeasures], dict[str, float]]
-REWARDS: dict[str, RewardFn] = {}
-
-
-def check_name(kind: str, name: str) -> None:
-    """A registered name is a path component of every run directory: a non-empty string without
-    '/' or whitespace.  Hyphens are allowed; conditions are parsed with the registries."""
-    if not (isinstance(name, str) and name and "/" not in name and not any(c.isspace() for c in name)):
-        raise ValueError(f"{kind} name {name!r} must be a non-empty string without '/' or whitespace")
+REWARDS: Registry[RewardFn] = Registry("reward")
 
 
 def register_reward(name: str):
@@ -52,18 +47,10 @@ def register_reward(name: str):
     check_name("reward", name)
 
     def decorate(fn: RewardFn) -> RewardFn:
-        if name in REWARDS and REWARDS[name] is not fn:
-            from stairbench.benchmark.provenance import origin
-
-            raise ValueError(f"reward {name!r} is registered twice: by {origin(REWARDS[name].__module__)} and by "
-                             f"{origin(fn.__module__)}")
-        REWARDS[name] = fn
-        return fn
+        return REWARDS.add(name, fn, fn.__module__)
 
     return decorate
 
 
 def make_reward(name: str) -> RewardFn:
-    if name not in REWARDS:
-        raise ValueError(f"unknown reward {name!r}; valid rewards: {sorted(REWARDS)}")
     return REWARDS[name]

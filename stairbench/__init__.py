@@ -5,7 +5,8 @@ and ``StairDescent-v1`` (``gym.make("StairDescent-v1", backend="mujoco")``; rl-z
 ``--gym-packages stairbench``).  Its parts:
 
 ==========================  ==========================================================================
-``stairbench.benchmark``    the spec, the tasks, the env, rewards' and noise's inputs, training, the runner, the run store
+``stairbench.core``         the spec, the one registry type, the plugins' entry points, provenance
+``stairbench.benchmark``    the tasks, the env, rewards' and noise's inputs, training, the runner, the run store
 ``stairbench.backends``     the physics engines behind one interface, and their registry
 ``stairbench.rewards``      the reward registry and the paper's three rewards
 ``stairbench.analysis``     tables, figures, claims and comparisons from a result tree

@@ -22,11 +22,11 @@ from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.evaluation import fill_in
 from stairbench.benchmark.learners import LEARNERS, get_learner
-from stairbench.benchmark.noise import NOISE_LEVELS, NOISE_ORIGINS
+from stairbench.benchmark.noise import NOISE_LEVELS
 from stairbench.benchmark.plugins import RECORD, PluginError, load_plugins, not_given, record, resolved
-from stairbench.benchmark.provenance import origin
+from stairbench.core.provenance import origin
 from stairbench.benchmark.runner import CLAIMS, LocalExecutor, RayExecutor, is_complete, load_config, sweep
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, check_held_out_grid
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, check_held_out_grid
 from stairbench.benchmark.tasks import DEFAULT_TASK
 from stairbench.benchmark.store import load_policy, load_run, verify_run
 from stairbench.rewards import REWARDS
@@ -87,7 +87,7 @@ def cmd_play(args) -> int:
 
 def cmd_list(args) -> int:
     rows = [("reward", name, origin(fn.__module__)) for name, fn in sorted(REWARDS.items())]
-    rows += [("noise", f"{name} (xi {NOISE_LEVELS[name]:g})", origin(NOISE_ORIGINS[name])) for name in sorted(NOISE_LEVELS)]
+    rows += [("noise", f"{name} (xi {NOISE_LEVELS[name]:g})", origin(NOISE_LEVELS.module(name))) for name in sorted(NOISE_LEVELS)]
     rows += [("backend", name, origin(cls.__module__)) for name, cls in sorted(backends.BACKENDS.items())]
     rows += [("learner", f"{name} (configurations {', '.join(lrn.configs)})", origin(lrn.module))
              for name, lrn in sorted(LEARNERS.items())]

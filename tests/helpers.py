@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -40,8 +41,10 @@ def fixed(env: TraversalEnv, front: float, rear: float):
 
 
 # The distribution's one import name over the repository's folders (pyproject's package-dir)
-SOURCE_FOLDERS = {"stairbench": "stairbench", "stairbench.benchmark": "benchmark", "stairbench.backends": "backends",
-                  "stairbench.rewards": "rewards", "stairbench.analysis": "analysis"}
+# import name -> folder, as pyproject's package-dir maps them (the top-level packages only)
+SOURCE_FOLDERS = {name: folder for name, folder in
+                  tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["tool"]["setuptools"]
+                  ["package-dir"].items() if name.count(".") <= 1}
 
 STAIRBENCH = [sys.executable, "-m", "stairbench"]
 # one MuJoCo run of one PPO update, evaluated on a 2 x 2 grid in MuJoCo only: a CLI run that is quick

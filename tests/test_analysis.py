@@ -84,7 +84,7 @@ def test_report_lists_every_claim_per_engine_with_intervals(smoke):
 
 
 def test_generalisation_uses_held_out_staircases_only(smoke):
-    from stairbench.benchmark.spec import TABLE_I
+    from stairbench.core.spec import TABLE_I
 
     _, report = smoke
     g = pd.read_csv(report / "generalisation.csv")

@@ -15,7 +15,7 @@ import pytest
 from stairbench.benchmark.calibrate import calibrate, summarise
 from stairbench.cli import main
 from stairbench.benchmark.env import TraversalEnv
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import ALL_BACKENDS
 
 EPISODES = 30

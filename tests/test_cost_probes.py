@@ -8,7 +8,7 @@ import numpy as np
 
 from stairbench.backends.params import MUJOCO
 from stairbench.benchmark.env import TraversalEnv
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import run_episode, scripted
 
 sys.path.insert(0, str(Path(__file__).parent / "bench"))

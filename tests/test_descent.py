@@ -13,7 +13,7 @@ from stairbench.benchmark.controller import DescentController
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.metrics import footprint_points
 from stairbench.benchmark.runner import config_hash, load_config, run_config
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, Layout, StairSpec
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, Layout, StairSpec
 from stairbench.benchmark.tasks import get_task
 from stairbench.benchmark.tasks.descent import GROUND_CONTACT_Z
 from stairbench.rewards import StepMeasures, make_reward

@@ -10,7 +10,7 @@ from stairbench.backends.mujoco import MujocoBackend
 from stairbench.backends.params import MUJOCO
 from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.env import TraversalEnv
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
 from helpers import ALL_BACKENDS, run_episode, scripted
 
 

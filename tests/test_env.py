@@ -8,7 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from stairbench.benchmark.env import TraversalEnv
-from stairbench.benchmark.spec import TABLE_I
+from stairbench.core.spec import TABLE_I
 from helpers import run_episode
 
 

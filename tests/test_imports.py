@@ -19,22 +19,36 @@ ROOT = Path(__file__).parents[1]
 OLD_NAMES = ("benchmark", "backends", "rewards", "analysis")
 
 
-def module_name(package: str, folder: str, path: Path) -> str:
-    parts = list(path.relative_to(ROOT / folder).with_suffix("").parts)
+def module_name(package: str, folder: Path, path: Path) -> str:
+    parts = list(path.relative_to(folder).with_suffix("").parts)
     return ".".join([package, *(parts[:-1] if parts[-1] == "__init__" else parts)])
 
 
-def modules() -> dict[str, Path]:
+def modules(root: Path = ROOT, folders: dict[str, str] = SOURCE_FOLDERS) -> dict[str, Path]:
     found = {}
-    for package, folder in SOURCE_FOLDERS.items():
-        for path in (ROOT / folder).rglob("*.py"):
-            name = module_name(package, folder, path)
+    for package, folder in folders.items():
+        for path in (root / folder).rglob("*.py"):
+            name = module_name(package, root / folder, path)
             if name.count(".") == package.count(".") or name.startswith(package + "."):
                 found.setdefault(name, path)
     return found
 
 
+def imported_modules(path: Path, known: set[str]) -> set[str]:
+    """The known modules that ``path`` imports anywhere in its source, lazy imports included.
+    ``from stairbench import backends`` imports the module ``stairbench.backends``, not the face."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            submodules = {f"{node.module}.{a.name}" for a in node.names} & known
+            names |= submodules or {node.module}
+    return names & known
+
+
 def imported_names(path: Path) -> set[str]:
+    """Every dotted name an import statement of ``path`` names (modules and the names taken from them)."""
     names = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
@@ -44,10 +58,24 @@ def imported_names(path: Path) -> set[str]:
     return names
 
 
-def import_graph() -> dict[str, set[str]]:
-    """Module -> the package modules it imports anywhere in its source, lazy imports included."""
-    mods = modules()
-    return {name: {t for t in imported_names(path) if t in mods and t != name} for name, path in mods.items()}
+def import_graph(root: Path = ROOT, folders: dict[str, str] = SOURCE_FOLDERS) -> dict[str, set[str]]:
+    """Module -> the package modules it imports."""
+    mods = modules(root, folders)
+    return {name: imported_modules(path, set(mods)) - {name} for name, path in mods.items()}
+
+
+def part_of(module: str, parts: list[str]) -> str:
+    """The part (a top-level package folder) a module lies in: the longest package name it starts with."""
+    return max((p for p in parts if module == p or module.startswith(p + ".")), key=len)
+
+
+def package_graph(graph: dict[str, set[str]], parts: list[str]) -> dict[str, set[str]]:
+    """Part -> the other parts its modules import: a circle here is a circle between packages, even
+    when no module imports itself back."""
+    out: dict[str, set[str]] = {p: set() for p in parts}
+    for module, targets in graph.items():
+        out[part_of(module, parts)] |= {part_of(t, parts) for t in targets} - {part_of(module, parts)}
+    return out
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -72,6 +100,33 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_cycle_finder_finds_a_circle():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == [["a", "b", "c", "a"]]
     assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+def write_tree(root: Path, files: dict[str, str]) -> None:
+    for name, text in files.items():
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(text)
+
+
+def test_a_circle_between_packages_is_found_where_no_module_circles(tmp_path):
+    # two parts whose modules import each other's *other* modules: no module imports itself back
+    write_tree(tmp_path, {"a/__init__.py": "", "a/x.py": "from pkg.b import y\n", "a/w.py": "",
+                          "b/__init__.py": "", "b/y.py": "", "b/z.py": "import pkg.a.w\n"})
+    folders = {"pkg.a": "a", "pkg.b": "b"}
+    graph = import_graph(tmp_path, folders)
+    assert graph["pkg.a.x"] == {"pkg.b.y"} and graph["pkg.b.z"] == {"pkg.a.w"}
+    assert cycles(graph) == []
+    assert cycles(package_graph(graph, list(folders))) == [["pkg.a", "pkg.b", "pkg.a"]]
+
+
+def test_no_package_imports_another_that_imports_it_back():
+    parts = list(SOURCE_FOLDERS)
+    assert "stairbench.core" in parts
+    packages = package_graph(import_graph(), parts)
+    assert cycles(packages) == [], packages
+    # the foundation stands on nothing of the package, and the engines and rewards on it alone
+    assert packages["stairbench.core"] == set()
+    assert packages["stairbench.backends"] == packages["stairbench.rewards"] == {"stairbench.core"}
 
 
 def test_no_module_of_the_package_imports_itself_through_others():

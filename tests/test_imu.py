@@ -6,7 +6,7 @@ import pytest
 
 from stairbench.backends import make_backend
 from stairbench.backends.base import IMU_PERIOD, MotionTrace
-from stairbench.benchmark.spec import DEFAULT_ROBOT, StairSpec
+from stairbench.core.spec import DEFAULT_ROBOT, StairSpec
 
 CONTROL_PERIOD = 0.3
 

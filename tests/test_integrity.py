@@ -129,7 +129,7 @@ def mujoco_at(timestep: float):
 
 
 def test_evaluate_replace_swaps_the_rows_of_a_backend_whose_model_changed_and_resumes(copy, monkeypatch):
-    from stairbench.benchmark import provenance
+    from stairbench.core import provenance
 
     one = copy / "mujoco/default-none"
     monkeypatch.setitem(backends.BACKENDS, "mujoco-fine", mujoco_at(0.004))

@@ -207,7 +207,7 @@ def test_calibrate_runs_the_learners_own_untrained_behaviour():
     """PPO's untrained policy is a clipped std-1 Gaussian, a third of whose actions sit on the
     bounds; SAC's random first steps are uniform, and never do."""
     from stairbench.benchmark.calibrate import plan
-    from stairbench.benchmark.spec import DEFAULT_ROBOT
+    from stairbench.core.spec import DEFAULT_ROBOT
 
     def actions(learner):
         episodes = plan(2, 1000, DEFAULT_ROBOT, 2, tuning=False, explore=get_learner(learner).explore)

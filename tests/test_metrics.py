@@ -7,7 +7,7 @@ import pytest
 
 from stairbench.backends.base import Pose
 from stairbench.benchmark.metrics import chassis_instability, footprint_points, instability, projection_ratio
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, Layout
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, Layout
 
 
 def rot_y(pitch: float) -> np.ndarray:

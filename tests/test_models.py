@@ -9,7 +9,7 @@ import pytest
 
 from stairbench.backends import geometry, make_backend
 from stairbench.backends.pybullet.quiet import pybullet as p
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
 
 ROBOT = DEFAULT_ROBOT
 
@@ -255,7 +255,7 @@ def place_flat_on_incline(b, along: float) -> None:
 @pytest.mark.parametrize("name", ["mujoco", "pybullet", "dart"])
 def test_a_flat_robot_lying_on_the_incline_has_zero_instability_in_every_engine(name):
     from stairbench.benchmark.metrics import chassis_instability, instability
-    from stairbench.benchmark.spec import Layout
+    from stairbench.core.spec import Layout
 
     b = built(name)
     try:

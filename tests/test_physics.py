@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stairbench.benchmark.env import TraversalEnv
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec
 from helpers import fixed, run_episode, scripted
 
 

@@ -34,7 +34,7 @@ def manifest(run_dir: Path) -> dict:
 
 def test_the_example_plugin_is_registered_through_its_entry_points():
     """`make venv` installs examples/stairbench-stay-low; importing the registries loads it."""
-    from stairbench.benchmark.provenance import module_record
+    from stairbench.core.provenance import module_record
 
     assert "stay-low" in REWARDS and NOISE_LEVELS["very-low"] == 0.05
     record = module_record(REWARDS["stay-low"].__module__)

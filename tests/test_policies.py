@@ -15,7 +15,7 @@ import torch
 
 from stairbench.benchmark.env import spaces
 from stairbench.benchmark.policies import POLICY_FILE, UnsafePolicy
-from stairbench.benchmark.spec import DEFAULT_ROBOT
+from stairbench.core.spec import DEFAULT_ROBOT
 from stairbench.benchmark.store import load_policy, read_manifest, write_files
 from helpers import SOURCE_FOLDERS, stairbench
 

@@ -6,7 +6,7 @@ import pytest
 
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.noise import NOISE_LEVELS, noise_xi, register_noise
-from stairbench.benchmark.spec import TABLE_I, held_out_stairs
+from stairbench.core.spec import TABLE_I, held_out_stairs
 from helpers import run_episode, scripted
 from stairbench.rewards import REWARDS, StepMeasures, register_reward
 
@@ -89,7 +89,7 @@ def test_the_nesm_reward_reads_the_centroids_instability_not_the_chassis_origins
     from stairbench.backends.base import BACKENDS, Backend, Contacts, Motion, Pose, register_backend
     from stairbench.backends.geometry import centre_of_mass
     from stairbench.benchmark.metrics import chassis_instability, instability
-    from stairbench.benchmark.spec import DEFAULT_ROBOT, Layout
+    from stairbench.core.spec import DEFAULT_ROBOT, Layout
 
     stair, raised = TABLE_I["big"], 0.8
     beta, r = stair.angle, DEFAULT_ROBOT

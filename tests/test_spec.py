@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from stairbench.benchmark.spec import (BETA_RANGE, DEFAULT_ROBOT, TABLE_I, Layout, RobotSpec, StairSpec,
+from stairbench.core.spec import (BETA_RANGE, DEFAULT_ROBOT, TABLE_I, Layout, RobotSpec, StairSpec,
                             sample_staircase)
 
 
@@ -99,7 +99,7 @@ def test_robot_mass_does_not_depend_on_how_finely_the_tracks_are_discretised():
 
 
 def test_the_held_out_grid_contains_no_table_one_staircase_and_odd_sizes_are_refused():
-    from stairbench.benchmark.spec import TABLE_I, held_out_stairs
+    from stairbench.core.spec import TABLE_I, held_out_stairs
 
     for grid in (2, 4, 6):
         stairs = held_out_stairs(grid)

@@ -4,7 +4,7 @@ import pytest
 import yaml
 
 from helpers import stairbench
-from stairbench.benchmark.spec import TABLE_I, held_out_stairs
+from stairbench.core.spec import TABLE_I, held_out_stairs
 
 
 def test_tune_writes_its_study_and_a_configuration_run_can_read(tmp_path):

@@ -22,7 +22,7 @@ import numpy as np
 from stairbench.backends import geometry, look
 from stairbench.backends.base import Backend, Contacts, Motion, MotionTrace, Pose, register_backend
 from stairbench.backends.params import DART, DartParams
-from stairbench.benchmark.spec import RobotSpec, StairSpec
+from stairbench.core.spec import RobotSpec, StairSpec
 
 SERVO = dart.dynamics.ActuatorType.SERVO
 

@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 from stairbench.backends import geometry, look  # noqa: E402
 from stairbench.backends.base import Backend, Contacts, Motion, MotionTrace, Pose, register_backend  # noqa: E402
 from stairbench.backends.params import MUJOCO, MujocoParams  # noqa: E402
-from stairbench.benchmark.spec import RobotSpec, StairSpec  # noqa: E402
+from stairbench.core.spec import RobotSpec, StairSpec  # noqa: E402
 
 TERRAIN = 'contype="1" conaffinity="2"'
 ROBOT = 'contype="2" conaffinity="1"'

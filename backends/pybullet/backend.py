@@ -17,7 +17,7 @@ from stairbench.backends import geometry, look
 from stairbench.backends.base import Backend, Contacts, Motion, MotionTrace, Pose, register_backend
 from stairbench.backends.params import PYBULLET, PybulletParams
 from stairbench.backends.pybullet.quiet import pybullet as p
-from stairbench.benchmark.spec import RobotSpec, StairSpec
+from stairbench.core.spec import RobotSpec, StairSpec
 
 # Bullet capsules run along z; a quarter turn about x lays them along the axle (y).
 ALONG_Y = p.getQuaternionFromEuler((math.pi / 2, 0.0, 0.0))

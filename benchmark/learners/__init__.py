@@ -28,7 +28,8 @@ from typing import Callable
 
 import numpy as np
 
-from stairbench.rewards.registry import check_name
+from stairbench.core.entry_points import load_entry_points
+from stairbench.core.registry import Registry, check_name
 
 DEFAULT_LEARNER = "ppo"
 
@@ -66,7 +67,8 @@ class Learner:
         return copy.deepcopy(self.configs[name])
 
 
-LEARNERS: dict[str, Learner] = {}
+# a learner is its train function: re-registering it with other configurations is a clash
+LEARNERS: Registry[Learner] = Registry("learner", identity=lambda learner: learner.train)
 
 
 def register_learner(name: str, *, configs: dict[str, dict], build_policy: Callable, default_config: str | None = None,
@@ -86,12 +88,7 @@ def register_learner(name: str, *, configs: dict[str, dict], build_policy: Calla
     def decorate(train: Callable) -> Callable:
         learner = Learner(name, train, build_policy, dict(configs), default_config or next(iter(configs)), explore,
                           overshoot or (lambda config, budget: 0))
-        if name in LEARNERS and LEARNERS[name].train is not train:
-            from stairbench.benchmark.provenance import origin
-
-            raise ValueError(f"learner {name!r} is registered twice: by {origin(LEARNERS[name].module)} and by "
-                             f"{origin(learner.module)}")
-        LEARNERS[name] = learner
+        LEARNERS.add(name, learner, learner.module)
         return train
 
     return decorate
@@ -170,16 +167,9 @@ def check_schedule(test: dict, where: str) -> None:
 
 
 def get_learner(name: str) -> Learner:
-    if name not in LEARNERS:
-        raise ValueError(f"unknown learner {name!r}; valid learners: {sorted(LEARNERS)}")
     return LEARNERS[name]
 
 
-def _load_builtins_and_plugins() -> None:
-    from stairbench.benchmark.entry_points import load_entry_points
-    from stairbench.benchmark.learners import sb3  # noqa: F401  (registers ppo, sac and td3)
+from stairbench.benchmark.learners import sb3 as _sb3  # noqa: E402,F401  (registers ppo, sac and td3)
 
-    load_entry_points("stairbench.learners")
-
-
-_load_builtins_and_plugins()
+load_entry_points("stairbench.learners")

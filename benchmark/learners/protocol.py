@@ -34,7 +34,7 @@ from __future__ import annotations
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.learners import check_schedule, get_learner
-from stairbench.benchmark.spec import TABLE_I
+from stairbench.core.spec import TABLE_I
 from stairbench.benchmark.tasks import get_task
 
 class ProtocolError(RuntimeError):

@@ -7,14 +7,13 @@ or ``--plugin``, as it adds a reward.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
 
-from stairbench.benchmark.registry import Registry
-from stairbench.benchmark.spec import RobotSpec, StairSpec
+from stairbench.core.registry import Registry, caller_module
+from stairbench.core.spec import RobotSpec, StairSpec
 
 DEFAULT_TASK = "ascent"
 # the paper's six conditions: its three rewards without noise, the default reward under its three noise levels
@@ -98,14 +97,14 @@ def register_task(task: Task) -> Task:
 
     if not isinstance(task, Task):
         raise ValueError(f"register_task takes a Task, got {type(task).__name__}")
-    TASKS.add(task.name, task, sys._getframe(1).f_globals.get("__name__", "?"))
+    TASKS.add(task.name, task, caller_module())
     if task.env_id not in gym.registry:
         gym.register(id=task.env_id, entry_point="stairbench.benchmark.env:TraversalEnv", kwargs={"task": task.name})
     return task
 
 
 def get_task(name: str) -> Task:
-    return TASKS.get(name)
+    return TASKS[name]
 
 
 def task_names() -> list[str]:
@@ -114,6 +113,6 @@ def task_names() -> list[str]:
 
 from stairbench.benchmark.tasks import ascent as _ascent  # noqa: E402,F401  (registers ascent)
 from stairbench.benchmark.tasks import descent as _descent  # noqa: E402,F401  (registers descent)
-from stairbench.benchmark.entry_points import load_entry_points  # noqa: E402
+from stairbench.core.entry_points import load_entry_points  # noqa: E402
 
 load_entry_points("stairbench.tasks")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from stairbench.benchmark.controller import AscentController
-from stairbench.benchmark.spec import Layout, RobotSpec
+from stairbench.core.spec import Layout, RobotSpec
 from stairbench.benchmark.tasks import DEFAULT_TASK, Task, register_task
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from stairbench.benchmark.controller import DescentController
-from stairbench.benchmark.spec import Layout, RobotSpec
+from stairbench.core.spec import Layout, RobotSpec
 from stairbench.benchmark.tasks import PAPER_CONDITIONS, Task, register_task
 
 # Declared before the v1 runs (docs/descent-preregistration.md).  Resting: the IMU's largest

@@ -33,7 +33,7 @@ import pandas as pd
 from scipy.stats import spearmanr
 
 from stairbench.benchmark.calibrate import POSTURES, Episode, fixed_posture, posture_angles, posture_episodes
-from stairbench.benchmark.spec import TABLE_I, RobotSpec, held_out_stairs
+from stairbench.core.spec import TABLE_I, RobotSpec, held_out_stairs
 from stairbench.benchmark.stats import mean_ci
 from stairbench.rewards.descent import K_OMEGA, K_SHOCK, OMEGA_0, shock_excess
 

@@ -21,7 +21,7 @@ Run from the repository's root, for example::
     .venv/bin/python tests/bench/cost_probes.py timestep mujoco 0.012 0.015 0.02
     .venv/bin/python tests/bench/cost_probes.py run mujoco
 
-Nothing here is stored: the model in ``backends/params.py`` and ``benchmark/spec.py`` stays what
+Nothing here is stored: the model in ``backends/params.py`` and ``core/spec.py`` stays what
 the baselines were made with.
 """
 
@@ -39,7 +39,7 @@ from stairbench.backends import geometry  # noqa: E402
 from stairbench.backends.params import MUJOCO  # noqa: E402
 from stairbench.benchmark.env import TraversalEnv  # noqa: E402
 from stairbench.benchmark.runner import load_config  # noqa: E402
-from stairbench.benchmark.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs  # noqa: E402
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs  # noqa: E402
 from helpers import run_episode, scripted  # noqa: E402
 
 CONTROL_PERIOD = load_config()["env"]["control_period"]

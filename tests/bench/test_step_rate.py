@@ -28,7 +28,7 @@ from stairbench.backends.pybullet.quiet import pybullet as p
 from stairbench.benchmark.controller import DescentController
 from stairbench.benchmark.learners.sb3 import ppo_explore
 from stairbench.benchmark.env import TraversalEnv
-from stairbench.benchmark.spec import TABLE_I, Layout, sample_staircase
+from stairbench.core.spec import TABLE_I, Layout, sample_staircase
 from helpers import ALL_BACKENDS, run_episode, scripted
 
 ROUNDS = 600

@@ -26,7 +26,7 @@ def versions() -> dict:
     return out
 
 
-CODE_PATHS = ("stairbench", "backends", "benchmark", "rewards", "pyproject.toml")  # what decides a run's numbers
+CODE_PATHS = ("stairbench", "core", "backends", "benchmark", "rewards", "pyproject.toml")  # what decides a run's numbers
 
 
 def git_state() -> dict:
