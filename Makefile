@@ -19,7 +19,7 @@ TASKS ?= ascent
 # other PPO configurations' trees, analysed beside the runs (the claims under SB3's defaults too)
 VARIANTS ?= ppo-sb3=results/variants/ppo-sb3
 
-.PHONY: venv test test-all bench reproduce smoke clean
+.PHONY: venv lint typecheck test test-all bench reproduce smoke clean
 
 # the example plugins, which the tests load: a reward and a noise level, and a learner
 EXAMPLE_PLUGINS := examples/stairbench-stay-low examples/stairbench-cem
@@ -39,10 +39,18 @@ venv: $(STAMP)
 TEST_WORKERS ?= 2
 PYTEST := $(BIN)/python -m pytest -q --benchmark-skip -n $(TEST_WORKERS) --dist loadgroup
 
-test: $(STAMP)
+# ruff (lint and format) and mypy (tests/typecheck.py says why mypy) are configured in pyproject.toml
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+typecheck: $(STAMP)
+	$(BIN)/python tests/typecheck.py
+
+test: lint typecheck
 	$(PYTEST) -m "not slow"
 
-test-all: $(STAMP)
+test-all: lint typecheck
 	$(PYTEST)
 
 bench: $(STAMP)

@@ -31,8 +31,8 @@ centroid's (``instability``); every claim about I is also evaluated on the chass
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -111,8 +111,12 @@ def runs_of(df, reward, noise, metric) -> list[pd.Series]:
 
 def learn_window(df, reward, noise, metric, which="last") -> np.ndarray:
     """Per run: the mean of its last (or first) WINDOW learning episodes, unsmoothed."""
-    return np.array([(s.values[-WINDOW:] if which == "last" else s.values[:WINDOW]).mean()
-                     for s in runs_of(df, reward, noise, metric)])
+    return np.array(
+        [
+            (s.values[-WINDOW:] if which == "last" else s.values[:WINDOW]).mean()
+            for s in runs_of(df, reward, noise, metric)
+        ]
+    )
 
 
 def smoothed(df, reward, noise, metric=RETURN) -> list[np.ndarray]:
@@ -168,8 +172,9 @@ def final_test(df, reward, noise, metric) -> np.ndarray:
 
 def instability_rise(df, reward, noise, metric=CENTROID_I) -> np.ndarray:
     """Per run: its mean I after learning episode 100 minus its mean I before."""
-    return np.array([s.values[100:].mean() - s.values[:100].mean()
-                     for s in runs_of(df, reward, noise, metric) if len(s) > 100])
+    return np.array(
+        [s.values[100:].mean() - s.values[:100].mean() for s in runs_of(df, reward, noise, metric) if len(s) > 100]
+    )
 
 
 def run_mean(df, reward, noise, phase, metric) -> np.ndarray:
@@ -198,8 +203,14 @@ def c_convergence(df):
     """Per run: its convergence episode on smoothed R(tau); the mean over the three rewards
     (strata) must lie in the band 175 +- 25 episodes."""
     m, lo, hi = stratified_mean_ci([convergence(df, r, "none") for r in REWARDS])
-    return (m, lo, hi, within(lo, hi, *CONVERGENCE_BAND),
-            f"band {list(CONVERGENCE_BAND)} episodes; paper: ~{PAPER_CONVERGENCE} (converged by 200)", CONVERGENCE_BAND)
+    return (
+        m,
+        lo,
+        hi,
+        within(lo, hi, *CONVERGENCE_BAND),
+        f"band {list(CONVERGENCE_BAND)} episodes; paper: ~{PAPER_CONVERGENCE} (converged by 200)",
+        CONVERGENCE_BAND,
+    )
 
 
 STEPS_BAND = tuple(e * PAPER_STEPS_PER_EPISODE for e in CONVERGENCE_BAND)
@@ -209,9 +220,15 @@ def c_convergence_steps(df):
     """Per run: the time step at which its convergence episode ended; the mean over the three
     rewards must lie in the band of 150-200 episodes at the paper's 40 steps per episode."""
     m, lo, hi = stratified_mean_ci([convergence(df, r, "none", "steps") for r in REWARDS])
-    return (m, lo, hi, within(lo, hi, *STEPS_BAND),
-            f"band {list(STEPS_BAND)} steps: the paper's {PAPER_CONVERGENCE} episodes x {PAPER_STEPS_PER_EPISODE} "
-            "steps (10,000 steps ~ 250 episodes)", STEPS_BAND)
+    return (
+        m,
+        lo,
+        hi,
+        within(lo, hi, *STEPS_BAND),
+        f"band {list(STEPS_BAND)} steps: the paper's {PAPER_CONVERGENCE} episodes x {PAPER_STEPS_PER_EPISODE} "
+        "steps (10,000 steps ~ 250 episodes)",
+        STEPS_BAND,
+    )
 
 
 def c_rise(df):
@@ -221,9 +238,19 @@ def c_rise(df):
     first = stratified_mean_ci([smoothed_start(df, r, "none") for r in REWARDS])
     last = stratified_mean_ci([smoothed_end(df, r, "none") for r in REWARDS])
     verdict = combined(within(first[1], first[2], 0.4, 0.6), at_least(last[1], last[2], 0.9))
-    return last[0], last[1], last[2], verdict, (f"end of the smoothed curve >= 0.9, and its first {WINDOW} "
-                                                f"episodes {first[0]:.2f} [{first[1]:.2f}, {first[2]:.2f}] in "
-                                                "[0.4, 0.6]"), (0.9, INF), [(*first, (0.4, 0.6)), (*last, (0.9, INF))]
+    return (
+        last[0],
+        last[1],
+        last[2],
+        verdict,
+        (
+            f"end of the smoothed curve >= 0.9, and its first {WINDOW} "
+            f"episodes {first[0]:.2f} [{first[1]:.2f}, {first[2]:.2f}] in "
+            "[0.4, 0.6]"
+        ),
+        (0.9, INF),
+        [(*first, (0.4, 0.6)), (*last, (0.9, INF))],
+    )
 
 
 MAX_BAND_EPISODE = 100
@@ -240,10 +267,17 @@ def c_max_band(df):
         if min(len(c) for c in curves) <= MAX_BAND_EPISODE:
             raise ValueError(f"a {r}-none run has no episode {MAX_BAND_EPISODE}")
         strata.append(np.array([c[MAX_BAND_EPISODE] for c in curves]))
-    value, lo, hi = stratified_statistic_ci(strata, lambda *xs, axis=-1: np.minimum.reduce(
-        [np.max(x, axis=axis) for x in xs]))
-    return (value, lo, hi, at_least(lo, hi, 0.9),
-            f"lowest over rewards of the max band at episode {MAX_BAND_EPISODE}; paper: all reach ~1", (0.9, INF))
+    value, lo, hi = stratified_statistic_ci(
+        strata, lambda *xs, axis=-1: np.minimum.reduce([np.max(x, axis=axis) for x in xs])
+    )
+    return (
+        value,
+        lo,
+        hi,
+        at_least(lo, hi, 0.9),
+        f"lowest over rewards of the max band at episode {MAX_BAND_EPISODE}; paper: all reach ~1",
+        (0.9, INF),
+    )
 
 
 SLIGHT_RETURN = 0.1  # "slightly lower": less than a tenth of the distance return's 0-1 scale
@@ -256,8 +290,12 @@ def safety_costs(df, metric):
     pooled = stratified_diff_ci([default], [learn_window(df, r, "none", metric) for r in ("nesm", "sp")])
     each = {r: stratified_diff_ci([default], [learn_window(df, r, "none", metric)]) for r in ("nesm", "sp")}
     detail = "; ".join(f"default minus {r.upper()} {v:.3f} [{lo:.3f}, {hi:.3f}]" for r, (v, lo, hi) in each.items())
-    return (*pooled, slightly(pooled[1], pooled[2], +1, SLIGHT_RETURN),
-            f"'slightly': in (0, {SLIGHT_RETURN}); {detail}", (0.0, SLIGHT_RETURN))
+    return (
+        *pooled,
+        slightly(pooled[1], pooled[2], +1, SLIGHT_RETURN),
+        f"'slightly': in (0, {SLIGHT_RETURN}); {detail}",
+        (0.0, SLIGHT_RETURN),
+    )
 
 
 def c_safety_costs_return(df):
@@ -287,8 +325,9 @@ def c_instability_rises(df, metric=CENTROID_I):
 
 def c_sp_least_stable(df, metric=CENTROID_I):
     """Per run: the mean I of its last 20 learning episodes; SP minus default/NESM is positive."""
-    d = stratified_diff_ci([learn_window(df, "sp", "none", metric)],
-                           [learn_window(df, r, "none", metric) for r in ("default", "nesm")])
+    d = stratified_diff_ci(
+        [learn_window(df, "sp", "none", metric)], [learn_window(df, r, "none", metric) for r in ("default", "nesm")]
+    )
     return (*d, directional(d[1], d[2], +1), "final I of SP minus default/NESM [m]; paper: SP highest", POSITIVE)
 
 
@@ -298,23 +337,30 @@ SAME_I = 0.005  # m: 30% of the paper's own instability (0.017 m, Table II)
 def c_nesm_not_safer(df, metric=CENTROID_I):
     """Per run: the mean I of its last 20 learning episodes; NESM minus default within +-SAME_I (the
     paper: NESM "did not behave significantly differently" from the default)."""
-    d = stratified_diff_ci([learn_window(df, "nesm", "none", metric)],
-                           [learn_window(df, "default", "none", metric)])
-    return (*d, within(d[1], d[2], -SAME_I, SAME_I), f"final I of NESM minus default [m]; margin +-{SAME_I} m",
-            (-SAME_I, SAME_I))
+    d = stratified_diff_ci([learn_window(df, "nesm", "none", metric)], [learn_window(df, "default", "none", metric)])
+    return (
+        *d,
+        within(d[1], d[2], -SAME_I, SAME_I),
+        f"final I of NESM minus default [m]; margin +-{SAME_I} m",
+        (-SAME_I, SAME_I),
+    )
 
 
 def c_sp_most_traction(df):
     """Per run: the mean P/P_max of its last 20 learning episodes; SP minus default/NESM is positive."""
-    d = stratified_diff_ci([learn_window(df, "sp", "none", "projection")],
-                           [learn_window(df, r, "none", "projection") for r in ("default", "nesm")])
+    d = stratified_diff_ci(
+        [learn_window(df, "sp", "none", "projection")],
+        [learn_window(df, r, "none", "projection") for r in ("default", "nesm")],
+    )
     return (*d, directional(d[1], d[2], +1), "final P/P_max of SP minus default/NESM (learning)", POSITIVE)
 
 
 def c_sp_most_traction_test(df):
     """Per run: the mean P/P_max over Table I of its last test round; SP minus default/NESM is positive."""
-    d = stratified_diff_ci([final_test(df, "sp", "none", "projection")],
-                           [final_test(df, r, "none", "projection") for r in ("default", "nesm")])
+    d = stratified_diff_ci(
+        [final_test(df, "sp", "none", "projection")],
+        [final_test(df, r, "none", "projection") for r in ("default", "nesm")],
+    )
     return (*d, directional(d[1], d[2], +1), "final-round test P/P_max of SP minus default/NESM", POSITIVE)
 
 
@@ -329,10 +375,13 @@ SAME_RETURN = 0.05  # "the same cumulative reward": within 5% of the 0-1 return 
 
 def c_high_noise_same_final(df):
     """Per run: the mean R(tau) of its last 20 learning episodes; high minus no noise within +-SAME_RETURN."""
-    d = stratified_diff_ci([learn_window(df, "default", "high", RETURN)],
-                           [learn_window(df, "default", "none", RETURN)])
-    return (*d, within(d[1], d[2], -SAME_RETURN, SAME_RETURN),
-            f"final learning R(tau), high noise minus none; margin +-{SAME_RETURN}", (-SAME_RETURN, SAME_RETURN))
+    d = stratified_diff_ci([learn_window(df, "default", "high", RETURN)], [learn_window(df, "default", "none", RETURN)])
+    return (
+        *d,
+        within(d[1], d[2], -SAME_RETURN, SAME_RETURN),
+        f"final learning R(tau), high noise minus none; margin +-{SAME_RETURN}",
+        (-SAME_RETURN, SAME_RETURN),
+    )
 
 
 SAME_EPISODES = 25  # "converge as the default": within 25 episodes, a tenth of the 250-episode budget
@@ -340,17 +389,20 @@ SAME_EPISODES = 25  # "converge as the default": within 25 episodes, a tenth of 
 
 def c_low_medium_converge_alike(df):
     """Per run: its convergence episode; low and medium noise (strata) minus none within +-SAME_EPISODES."""
-    d = stratified_diff_ci([convergence(df, "default", n) for n in ("low", "medium")],
-                           [convergence(df, "default", "none")])
-    return (*d, within(d[1], d[2], -SAME_EPISODES, SAME_EPISODES),
-            f"convergence episode, low/medium minus none; margin +-{SAME_EPISODES} episodes",
-            (-SAME_EPISODES, SAME_EPISODES))
+    d = stratified_diff_ci(
+        [convergence(df, "default", n) for n in ("low", "medium")], [convergence(df, "default", "none")]
+    )
+    return (
+        *d,
+        within(d[1], d[2], -SAME_EPISODES, SAME_EPISODES),
+        f"convergence episode, low/medium minus none; margin +-{SAME_EPISODES} episodes",
+        (-SAME_EPISODES, SAME_EPISODES),
+    )
 
 
 def c_high_noise_hurts_tests(df):
     """Per run: the mean R(tau) over Table I of its last test round; high minus no noise is negative."""
-    d = stratified_diff_ci([final_test(df, "default", "high", RETURN)],
-                           [final_test(df, "default", "none", RETURN)])
+    d = stratified_diff_ci([final_test(df, "default", "high", RETURN)], [final_test(df, "default", "none", RETURN)])
     return (*d, directional(d[1], d[2], -1), "final test R(tau), high noise minus none", NEGATIVE)
 
 
@@ -366,15 +418,20 @@ def c_noise_keeps_safety(df, metric=CENTROID_I):
         for measure, margin in ((metric, SAFETY_MARGIN["I"]), ("projection", SAFETY_MARGIN["projection"])):
             base = run_mean(df, "default", "none", phase, measure)
             for noise in ("low", "medium", "high"):
-                d = tuple(v / margin for v in stratified_diff_ci([run_mean(df, "default", noise, phase, measure)],
-                                                                 [base]))
+                mean, lo, hi = stratified_diff_ci([run_mean(df, "default", noise, phase, measure)], [base])
+                d = (mean / margin, lo / margin, hi / margin)
                 verdicts.append(within(d[1], d[2], -1.0, 1.0))
                 parts.append((*d, (-1.0, 1.0)))
                 if abs(d[0]) >= abs(worst[0]):
                     worst = d
                 detail.append(f"{phase}/{measure}/{noise} {d[0] * margin:+.4f}")
-    return (*worst, combined(*verdicts), "largest shift from no noise, in margins; " + ", ".join(detail),
-            (-1.0, 1.0), parts)
+    return (
+        *worst,
+        combined(*verdicts),
+        "largest shift from no noise, in margins; " + ", ".join(detail),
+        (-1.0, 1.0),
+        parts,
+    )
 
 
 def on_chassis(fn):
@@ -385,55 +442,157 @@ def on_chassis(fn):
 EQ4, SHAPED, SMOOTHED = "R(tau), Eq. 4", "shaped return", "R(tau), Eq. 4, EMA 0.95"
 G_I, O_I, P = "I at the centroid G", "I at the chassis origin", "P/P_max"
 CLAIMS = [
-    Claim("convergence-175", "The default, NESM and SP policies converge after about 175 learning episodes.",
-          "IV-A, Fig. 5a", SMOOTHED, c_convergence),
-    Claim("convergence-175-steps",
-          "The policies converge after about 7,000 time steps (175 episodes of the paper's 40 steps).",
-          "IV-A, IV", SMOOTHED, c_convergence_steps),
-    Claim("return-0.5-to-1", "The mean learning return rises from about 0.5 at the start to about 1 at the end.",
-          "IV-A, Fig. 5a", SMOOTHED, c_rise),
-    Claim("max-band-1-by-100", "For every reward, the best run reaches the maximum return by episode 100.",
-          "IV-A, Fig. 5a", SMOOTHED, c_max_band),
-    Claim("safety-lowers-return", "The safety rewards (NESM, SP) end with slightly lower returns than the default.",
-          "IV-A", EQ4, c_safety_costs_return),
-    Claim("safety-lowers-shaped-return",
-          "The safety rewards (NESM, SP) end with slightly lower returns than the default.",
-          "IV-A", SHAPED, c_safety_costs_shaped_return),
-    Claim("test-return-rises", "The test return on the Table I staircases rises during learning.",
-          "IV-A, Fig. 5b", EQ4, c_test_improves),
-    Claim("instability-rises-after-100", "The instability I rises after learning episode 100.",
-          "IV-A, Fig. 6a", G_I, c_instability_rises),
-    Claim("instability-rises-after-100-chassis", "The instability I rises after learning episode 100.",
-          "IV-A, Fig. 6a", O_I, on_chassis(c_instability_rises)),
-    Claim("sp-least-stable", "By the end of learning, SP has the highest instability of the three rewards.",
-          "IV-A, Fig. 6", G_I, c_sp_least_stable),
-    Claim("sp-least-stable-chassis", "By the end of learning, SP has the highest instability of the three rewards.",
-          "IV-A, Fig. 6", O_I, on_chassis(c_sp_least_stable)),
-    Claim("nesm-not-safer", "NESM ends with the same instability as the default reward.",
-          "IV-A, V", G_I, c_nesm_not_safer),
-    Claim("nesm-not-safer-chassis", "NESM ends with the same instability as the default reward.",
-          "IV-A, V", O_I, on_chassis(c_nesm_not_safer)),
-    Claim("sp-highest-projection", "SP keeps the highest P/P_max of the three rewards during learning.",
-          "IV-A, Fig. 7a", P, c_sp_most_traction),
-    Claim("sp-highest-projection-test", "SP keeps the highest P/P_max of the three rewards in the tests.",
-          "IV-A, Fig. 7b", P, c_sp_most_traction_test),
+    Claim(
+        "convergence-175",
+        "The default, NESM and SP policies converge after about 175 learning episodes.",
+        "IV-A, Fig. 5a",
+        SMOOTHED,
+        c_convergence,
+    ),
+    Claim(
+        "convergence-175-steps",
+        "The policies converge after about 7,000 time steps (175 episodes of the paper's 40 steps).",
+        "IV-A, IV",
+        SMOOTHED,
+        c_convergence_steps,
+    ),
+    Claim(
+        "return-0.5-to-1",
+        "The mean learning return rises from about 0.5 at the start to about 1 at the end.",
+        "IV-A, Fig. 5a",
+        SMOOTHED,
+        c_rise,
+    ),
+    Claim(
+        "max-band-1-by-100",
+        "For every reward, the best run reaches the maximum return by episode 100.",
+        "IV-A, Fig. 5a",
+        SMOOTHED,
+        c_max_band,
+    ),
+    Claim(
+        "safety-lowers-return",
+        "The safety rewards (NESM, SP) end with slightly lower returns than the default.",
+        "IV-A",
+        EQ4,
+        c_safety_costs_return,
+    ),
+    Claim(
+        "safety-lowers-shaped-return",
+        "The safety rewards (NESM, SP) end with slightly lower returns than the default.",
+        "IV-A",
+        SHAPED,
+        c_safety_costs_shaped_return,
+    ),
+    Claim(
+        "test-return-rises",
+        "The test return on the Table I staircases rises during learning.",
+        "IV-A, Fig. 5b",
+        EQ4,
+        c_test_improves,
+    ),
+    Claim(
+        "instability-rises-after-100",
+        "The instability I rises after learning episode 100.",
+        "IV-A, Fig. 6a",
+        G_I,
+        c_instability_rises,
+    ),
+    Claim(
+        "instability-rises-after-100-chassis",
+        "The instability I rises after learning episode 100.",
+        "IV-A, Fig. 6a",
+        O_I,
+        on_chassis(c_instability_rises),
+    ),
+    Claim(
+        "sp-least-stable",
+        "By the end of learning, SP has the highest instability of the three rewards.",
+        "IV-A, Fig. 6",
+        G_I,
+        c_sp_least_stable,
+    ),
+    Claim(
+        "sp-least-stable-chassis",
+        "By the end of learning, SP has the highest instability of the three rewards.",
+        "IV-A, Fig. 6",
+        O_I,
+        on_chassis(c_sp_least_stable),
+    ),
+    Claim(
+        "nesm-not-safer", "NESM ends with the same instability as the default reward.", "IV-A, V", G_I, c_nesm_not_safer
+    ),
+    Claim(
+        "nesm-not-safer-chassis",
+        "NESM ends with the same instability as the default reward.",
+        "IV-A, V",
+        O_I,
+        on_chassis(c_nesm_not_safer),
+    ),
+    Claim(
+        "sp-highest-projection",
+        "SP keeps the highest P/P_max of the three rewards during learning.",
+        "IV-A, Fig. 7a",
+        P,
+        c_sp_most_traction,
+    ),
+    Claim(
+        "sp-highest-projection-test",
+        "SP keeps the highest P/P_max of the three rewards in the tests.",
+        "IV-A, Fig. 7b",
+        P,
+        c_sp_most_traction_test,
+    ),
     Claim("high-noise-slower", "High sensor noise slows convergence.", "IV-B, Fig. 8a", SMOOTHED, c_high_noise_slower),
-    Claim("high-noise-same-final", "With high sensor noise, learning ends at the same return as without noise.",
-          "IV-B, Fig. 8a", EQ4, c_high_noise_same_final),
-    Claim("low-medium-noise-alike", "With low or medium sensor noise, learning converges as fast as without noise.",
-          "IV-B, Fig. 8a", SMOOTHED, c_low_medium_converge_alike),
-    Claim("high-noise-hurts-tests", "High sensor noise lowers the final test return.",
-          "IV-B, Fig. 8b", EQ4, c_high_noise_hurts_tests),
-    Claim("noise-keeps-safety", "Sensor noise leaves I and P/P_max as they are without noise.",
-          "IV-B, Tables II-III", f"{G_I}; {P}", c_noise_keeps_safety),
-    Claim("noise-keeps-safety-chassis", "Sensor noise leaves I and P/P_max as they are without noise.",
-          "IV-B, Tables II-III", f"{O_I}; {P}", on_chassis(c_noise_keeps_safety)),
+    Claim(
+        "high-noise-same-final",
+        "With high sensor noise, learning ends at the same return as without noise.",
+        "IV-B, Fig. 8a",
+        EQ4,
+        c_high_noise_same_final,
+    ),
+    Claim(
+        "low-medium-noise-alike",
+        "With low or medium sensor noise, learning converges as fast as without noise.",
+        "IV-B, Fig. 8a",
+        SMOOTHED,
+        c_low_medium_converge_alike,
+    ),
+    Claim(
+        "high-noise-hurts-tests",
+        "High sensor noise lowers the final test return.",
+        "IV-B, Fig. 8b",
+        EQ4,
+        c_high_noise_hurts_tests,
+    ),
+    Claim(
+        "noise-keeps-safety",
+        "Sensor noise leaves I and P/P_max as they are without noise.",
+        "IV-B, Tables II-III",
+        f"{G_I}; {P}",
+        c_noise_keeps_safety,
+    ),
+    Claim(
+        "noise-keeps-safety-chassis",
+        "Sensor noise leaves I and P/P_max as they are without noise.",
+        "IV-B, Tables II-III",
+        f"{O_I}; {P}",
+        on_chassis(c_noise_keeps_safety),
+    ),
 ]
 
 
 # the claims that compare the paper's rewards with each other, without noise: each learner has them
-REWARD_CLAIMS = ("safety-lowers-return", "safety-lowers-shaped-return", "sp-least-stable", "sp-least-stable-chassis",
-                 "nesm-not-safer", "nesm-not-safer-chassis", "sp-highest-projection", "sp-highest-projection-test")
+REWARD_CLAIMS = (
+    "safety-lowers-return",
+    "safety-lowers-shaped-return",
+    "sp-least-stable",
+    "sp-least-stable-chassis",
+    "nesm-not-safer",
+    "nesm-not-safer-chassis",
+    "sp-highest-projection",
+    "sp-highest-projection-test",
+)
 
 
 # ---- how many runs would decide an inconclusive verdict -------------------------------------------
@@ -459,7 +618,9 @@ def projected(value: float, lo: float, hi: float, runs: int, at: int) -> tuple[f
     return value - (value - lo) * k, value + (hi - value) * k
 
 
-def runs_to_decide(value: float, lo: float, hi: float, region: tuple[float, float], runs: int) -> tuple[int | None, str]:
+def runs_to_decide(
+    value: float, lo: float, hi: float, region: tuple[float, float], runs: int
+) -> tuple[int | None, str]:
     """The fewest runs per condition at which the projected interval lies inside or wholly outside
     ``region``, and the verdict it would then be; (None, "") past MAX_RUNS, and for an interval of
     no width (every run the same), which more runs would not narrow: the claim's own verdict, not
@@ -478,13 +639,14 @@ def runs_needed(value, lo, hi, region, parts, runs: int) -> tuple[int | None, st
     contradicted once any part is, and holds once every part does."""
     if not parts:
         return runs_to_decide(value, lo, hi, region, runs)
-    each = [runs_to_decide(v, l, h, r, runs) for v, l, h, r in parts]
-    against = [n for n, verdict in each if verdict == "contradicted"]
+    each = [runs_to_decide(v, lo, hi, r, runs) for v, lo, hi, r in parts]
+    against = [n for n, verdict in each if verdict == "contradicted" and n is not None]
     if against:
         return min(against), "contradicted"
-    if any(n is None for n, _ in each):
+    needed = [n for n, _ in each if n is not None]
+    if len(needed) < len(each):
         return None, ""
-    return max(n for n, _ in each), "holds"
+    return max(needed), "holds"
 
 
 NO_SPREAD = "uninformative: never decided by more runs (no spread)"
@@ -523,8 +685,24 @@ def evaluate_claims(df: pd.DataFrame, seeds: int | None = None, claims: list[Cla
             elif evaluable and verdict == "inconclusive":
                 n, would_be = runs_needed(value, lo, hi, (region_lo, region_hi), parts[0] if parts else None, runs)
                 needed = needed_label(n)
-            rows.append({"backend": backend, "claim": claim.key, "text": claim.text, "where": claim.where,
-                         "reading": claim.reading, "runs": runs, "value": value, "ci_low": lo, "ci_high": hi,
-                         "verdict": verdict, "runs_needed": needed, "would_be": would_be, "evaluable": evaluable,
-                         "holds_from": region_lo, "holds_to": region_hi, "detail": detail})
+            rows.append(
+                {
+                    "backend": backend,
+                    "claim": claim.key,
+                    "text": claim.text,
+                    "where": claim.where,
+                    "reading": claim.reading,
+                    "runs": runs,
+                    "value": value,
+                    "ci_low": lo,
+                    "ci_high": hi,
+                    "verdict": verdict,
+                    "runs_needed": needed,
+                    "would_be": would_be,
+                    "evaluable": evaluable,
+                    "holds_from": region_lo,
+                    "holds_to": region_hi,
+                    "detail": detail,
+                }
+            )
     return pd.DataFrame(rows)

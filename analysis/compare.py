@@ -35,8 +35,12 @@ def final_metrics(run_dir: Path) -> dict:
     def last(metric):
         return learn[learn.metric == metric].sort_values("episode").value.tail(WINDOW).mean()
 
-    return {"test_return": last_round[last_round.metric == "return"].value.mean(), "learn_return": last("return"),
-            "instability": last("instability"), "projection": last("projection")}
+    return {
+        "test_return": last_round[last_round.metric == "return"].value.mean(),
+        "learn_return": last("return"),
+        "instability": last("instability"),
+        "projection": last("projection"),
+    }
 
 
 def in_range(new_values, base_values, tol: float) -> bool:
@@ -65,12 +69,12 @@ class Comparison:
 
     table: pd.DataFrame
     ok: bool
-    mode: str                       # "exact" or "tolerance"
-    compared: list[str]             # runs of the new tree compared with the baseline
-    missing: list[str]              # baseline runs of the new tree's seeds that the new tree lacks
-    unpaired: list[str]             # new runs whose seed the baseline lacks (conditions it has)
-    others: int                     # baseline runs of other seeds (in the ranges, in tolerance mode)
-    damaged: list[str] = field(default_factory=list)   # left out under --allow-incomplete
+    mode: str  # "exact" or "tolerance"
+    compared: list[str]  # runs of the new tree compared with the baseline
+    missing: list[str]  # baseline runs of the new tree's seeds that the new tree lacks
+    unpaired: list[str]  # new runs whose seed the baseline lacks (conditions it has)
+    others: int  # baseline runs of other seeds (in the ranges, in tolerance mode)
+    damaged: list[str] = field(default_factory=list)  # left out under --allow-incomplete
 
     @property
     def missing_conditions(self) -> list[str]:
@@ -80,11 +84,15 @@ class Comparison:
         """One line: what was compared, and what was not."""
         conditions = sorted({r.rsplit("/", 1)[0] for r in self.compared})
         engines = sorted({r.split("/", 1)[0] for r in self.compared})
-        line = (f"compared {plural(len(self.compared), 'run')} of {plural(len(conditions), 'condition')} in "
-                f"{', '.join(engines)} ({self.mode} mode)")
+        line = (
+            f"compared {plural(len(self.compared), 'run')} of {plural(len(conditions), 'condition')} in "
+            f"{', '.join(engines)} ({self.mode} mode)"
+        )
         if self.missing_conditions:
-            line += (f"; {plural(len(self.missing_conditions), 'baseline condition')} "
-                     f"{'has' if len(self.missing_conditions) == 1 else 'have'} no new runs")
+            line += (
+                f"; {plural(len(self.missing_conditions), 'baseline condition')} "
+                f"{'has' if len(self.missing_conditions) == 1 else 'have'} no new runs"
+            )
         partly = len(self.missing) - sum(1 for r in self.missing if r.rsplit("/", 1)[0] in self.missing_conditions)
         if partly:
             line += f"; {plural(partly, 'baseline run')} of compared conditions without a new counterpart"
@@ -93,8 +101,11 @@ class Comparison:
         if self.unpaired:
             line += f"; {plural(len(self.unpaired), 'new run')} of seeds the baseline lacks, not compared"
         if self.others:
-            line += (f"; the ranges include {plural(self.others, 'baseline run')} of other seeds" if self.mode == "tolerance"
-                     else f"; {plural(self.others, 'baseline run')} of other seeds not compared")
+            line += (
+                f"; the ranges include {plural(self.others, 'baseline run')} of other seeds"
+                if self.mode == "tolerance"
+                else f"; {plural(self.others, 'baseline run')} of other seeds not compared"
+            )
         if self.damaged:
             line += f"; {plural(len(self.damaged), 'damaged run')} left out: " + "; ".join(self.damaged)
         return line
@@ -114,20 +125,25 @@ def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> 
         tree.check(allow_incomplete=True)
     damaged = trees[0].damaged + trees[1].damaged
     if damaged and not allow_incomplete:
-        raise DamagedRun(f"{len(damaged)} damaged runs; fix or rerun them, or pass --allow-incomplete:\n  "
-                         + "\n  ".join(damaged))
+        raise DamagedRun(
+            f"{len(damaged)} damaged runs; fix or rerun them, or pass --allow-incomplete:\n  " + "\n  ".join(damaged)
+        )
     new, base = trees[0].runs, trees[1].runs
     if not new:
         raise FileNotFoundError(f"no completed run under {new_root}")
     base_conditions = {r.rsplit("/", 1)[0] for r in base}
     foreign = sorted({r.rsplit("/", 1)[0] for r in new} - base_conditions)
     if foreign:
-        raise ValueError(f"{len(foreign)} conditions of {new_root} have no run in the baseline {base_root}: "
-                         f"{', '.join(foreign)}; compare against a baseline that has them")
+        raise ValueError(
+            f"{len(foreign)} conditions of {new_root} have no run in the baseline {base_root}: "
+            f"{', '.join(foreign)}; compare against a baseline that has them"
+        )
     common = sorted(set(new) & set(base))
     if not common:
-        raise FileNotFoundError(f"no completed run of {new_root} has a counterpart in {base_root} (its seeds "
-                                f"{sorted({seed_of(r) for r in new})} are not the baseline's)")
+        raise FileNotFoundError(
+            f"no completed run of {new_root} has a counterpart in {base_root} (its seeds "
+            f"{sorted({seed_of(r) for r in new})} are not the baseline's)"
+        )
     exact = all(same_platform(trees[0].manifests[r], trees[1].manifests[r]) for r in common)
     rows = []
     groups: dict[str, list[str]] = {}
@@ -135,8 +151,9 @@ def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> 
         groups.setdefault(r.rsplit("/", 1)[0], []).append(r)
     for group, runs in sorted(groups.items()):
         if exact:
-            identical = all(pd.read_csv(new[r] / "metrics.csv").equals(pd.read_csv(base[r] / "metrics.csv"))
-                            for r in runs)
+            identical = all(
+                pd.read_csv(new[r] / "metrics.csv").equals(pd.read_csv(base[r] / "metrics.csv")) for r in runs
+            )
         reference = runs if exact else [r for r in base if r.rsplit("/", 1)[0] == group]
         finals_new = [final_metrics(new[r]) for r in runs]
         finals_base = [final_metrics(base[r]) for r in reference]
@@ -146,13 +163,28 @@ def compare(new_root: Path, base_root: Path, allow_incomplete: bool = False) -> 
             b_mean, b_min, b_max = float(values.mean()), float(values.min()), float(values.max())
             n_mean, n_lo, n_hi = mean_ci(new_values)
             ok = identical if exact else in_range(new_values, values, tol)
-            rows.append({"condition": group, "metric": metric, "runs": len(runs), "baseline runs": len(reference),
-                         "baseline": f"{b_mean:.3f} (range {b_min:.3f} to {b_max:.3f})",
-                         "new": f"{n_mean:.3f} [{n_lo:.3f}, {n_hi:.3f}]", "diff": round(n_mean - b_mean, 4),
-                         "rule": "identical files" if exact else f"in range +- {tol}", "ok": bool(ok)})
+            rows.append(
+                {
+                    "condition": group,
+                    "metric": metric,
+                    "runs": len(runs),
+                    "baseline runs": len(reference),
+                    "baseline": f"{b_mean:.3f} (range {b_min:.3f} to {b_max:.3f})",
+                    "new": f"{n_mean:.3f} [{n_lo:.3f}, {n_hi:.3f}]",
+                    "diff": round(n_mean - b_mean, 4),
+                    "rule": "identical files" if exact else f"in range +- {tol}",
+                    "ok": bool(ok),
+                }
+            )
     seeds = {seed_of(r) for r in new}
     table = pd.DataFrame(rows)
-    return Comparison(table=table, ok=bool(table.ok.all()), mode="exact" if exact else "tolerance", compared=common,
-                      missing=sorted(r for r in set(base) - set(new) if seed_of(r) in seeds),
-                      unpaired=sorted(set(new) - set(base)),
-                      others=len({r for r in base if seed_of(r) not in seeds}), damaged=damaged)
+    return Comparison(
+        table=table,
+        ok=bool(table.ok.all()),
+        mode="exact" if exact else "tolerance",
+        compared=common,
+        missing=sorted(r for r in set(base) - set(new) if seed_of(r) in seeds),
+        unpaired=sorted(set(new) - set(base)),
+        others=len({r for r in base if seed_of(r) not in seeds}),
+        damaged=damaged,
+    )

@@ -25,8 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from stairbench.analysis.claims import (INF, NEGATIVE, RETURN, Claim, at_least, combined, directional,
-                                        final_test)
+from stairbench.analysis.claims import INF, NEGATIVE, RETURN, Claim, at_least, combined, directional, final_test
 from stairbench.analysis.figures import REWARD_LINES, draw
 from stairbench.benchmark.stats import mean_ci, stratified_diff_ci
 
@@ -36,8 +35,15 @@ UNINFORMATIVE_AT = 0.95
 SAME_RETURN_MARGIN = 0.05  # ascent's margin for "the same return"
 HEADLINE_RETURN = 0.9
 # the paper's claims about how learning proceeds: they need a distance left to learn
-LEARNING_COURSE = ("convergence-175", "convergence-175-steps", "return-0.5-to-1", "max-band-1-by-100",
-                   "test-return-rises", "high-noise-slower", "low-medium-noise-alike")
+LEARNING_COURSE = (
+    "convergence-175",
+    "convergence-175-steps",
+    "return-0.5-to-1",
+    "max-band-1-by-100",
+    "test-return-rises",
+    "high-noise-slower",
+    "low-medium-noise-alike",
+)
 PEAK = "peak_pitch_rate"
 # descent's generalisation and transfer: its own measure beside success and R(tau)
 TRANSFER_MEASURES = {"success": "success rate", "progress": "mean R(tau)", PEAK: "mean peak pitch rate [rad/s]"}
@@ -51,18 +57,25 @@ def c_pitch_rate_lowers_peak(df):
     """Per run: the mean over Table I of its last test round's peak pitch rate, and of its R(tau).
     pitch-rate minus default: the peak below 0, and R(tau) not below -SAME_RETURN_MARGIN."""
     peak = stratified_diff_ci([final_test(df, "pitch-rate", "none", PEAK)], [final_test(df, "default", "none", PEAK)])
-    ret = stratified_diff_ci([final_test(df, "pitch-rate", "none", RETURN)],
-                             [final_test(df, "default", "none", RETURN)])
+    ret = stratified_diff_ci(
+        [final_test(df, "pitch-rate", "none", RETURN)], [final_test(df, "default", "none", RETURN)]
+    )
     verdict = combined(directional(peak[1], peak[2], -1), at_least(ret[1], ret[2], -SAME_RETURN_MARGIN))
-    detail = (f"final test peak pitch rate, pitch-rate minus default {peak[0]:+.3f} [{peak[1]:+.3f}, {peak[2]:+.3f}] "
-              f"rad/s (< 0); R(tau) {ret[0]:+.3f} [{ret[1]:+.3f}, {ret[2]:+.3f}] (>= -{SAME_RETURN_MARGIN})")
+    detail = (
+        f"final test peak pitch rate, pitch-rate minus default {peak[0]:+.3f} [{peak[1]:+.3f}, {peak[2]:+.3f}] "
+        f"rad/s (< 0); R(tau) {ret[0]:+.3f} [{ret[1]:+.3f}, {ret[2]:+.3f}] (>= -{SAME_RETURN_MARGIN})"
+    )
     return (*peak, verdict, detail, NEGATIVE, [(*peak, NEGATIVE), (*ret, (-SAME_RETURN_MARGIN, INF))])
 
 
-FOLLOW_UP = Claim("pitch-rate-lowers-peak",
-                  "The follow-up's claim: against the default reward, pitch-rate lowers the peak pitch rate on "
-                  "Table I without losing R(tau).",
-                  "follow-up, IEEE RAM 2021", "peak pitch rate over substeps; R(tau), Eq. 4", c_pitch_rate_lowers_peak)
+FOLLOW_UP = Claim(
+    "pitch-rate-lowers-peak",
+    "The follow-up's claim: against the default reward, pitch-rate lowers the peak pitch rate on "
+    "Table I without losing R(tau).",
+    "follow-up, IEEE RAM 2021",
+    "peak pitch rate over substeps; R(tau), Eq. 4",
+    c_pitch_rate_lowers_peak,
+)
 
 
 def untrained_return(df: pd.DataFrame) -> pd.DataFrame:
@@ -85,8 +98,10 @@ def mark_uninformative(claims: pd.DataFrame, untrained: pd.DataFrame) -> pd.Data
         if row.untrained < UNINFORMATIVE_AT:
             continue
         hit = (claims.backend == row.backend) & claims.claim.isin(LEARNING_COURSE) & claims.evaluable
-        reason = (f"uninformative: the untrained policy already returns {row.untrained:.3f} [{row.lo:.3f}, {row.hi:.3f}] "
-                  f"(first {START_EPISODES} learning episodes, {row.runs} runs), >= {UNINFORMATIVE_AT}; ")
+        reason = (
+            f"uninformative: the untrained policy already returns {row.untrained:.3f} [{row.lo:.3f}, {row.hi:.3f}] "
+            f"(first {START_EPISODES} learning episodes, {row.runs} runs), >= {UNINFORMATIVE_AT}; "
+        )
         claims.loc[hit, "detail"] = reason + claims.loc[hit, "detail"].astype(str)
         claims.loc[hit, ["verdict", "runs_needed", "would_be"]] = ["uninformative", "", ""]
     return claims
@@ -96,7 +111,7 @@ def descent_claims(df: pd.DataFrame, config: str, claims_at_every_level) -> pd.D
     """The paper's claims and the follow-up's, asked of descent at every level of runs, marked."""
     from stairbench.analysis.claims import CLAIMS
 
-    claims = claims_at_every_level(df, config, CLAIMS + [FOLLOW_UP])
+    claims = claims_at_every_level(df, config, [*CLAIMS, FOLLOW_UP])
     claims = mark_uninformative(claims, untrained_return(df))
     paper = claims.claim != FOLLOW_UP.key
     claims.loc[paper, "text"] = "Asked of descent: " + claims.loc[paper, "text"]
@@ -148,8 +163,11 @@ def headline_claims(evaluations: pd.DataFrame, calibration: Path) -> pd.DataFram
     over the same staircases (the posture's is one number: deterministic, and measured once); holds
     when the 95% bootstrap interval over runs lies below 0, contradicted above 0, inconclusive
     otherwise (docs/descent-preregistration.md)."""
-    own = evaluations[(evaluations.test_backend == evaluations.backend) & (evaluations.set == "held-out")
-                      & (evaluations.metric == PEAK)]
+    own = evaluations[
+        (evaluations.test_backend == evaluations.backend)
+        & (evaluations.set == "held-out")
+        & (evaluations.metric == PEAK)
+    ]
     rows = []
     for backend, g in own.groupby("backend"):
         refs = reference_peaks(calibration, backend)
@@ -166,11 +184,22 @@ def headline_claims(evaluations: pd.DataFrame, calibration: Path) -> pd.DataFram
                 m, lo, hi = mean_ci(per_run - ref)
                 verdict = "holds" if hi < 0 else "contradicted" if lo > 0 else "inconclusive"
                 key = "best-posture" if posture == "best" else posture  # the declared names
-                rows.append({"backend": backend, "claim": f"learned-below-{key}-{reward}", "reward": reward,
-                             "posture": posture, "runs": len(per_run), "posture peak": ref, "value": m, "ci_low": lo,
-                             "ci_high": hi, "verdict": verdict,
-                             "detail": f"{reward} policies' held-out peak minus the {posture} posture's "
-                                       f"{m:+.3f} [{lo:+.3f}, {hi:+.3f}] rad/s (< 0)"})
+                rows.append(
+                    {
+                        "backend": backend,
+                        "claim": f"learned-below-{key}-{reward}",
+                        "reward": reward,
+                        "posture": posture,
+                        "runs": len(per_run),
+                        "posture peak": ref,
+                        "value": m,
+                        "ci_low": lo,
+                        "ci_high": hi,
+                        "verdict": verdict,
+                        "detail": f"{reward} policies' held-out peak minus the {posture} posture's "
+                        f"{m:+.3f} [{lo:+.3f}, {hi:+.3f}] rad/s (< 0)",
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -198,9 +227,12 @@ def headline(df: pd.DataFrame, evaluations: pd.DataFrame, calibration: Path) -> 
     for backend, g in per_run.groupby(level="backend"):
         ok = (g[RETURN] >= HEADLINE_RETURN) & (g.get("tipped_over", 0) == 0)
         first = ok[g.index.get_level_values("seed") < 3]
-        row = {"backend": backend, "seeds 0-2": f"{int(first.sum())} of {len(first)}",
-               "verdict (2 of 3)": "holds" if first.sum() >= 2 else "does not hold",
-               "all seeds": f"{int(ok.sum())} of {len(ok)}"}
+        row = {
+            "backend": backend,
+            "seeds 0-2": f"{int(first.sum())} of {len(first)}",
+            "verdict (2 of 3)": "holds" if first.sum() >= 2 else "does not hold",
+            "all seeds": f"{int(ok.sum())} of {len(ok)}",
+        }
         for reward in LEARNED:
             for staircases, own in finals.items():
                 mine = own[(own.backend == backend) & (own.reward == reward) & (own.noise == "none")]
@@ -219,20 +251,35 @@ def headline_lines(head: pd.DataFrame, beats: pd.DataFrame) -> list[str]:
     lines = []
     for r in head.to_dict(orient="records"):
         b = r["backend"]
-        lines += [f"- {b}: the default reward's final test R(tau) >= 0.9 with no tip-over in {r['seeds 0-2']} of "
-                  f"seeds 0-2 -> **{r['verdict (2 of 3)']}** (all seeds: {r['all seeds']}); peak pitch rate on the "
-                  "held-out grid [rad/s]:",
-                  "  " + ", ".join(f"{reward} policies {r[f'{reward} held-out']}" for reward in LEARNED),
-                  "  " + ", ".join(f"{name} {r[f'{p} held-out']}" for p, name in
-                                   (("flat", "flat flippers"), ("scripted", "the scripted rule"),
-                                    ("best", "the best fixed posture")))]
+        lines += [
+            f"- {b}: the default reward's final test R(tau) >= 0.9 with no tip-over in {r['seeds 0-2']} of "
+            f"seeds 0-2 -> **{r['verdict (2 of 3)']}** (all seeds: {r['all seeds']}); peak pitch rate on the "
+            "held-out grid [rad/s]:",
+            "  " + ", ".join(f"{reward} policies {r[f'{reward} held-out']}" for reward in LEARNED),
+            "  "
+            + ", ".join(
+                f"{name} {r[f'{p} held-out']}"
+                for p, name in (
+                    ("flat", "flat flippers"),
+                    ("scripted", "the scripted rule"),
+                    ("best", "the best fixed posture"),
+                )
+            ),
+        ]
         mine = beats[beats.backend == b] if len(beats) else beats
         postures = [p for p in ("best", "flat") if len(mine) and (mine.posture == p).any()]
         if postures:
-            lines.append("  learned policies below " + "; ".join(
-                f"{'the best fixed posture' if posture == 'best' else 'flat flippers'}: " + ", ".join(
-                    f"{c.reward} {SYMBOLS[c.verdict]} {c.value:+.2f} [{c.ci_low:+.2f}, {c.ci_high:+.2f}]"
-                    for c in mine[mine.posture == posture].itertuples()) for posture in postures))
+            lines.append(
+                "  learned policies below "
+                + "; ".join(
+                    f"{'the best fixed posture' if posture == 'best' else 'flat flippers'}: "
+                    + ", ".join(
+                        f"{c.reward} {SYMBOLS[c.verdict]} {c.value:+.2f} [{c.ci_low:+.2f}, {c.ci_high:+.2f}]"
+                        for c in mine[mine.posture == posture].itertuples()
+                    )
+                    for posture in postures
+                )
+            )
     return lines
 
 
@@ -241,8 +288,13 @@ def write_descent_figures(df: pd.DataFrame, out_dir: Path) -> None:
     import matplotlib.pyplot as plt
 
     for name, (metric, ylabel) in FIGURES.items():
-        fig = draw(df, metric, REWARD_LINES, ylabel, f"Descent: each episode's {ylabel}, over every substep; "
-                                                     "EMA 0.95 / 0.8, band = min-max over seeds")
+        fig = draw(
+            df,
+            metric,
+            REWARD_LINES,
+            ylabel,
+            f"Descent: each episode's {ylabel}, over every substep; EMA 0.95 / 0.8, band = min-max over seeds",
+        )
         for ext in ("png", "pdf"):
             fig.savefig(out_dir / f"{name}.{ext}", dpi=120)
         plt.close(fig)
@@ -255,12 +307,16 @@ def difficulty_lines(calibration: Path, backends: list[str]) -> list[str]:
         path = calibration / f"{backend}-descent_difficulty.csv"
         row = pd.read_csv(path).iloc[0] if path.exists() else None
         if row is not None and "lowest below flat" not in row:
-            lines.append(f"- {backend}: calibrated for v0 only (`stairbench calibrate --backend {backend} --task descent`)")
+            lines.append(
+                f"- {backend}: calibrated for v0 only (`stairbench calibrate --backend {backend} --task descent`)"
+            )
         elif row is not None:
-            lines.append(f"- {backend}: **{row['worth learning'].split(' ')[0]}**: fixed postures' peaks on Table I span "
-                         f"{row['spread over postures']:.2f} rad/s; the lowest is {row['lowest below flat']:.0%} below "
-                         f"flat flippers'; the best posture, chosen on the tuning staircases, "
-                         f"{row.get('best posture', 'unknown')}")
+            lines.append(
+                f"- {backend}: **{row['worth learning'].split(' ')[0]}**: fixed postures' peaks on Table I span "
+                f"{row['spread over postures']:.2f} rad/s; the lowest is {row['lowest below flat']:.0%} below "
+                f"flat flippers'; the best posture, chosen on the tuning staircases, "
+                f"{row.get('best posture', 'unknown')}"
+            )
         else:
             lines.append(f"- {backend}: not calibrated (`stairbench calibrate --backend {backend} --task descent`)")
     return lines
@@ -293,28 +349,51 @@ def summary_lines(claims: pd.DataFrame) -> list[str]:
         if kind == DEPENDS:
             lines += [f"- {kind} ({len(keys)}):"] + [f"  - {key}" for key in keys]
         else:
-            lines.append("\n".join(textwrap.wrap(f"- {kind} ({len(keys)}): {', '.join(keys)}", 190,
-                                                 subsequent_indent="  ", break_on_hyphens=False)))
+            lines.append(
+                "\n".join(
+                    textwrap.wrap(
+                        f"- {kind} ({len(keys)}): {', '.join(keys)}",
+                        190,
+                        subsequent_indent="  ",
+                        break_on_hyphens=False,
+                    )
+                )
+            )
     return lines
 
 
-def analyze(root: Path, out: Path, allow_incomplete: bool, tree, figures: bool = True,
-            calibration: Path = Path("results/calibration")) -> list[str]:
+def analyze(
+    root: Path,
+    out: Path,
+    allow_incomplete: bool,
+    tree,
+    figures: bool = True,
+    calibration: Path = Path("results/calibration"),
+) -> list[str]:
     """Descent's tables, figures, claims, headline, generalisation and transfer under
     ``out/descent/`` and its own REPORT.md there; returns the short section of the main REPORT.md
     (``stairbench analyze`` calls it through ``Task.analysis``).  The main learner's runs (PPO's) only."""
     from stairbench.analysis.figures import write_figures
     from stairbench.analysis.generalisation import generalisation, summarise
-    from stairbench.analysis.report import (claims_at_every_level, configuration_of, details, load_tree, md,
-                                            problems_lines, split_learners, transfer_default, transfer_lines,
-                                            was_drawn)
+    from stairbench.analysis.report import (
+        claims_at_every_level,
+        configuration_of,
+        details,
+        load_tree,
+        md,
+        problems_lines,
+        split_learners,
+        transfer_default,
+        transfer_lines,
+        was_drawn,
+    )
     from stairbench.analysis.tables import write_tables
     from stairbench.analysis.transfer import write_transfer
     from stairbench.analysis.verdicts import LEGEND, verdict_grid
     from stairbench.benchmark.evaluation import load_evaluations
 
     runs, ms, problems, everything = load_tree(root, allow_incomplete, TASK, tree)
-    main, runs, ms, df, _ = split_learners(runs, ms, everything)
+    _main, runs, ms, df, _ = split_learners(runs, ms, everything)
     name, where = configuration_of(ms), out / TASK
     drawn = where / "figures" if figures else None
     tables = write_tables(df, where / "tables", beside_paper=False)
@@ -337,47 +416,103 @@ def analyze(root: Path, out: Path, allow_incomplete: bool, tree, figures: bool =
     backends = sorted(df.backend.unique())
     seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
     commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
-    intro = [textwrap.fill(f"{len(ms)} completed descent runs of `{name}` (seeds per condition: {seeds}), made at "
-                           f"commit {', '.join(commits)}; the paper's claims asked of descent, and the follow-up's, "
-                           "are not the paper's.", 190, break_on_hyphens=False)]
+    intro = [
+        textwrap.fill(
+            f"{len(ms)} completed descent runs of `{name}` (seeds per condition: {seeds}), made at "
+            f"commit {', '.join(commits)}; the paper's claims asked of descent, and the follow-up's, "
+            "are not the paper's.",
+            190,
+            break_on_hyphens=False,
+        )
+    ]
     if problems:
         intro.append(f"**Incomplete: {len(problems)} runs of the descent grid are missing, failed or damaged.**")
     heads = headline_lines(head, beats)
     summary = ["Each claim asked of descent, at each engine's most runs:", ""]
     summary += summary_lines(claims)
-    untrained_text = ", ".join(f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in untrained.itertuples())
-    whole = ["# stairbench report: descent", ""] + problems_lines(problems) + intro + [""]
+    untrained_text = ", ".join(
+        f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in untrained.itertuples()
+    )
+    whole = ["# stairbench report: descent", "", *problems_lines(problems), *intro, ""]
     whole += ["## Is descent worth learning? (declared before its runs in docs/descent-preregistration.md)", ""]
-    whole += difficulty_lines(calibration, backends) + [""]
-    whole += ["## Headline: does learning beat a fixed posture?", ""] + heads + ["", md(head, index=False), "",
-                                                                          md(beats, index=False) if len(beats) else "", ""]
-    whole += ["## The claims asked of descent", "", LEGEND + "; ○: the quantity has no spread over the runs, or the "
-              "untrained policy already returns about 1.", "",
-              md(grid, index=False), "",
-              f"The untrained policy's R(tau), first {START_EPISODES} learning episodes, mean over runs: "
-              f"{untrained_text}.", ""]
-    whole += [f"![{caption}](figures/{n}.png)" for n, caption in
-              (("fig_pitch_rate", "peak pitch rate"), ("fig_vertical_accel", "peak vertical acceleration"),
-               ("fig5_return", "R(tau)"), ("fig5_shaped_return", "shaped return"), ("fig6_instability", "I at G"),
-               ("fig6_instability_chassis", "I at O"), ("fig7_projection", "P/P_max"),
-               ("fig8_return_noise", "R(tau) under noise"), ("transfer", "transfer"))
-              if was_drawn(drawn, n)] + [""]
-    whole += ["## Tables II and III, descended", "",
-              "Under each reading, as in ascent (REPORT.md); the paper measured ascent only, so nothing is beside them.", ""]
-    whole += [line for backend in backends for phase, n in (("learning", 2), ("testing", 3))
-              for line in (f"**{backend}, {phase}**", "", md(tables[f"table{n}_{phase}_{backend}"], index=False), "")]
-    whole += ["## Generalisation and transfer", "",
-              md(summarise(general, {PEAK: "mean peak pitch rate"}).reset_index(), index=False)
-              if len(general) else "no policies", "",
-              transfer_lines(lost, TRANSFER_MEASURES), "",
-              transfer_default(transfer, TRANSFER_MEASURES), ""]
-    whole += ["## Every claim at each engine's most runs", "", md(
-        claims[claims.seeds == claims.groupby("backend").seeds.transform("max")]
-        [["backend", "text", "reading", "runs", "value", "ci_low", "ci_high", "verdict", "runs_needed", "detail"]],
-        index=False), ""]
+    whole += [*difficulty_lines(calibration, backends), ""]
+    whole += [
+        "## Headline: does learning beat a fixed posture?",
+        "",
+        *heads,
+        "",
+        md(head, index=False),
+        "",
+        md(beats, index=False) if len(beats) else "",
+        "",
+    ]
+    whole += [
+        "## The claims asked of descent",
+        "",
+        LEGEND + "; ○: the quantity has no spread over the runs, or the untrained policy already returns about 1.",
+        "",
+        md(grid, index=False),
+        "",
+        f"The untrained policy's R(tau), first {START_EPISODES} learning episodes, mean over runs: {untrained_text}.",
+        "",
+    ]
+    whole += [
+        f"![{caption}](figures/{n}.png)"
+        for n, caption in (
+            ("fig_pitch_rate", "peak pitch rate"),
+            ("fig_vertical_accel", "peak vertical acceleration"),
+            ("fig5_return", "R(tau)"),
+            ("fig5_shaped_return", "shaped return"),
+            ("fig6_instability", "I at G"),
+            ("fig6_instability_chassis", "I at O"),
+            ("fig7_projection", "P/P_max"),
+            ("fig8_return_noise", "R(tau) under noise"),
+            ("transfer", "transfer"),
+        )
+        if was_drawn(drawn, n)
+    ] + [""]
+    whole += [
+        "## Tables II and III, descended",
+        "",
+        "Under each reading, as in ascent (REPORT.md); the paper measured ascent only, so nothing is beside them.",
+        "",
+    ]
+    whole += [
+        line
+        for backend in backends
+        for phase, n in (("learning", 2), ("testing", 3))
+        for line in (f"**{backend}, {phase}**", "", md(tables[f"table{n}_{phase}_{backend}"], index=False), "")
+    ]
+    whole += [
+        "## Generalisation and transfer",
+        "",
+        md(summarise(general, {PEAK: "mean peak pitch rate"}).reset_index(), index=False)
+        if len(general)
+        else "no policies",
+        "",
+        transfer_lines(lost, TRANSFER_MEASURES),
+        "",
+        transfer_default(transfer, TRANSFER_MEASURES),
+        "",
+    ]
+    whole += [
+        "## Every claim at each engine's most runs",
+        "",
+        md(
+            claims[claims.seeds == claims.groupby("backend").seeds.transform("max")][
+                ["backend", "text", "reading", "runs", "value", "ci_low", "ci_high", "verdict", "runs_needed", "detail"]
+            ],
+            index=False,
+        ),
+        "",
+    ]
     (where / "REPORT.md").write_text("\n".join(whole) + "\n")
-    lines = ["## Descent: the follow-up's task", ""] + intro + [""] + heads + [""] + summary + [""]
-    lines += details("The descent verdict grid (the task as a dimension of the claims)", [LEGEND + ".", "",
-                                                                                        md(grid, index=False)])
-    lines += ["Its tables, figures (the pitch rate among them) and transfer: [descent/REPORT.md](descent/REPORT.md).", ""]
+    lines = ["## Descent: the follow-up's task", "", *intro, "", *heads, "", *summary, ""]
+    lines += details(
+        "The descent verdict grid (the task as a dimension of the claims)", [LEGEND + ".", "", md(grid, index=False)]
+    )
+    lines += [
+        "Its tables, figures (the pitch rate among them) and transfer: [descent/REPORT.md](descent/REPORT.md).",
+        "",
+    ]
     return lines

@@ -7,12 +7,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-import seaborn as sns  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import seaborn as sns
 
-from stairbench.analysis.curves import band, condition_rows  # noqa: E402
+from stairbench.analysis.curves import band, condition_rows
 
 REWARD_LINES = [("default", "none", "default"), ("nesm", "none", "NESM"), ("sp", "none", "SP")]
 NOISE_LINES = [("default", n, n) for n in ("none", "low", "medium", "high")]
@@ -69,8 +69,14 @@ def write_figures(df: pd.DataFrame, out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for name, (metric, lines, ylabel) in FIGURES.items():
-        fig = draw(df, metric, lines, ylabel, f"{name.split('_')[0].replace('fig', 'Fig. ')}: smoothed {ylabel} "
-                                              "(EMA 0.95 learning, 0.8 testing; band = min-max over seeds)")
+        fig = draw(
+            df,
+            metric,
+            lines,
+            ylabel,
+            f"{name.split('_')[0].replace('fig', 'Fig. ')}: smoothed {ylabel} "
+            "(EMA 0.95 learning, 0.8 testing; band = min-max over seeds)",
+        )
         for ext in ("png", "pdf"):
             path = out_dir / f"{name}.{ext}"
             fig.savefig(path, dpi=120)
@@ -84,8 +90,9 @@ def configuration_overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
     line and min-max band per configuration (EMA 0.95, R(tau) of Eq. 4)."""
     backends = sorted(set().union(*(df.backend.unique() for df in frames.values())))
     sns.set_theme(style="whitegrid", context="paper")
-    fig, axes = plt.subplots(len(backends), len(REWARD_LINES), figsize=(4 * len(REWARD_LINES), 3 * len(backends)),
-                             squeeze=False, sharey=True)
+    fig, axes = plt.subplots(
+        len(backends), len(REWARD_LINES), figsize=(4 * len(REWARD_LINES), 3 * len(backends)), squeeze=False, sharey=True
+    )
     palette = sns.color_palette("deep", len(frames))
     for row, backend in enumerate(backends):
         for col, (reward, noise, label) in enumerate(REWARD_LINES):
@@ -122,8 +129,9 @@ def claims_figure(claims: pd.DataFrame, path: Path) -> None:
     for ax, key in zip(axes[:, 0], keys):
         rows = claims[claims.claim == key].set_index("backend").loc[backends]
         first = rows.iloc[0]
-        values = np.concatenate([rows[["value", "ci_low", "ci_high"]].to_numpy().ravel(),
-                                 [first.holds_from, first.holds_to, 0.0]])
+        values = np.concatenate(
+            [rows[["value", "ci_low", "ci_high"]].to_numpy().ravel(), [first.holds_from, first.holds_to, 0.0]]
+        )
         finite = values[np.isfinite(values)]
         lo, hi = finite.min(), finite.max()
         pad = 0.15 * (hi - lo or 1.0)
@@ -141,8 +149,11 @@ def claims_figure(claims: pd.DataFrame, path: Path) -> None:
         ax.set_yticks(range(len(backends)), [f"{b} ({v})" for b, v in zip(backends, rows.verdict)], fontsize=6)
         ax.tick_params(axis="both", labelsize=6, pad=1, length=2)
         ax.set_title(f"{first.text} [{first.reading}]", fontsize=7, loc="left", pad=2)
-    fig.suptitle("The paper's claims: value and 95% interval over runs, per engine; green: where the claim holds",
-                 fontsize=9, y=1 - 0.1 / height)
+    fig.suptitle(
+        "The paper's claims: value and 95% interval over runs, per engine; green: where the claim holds",
+        fontsize=9,
+        y=1 - 0.1 / height,
+    )
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.15 / height))  # room at the top for the suptitle
     for ext in ("png", "pdf"):
         fig.savefig(path.with_suffix(f".{ext}"), dpi=120)

@@ -26,4 +26,6 @@ def summarise(df: pd.DataFrame, measures: dict[str, str] | None = None) -> pd.Da
     g = df.groupby(["backend", "reward", "noise"])
     out = {"success rate": g.success.mean(), "mean R(tau)": g["progress"].mean()}
     out.update({label: g[column].mean() for column, label in (measures or {}).items()})
-    return pd.DataFrame({**out, "policies": g.seed.nunique(), "staircases": g.rise.count() // g.seed.nunique()}).round(3)
+    return pd.DataFrame({**out, "policies": g.seed.nunique(), "staircases": g.rise.count() // g.seed.nunique()}).round(
+        3
+    )

@@ -14,15 +14,15 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-import seaborn as sns  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import seaborn as sns
 
-from stairbench.analysis.claims import RETURN, final_test  # noqa: E402
-from stairbench.analysis.curves import EMA_LEARN, EMA_TEST, band, condition_rows, ema  # noqa: E402
-from stairbench.analysis.figures import REWARD_LINES  # noqa: E402
-from stairbench.benchmark.stats import iqm_ci, mean_ci, probability_of_improvement  # noqa: E402
+from stairbench.analysis.claims import RETURN, final_test
+from stairbench.analysis.curves import EMA_LEARN, EMA_TEST, band, condition_rows, ema
+from stairbench.analysis.figures import REWARD_LINES
+from stairbench.benchmark.stats import iqm_ci, mean_ci, probability_of_improvement
 
 HEADLINE = 0.9  # the paper's target for the final test return
 PAPER_SEEDS = 3
@@ -48,9 +48,21 @@ def aggregates(frames: dict[str, pd.DataFrame], learners: dict[str, str]) -> pd.
         for reward, _, _ in REWARD_LINES:
             for config, values in finals(frames, backend, reward).items():
                 (iqm, ilo, ihi), (mean, mlo, mhi) = iqm_ci(values), mean_ci(values)
-                rows.append({"backend": backend, "reward": reward, "learner": learners[config],
-                             "configuration": config, "runs": len(values), "IQM": iqm, "IQM_lo": ilo, "IQM_hi": ihi,
-                             "mean": mean, "mean_lo": mlo, "mean_hi": mhi})
+                rows.append(
+                    {
+                        "backend": backend,
+                        "reward": reward,
+                        "learner": learners[config],
+                        "configuration": config,
+                        "runs": len(values),
+                        "IQM": iqm,
+                        "IQM_lo": ilo,
+                        "IQM_hi": ihi,
+                        "mean": mean,
+                        "mean_lo": mlo,
+                        "mean_hi": mhi,
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -67,9 +79,19 @@ def improvement(frames: dict[str, pd.DataFrame], learners: dict[str, str], refer
                 if config == reference:
                     continue
                 p, lo, hi = probability_of_improvement(x, values[reference])
-                rows.append({"backend": backend, "reward": reward, "X": config, "learner": learners[config],
-                             "Y": reference, "runs": f"{len(x)} vs {len(values[reference])}",
-                             "P(X > Y)": p, "lo": lo, "hi": hi})
+                rows.append(
+                    {
+                        "backend": backend,
+                        "reward": reward,
+                        "X": config,
+                        "learner": learners[config],
+                        "Y": reference,
+                        "runs": f"{len(x)} vs {len(values[reference])}",
+                        "P(X > Y)": p,
+                        "lo": lo,
+                        "hi": hi,
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -80,15 +102,25 @@ def headline(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
     rows = []
     for backend in engines(frames):
         for config, values in finals(frames, backend, "default", "return").items():
-            seeds = sorted(frames[config][(frames[config].backend == backend) & (frames[config].reward == "default")
-                                          & (frames[config].noise == "none")].seed.unique())
-            first = values[:min(PAPER_SEEDS, len(values))]
+            seeds = sorted(
+                frames[config][
+                    (frames[config].backend == backend)
+                    & (frames[config].reward == "default")
+                    & (frames[config].noise == "none")
+                ].seed.unique()
+            )
+            first = values[: min(PAPER_SEEDS, len(values))]
             reached = int((first >= HEADLINE).sum())
-            rows.append({"backend": backend, "configuration": config,
-                         "seeds 0-2 reaching 0.9": f"{reached} of {len(first)}",
-                         "headline (2 of 3)": "holds" if reached >= 2 else "does not hold",
-                         "all seeds reaching 0.9": f"{int((values >= HEADLINE).sum())} of {len(seeds)}",
-                         "mean final test return": "{:.3f} [{:.3f}, {:.3f}]".format(*mean_ci(values))})
+            rows.append(
+                {
+                    "backend": backend,
+                    "configuration": config,
+                    "seeds 0-2 reaching 0.9": f"{reached} of {len(first)}",
+                    "headline (2 of 3)": "holds" if reached >= 2 else "does not hold",
+                    "all seeds reaching 0.9": f"{int((values >= HEADLINE).sum())} of {len(seeds)}",
+                    "mean final test return": "{:.3f} [{:.3f}, {:.3f}]".format(*mean_ci(values)),
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -109,8 +141,9 @@ def test_band(df: pd.DataFrame) -> pd.DataFrame:
         return pd.DataFrame(columns=["x", "mean", "min", "max"])
     n = min(len(s) for s in series)
     stack = np.stack([ema(s.value.values[:n], EMA_TEST) for s in series])
-    return pd.DataFrame({"x": series[0].timestep.values[:n], "mean": stack.mean(0), "min": stack.min(0),
-                         "max": stack.max(0)})
+    return pd.DataFrame(
+        {"x": series[0].timestep.values[:n], "mean": stack.mean(0), "min": stack.min(0), "max": stack.max(0)}
+    )
 
 
 def overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
@@ -118,9 +151,13 @@ def overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
     time step (EMA 0.8), one row per engine and reward pair of panels."""
     backends = engines(frames)
     sns.set_theme(style="whitegrid", context="paper")
-    fig, axes = plt.subplots(len(backends), 2 * len(REWARD_LINES), figsize=(4 * len(REWARD_LINES) * 2 / 1.5,
-                                                                               2.8 * len(backends)),
-                             squeeze=False, sharey=True)
+    fig, axes = plt.subplots(
+        len(backends),
+        2 * len(REWARD_LINES),
+        figsize=(4 * len(REWARD_LINES) * 2 / 1.5, 2.8 * len(backends)),
+        squeeze=False,
+        sharey=True,
+    )
     palette = sns.color_palette("deep", len(frames))
     for row, backend in enumerate(backends):
         for col, (reward, noise, label) in enumerate(REWARD_LINES):
@@ -144,14 +181,22 @@ def overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
     plt.close(fig)
 
 
-def compare_learners(frames: dict[str, pd.DataFrame], learners: dict[str, str], tables: Path,
-                     figures: Path | None, evaluations: dict[str, pd.DataFrame] | None = None) -> dict[str, pd.DataFrame]:
+def compare_learners(
+    frames: dict[str, pd.DataFrame],
+    learners: dict[str, str],
+    tables: Path,
+    figures: Path | None,
+    evaluations: dict[str, pd.DataFrame] | None = None,
+) -> dict[str, pd.DataFrame]:
     """The learner tables (written to ``tables/learners_*.csv``) and ``figures/fig5_learners.png``;
     the first configuration of ``frames`` is the reference of the probability of improvement.
     ``evaluations``: each configuration's final policies' rows, for the side-by-side table."""
     reference = next(iter(frames))
-    out = {"aggregates": aggregates(frames, learners), "improvement": improvement(frames, learners, reference),
-           "headline": headline(frames)}
+    out = {
+        "aggregates": aggregates(frames, learners),
+        "improvement": improvement(frames, learners, reference),
+        "headline": headline(frames),
+    }
     if evaluations is not None:
         out["table"] = learner_table(frames, learners, evaluations, reference)
     for key, table in out.items():
@@ -177,9 +222,14 @@ def configuration_label(config: str, learner: str) -> str:
 def held_out_success(evaluations: pd.DataFrame, backend: str, reward: str, test_backend: str) -> np.ndarray:
     """Per run trained in ``backend`` on ``reward`` without noise: its success rate on the held-out grid
     in ``test_backend``."""
-    sel = evaluations[(evaluations.backend == backend) & (evaluations.reward == reward) & (evaluations.noise == "none")
-                      & (evaluations.test_backend == test_backend) & (evaluations.set == "held-out")
-                      & (evaluations.metric == "success")]
+    sel = evaluations[
+        (evaluations.backend == backend)
+        & (evaluations.reward == reward)
+        & (evaluations.noise == "none")
+        & (evaluations.test_backend == test_backend)
+        & (evaluations.set == "held-out")
+        & (evaluations.metric == "success")
+    ]
     return sel.groupby("seed").value.mean().values
 
 
@@ -190,8 +240,9 @@ def cell(values: np.ndarray, stat=mean_ci) -> str:
     return interval(*stat(np.asarray(values, dtype=float))) if len(values) else "–"
 
 
-def learner_table(frames: dict[str, pd.DataFrame], learners: dict[str, str],
-                  evaluations: dict[str, pd.DataFrame], reference: str) -> pd.DataFrame:
+def learner_table(
+    frames: dict[str, pd.DataFrame], learners: dict[str, str], evaluations: dict[str, pd.DataFrame], reference: str
+) -> pd.DataFrame:
     """Per configuration, engine and reward without noise, side by side: the final Table I success and
     test R(tau) (the last test round), the IQM of that R(tau), held-out success in the training engine
     and in each other engine (each run's final policy), and P(X > ``reference``) of the final test
@@ -204,15 +255,25 @@ def learner_table(frames: dict[str, pd.DataFrame], learners: dict[str, str],
                 learner = learners[config]
                 success = finals({config: frames[config]}, backend, reward, "success").get(config, np.array([]))
                 evals = evaluations.get(config)
-                row = {"configuration": config, "what it is": configuration_label(config, learner), "learner": learner,
-                       "backend": backend, "reward": reward, "runs": len(values),
-                       "Table I success": cell(success), "test R(tau)": cell(values),
-                       "IQM R(tau)": cell(values, iqm_ci)}
+                row = {
+                    "configuration": config,
+                    "what it is": configuration_label(config, learner),
+                    "learner": learner,
+                    "backend": backend,
+                    "reward": reward,
+                    "runs": len(values),
+                    "Table I success": cell(success),
+                    "test R(tau)": cell(values),
+                    "IQM R(tau)": cell(values, iqm_ci),
+                }
                 tests = sorted(set(evals.test_backend)) if evals is not None and len(evals) else []
-                row["held-out success, own engine"] = (cell(held_out_success(evals, backend, reward, backend))
-                                                       if backend in tests else "–")
-                row["held-out success elsewhere"] = "; ".join(
-                    f"{t} {cell(held_out_success(evals, backend, reward, t))}" for t in tests if t != backend) or "–"
+                row["held-out success, own engine"] = (
+                    cell(held_out_success(evals, backend, reward, backend)) if backend in tests else "–"
+                )
+                row["held-out success elsewhere"] = (
+                    "; ".join(f"{t} {cell(held_out_success(evals, backend, reward, t))}" for t in tests if t != backend)
+                    or "–"
+                )
                 if config != reference and reference in returns:
                     p, lo, hi = probability_of_improvement(values, returns[reference])
                     row[f"P(X > {reference})"] = f"{p:.2f} [{lo:.2f}, {hi:.2f}]"

@@ -26,29 +26,46 @@ from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
 
 NOISE_ORDER = ["none", "low", "medium", "high"]
 NOISE_TITLE = {"none": "Without", "low": "Low", "medium": "Medium", "high": "High"}
-PAPER_TABLE_II = {"I": ["0.017 ± 0.021", "0.015 ± 0.017", "0.013 ± 0.025", "0.005 ± 0.009"],
-                  "P/P_max": ["0.962 ± 0.047", "0.986 ± 0.007", "0.966 ± 0.029", "0.967 ± 0.026"]}
-PAPER_TABLE_III = {"I": ["0.018 ± 0.01", "0.022 ± 0.008", "0.017 ± 0.01", "0.015 ± 0.01"],
-                   "P/P_max": ["0.991 ± 0.003", "0.99 ± 0.003", "0.992 ± 0.002", "0.99 ± 0.003"]}
+PAPER_TABLE_II = {
+    "I": ["0.017 ± 0.021", "0.015 ± 0.017", "0.013 ± 0.025", "0.005 ± 0.009"],
+    "P/P_max": ["0.962 ± 0.047", "0.986 ± 0.007", "0.966 ± 0.029", "0.967 ± 0.026"],
+}
+PAPER_TABLE_III = {
+    "I": ["0.018 ± 0.01", "0.022 ± 0.008", "0.017 ± 0.01", "0.015 ± 0.01"],
+    "P/P_max": ["0.991 ± 0.003", "0.99 ± 0.003", "0.992 ± 0.002", "0.99 ± 0.003"],
+}
 
 
 def table_one() -> pd.DataFrame:
-    lo, hi = DEFAULT_ROBOT.rise_range
+    _lo, _hi = DEFAULT_ROBOT.rise_range
     rows = []
     for name, s in TABLE_I.items():
-        rows.append({"type": name, "step height": {"small": "H_rise^min", "medium": "0.5 (H^min + H^max)",
-                                                   "big": "H_rise^max"}[name],
-                     "rise [m]": round(s.rise, 4), "angle [deg]": round(math.degrees(s.angle), 2),
-                     "tread [m]": round(s.tread, 4)})
+        rows.append(
+            {
+                "type": name,
+                "step height": {"small": "H_rise^min", "medium": "0.5 (H^min + H^max)", "big": "H_rise^max"}[name],
+                "rise [m]": round(s.rise, 4),
+                "angle [deg]": round(math.degrees(s.angle), 2),
+                "tread [m]": round(s.tread, 4),
+            }
+        )
     return pd.DataFrame(rows)
 
 
-MEASURES = {"instability": "I, centroid G [m]", "instability_chassis": "I, chassis origin [m]",
-            "projection": "P/P_max, every step", "projection_incline": "P/P_max, G over the incline"}
+MEASURES = {
+    "instability": "I, centroid G [m]",
+    "instability_chassis": "I, chassis origin [m]",
+    "projection": "P/P_max, every step",
+    "projection_incline": "P/P_max, G over the incline",
+}
 READINGS = ("every episode", "converged")
 WINDOW = 20
-PAPER_MEASURE = {"instability": "I", "instability_chassis": "I", "projection": "P/P_max",
-                 "projection_incline": "P/P_max"}
+PAPER_MEASURE = {
+    "instability": "I",
+    "instability_chassis": "I",
+    "projection": "P/P_max",
+    "projection_incline": "P/P_max",
+}
 
 
 def reading_values(rows: pd.DataFrame, phase: str, reading: str) -> np.ndarray:
@@ -72,18 +89,28 @@ def noise_cells(df: pd.DataFrame, backend: str, phase: str) -> pd.DataFrame:
         for metric in MEASURES:
             for noise in NOISE_ORDER:
                 v = reading_values(sel[(sel.noise == noise) & (sel.metric == metric)], phase, reading)
-                out.append({"reading": reading, "metric": metric, "noise": noise, "n": len(v),
-                            "mean": v.mean() if len(v) else math.nan, "std": v.std(ddof=1) if len(v) > 1 else math.nan})
+                out.append(
+                    {
+                        "reading": reading,
+                        "metric": metric,
+                        "noise": noise,
+                        "n": len(v),
+                        "mean": v.mean() if len(v) else math.nan,
+                        "std": v.std(ddof=1) if len(v) > 1 else math.nan,
+                    }
+                )
     return pd.DataFrame(out)
 
 
 def noise_table(cells: pd.DataFrame) -> pd.DataFrame:
     """mean +- std (n) per reading and measure (rows) and noise level (columns)."""
+
     def text(r):
         return "n/a" if not r.n else f"{r['mean']:.3f} ± {r['std']:.3f} (n={r.n})"
 
-    shown = cells.assign(cell=cells.apply(text, axis=1), measure=cells.metric.map(MEASURES),
-                         level=cells.noise.map(NOISE_TITLE))
+    shown = cells.assign(
+        cell=cells.apply(text, axis=1), measure=cells.metric.map(MEASURES), level=cells.noise.map(NOISE_TITLE)
+    )
     table = shown.pivot(index=["reading", "measure"], columns="level", values="cell")
     order = [(r, MEASURES[m]) for r in READINGS for m in MEASURES]
     return table.loc[order, [NOISE_TITLE[n] for n in NOISE_ORDER]].reset_index()
@@ -110,9 +137,15 @@ def closeness(cells: pd.DataFrame, paper: dict) -> pd.DataFrame:
         ref = numbers[PAPER_MEASURE[metric]]
         if ours["mean"].isna().all():
             continue
-        out.append({"paper measure": PAPER_MEASURE[metric], "reading": reading, "measure": MEASURES[metric],
-                    "mean |ours - paper|, means": mean_of_finite(np.abs(ours["mean"].values - ref[:, 0])),
-                    "mean |ours - paper|, spreads": mean_of_finite(np.abs(ours["std"].values - ref[:, 1]))})
+        out.append(
+            {
+                "paper measure": PAPER_MEASURE[metric],
+                "reading": reading,
+                "measure": MEASURES[metric],
+                "mean |ours - paper|, means": mean_of_finite(np.abs(ours["mean"].values - ref[:, 0])),
+                "mean |ours - paper|, spreads": mean_of_finite(np.abs(ours["std"].values - ref[:, 1])),
+            }
+        )
     table = pd.DataFrame(out)
     return table.sort_values(["paper measure", "mean |ours - paper|, means"]).reset_index(drop=True) if out else table
 
@@ -127,7 +160,10 @@ def write_tables(df: pd.DataFrame, out_dir: Path, beside_paper: bool = True) -> 
     out_dir.mkdir(parents=True, exist_ok=True)
     tables = {"table1_staircases": table_one()}
     for backend in sorted(df.backend.unique()):
-        for phase, name, paper in (("learn", "table2_learning", PAPER_TABLE_II), ("test", "table3_testing", PAPER_TABLE_III)):
+        for phase, name, paper in (
+            ("learn", "table2_learning", PAPER_TABLE_II),
+            ("test", "table3_testing", PAPER_TABLE_III),
+        ):
             cells = noise_cells(df, backend, phase)
             tables[f"{name}_{backend}"] = noise_table(cells)
             if beside_paper:

@@ -14,11 +14,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
 
-from stairbench.benchmark.stats import mean_ci  # noqa: E402
+from stairbench.benchmark.stats import mean_ci
 
 SETS = {"table1": "Table I", "held-out": "held-out grid"}
 FIGURES = {"success": "success rate", "progress": "mean R(tau)"}  # R(tau) of Eq. 4, on one scale for every reward
@@ -28,7 +28,7 @@ def per_run(evaluations: pd.DataFrame, figures: dict = FIGURES) -> pd.DataFrame:
     """One row per run, test engine and staircase set: its mean of each figure (success rate, mean R(tau))."""
     sel = evaluations[evaluations.metric.isin(list(figures))]
     keys = ["backend", "reward", "noise", "seed", "test_backend", "set"]
-    out = sel.groupby(keys + ["metric"]).value.mean().unstack("metric").reset_index()
+    out = sel.groupby([*keys, "metric"]).value.mean().unstack("metric").reset_index()
     out.insert(1, "condition", out.reward + "-" + out.noise)
     return out.rename(columns={"backend": "train_backend"})
 
@@ -51,7 +51,8 @@ def losses(runs: pd.DataFrame, figures: dict = FIGURES) -> pd.DataFrame:
     own = runs[runs.test_backend == runs.train_backend].set_index(keys)
     rows = []
     for (train, test, group), g in runs[runs.test_backend != runs.train_backend].groupby(
-            ["train_backend", "test_backend", "set"]):
+        ["train_backend", "test_backend", "set"]
+    ):
         g = g.set_index(keys)
         row = {"train": train, "test": test, "set": group, "runs": len(g)}
         for figure in figures:
@@ -87,8 +88,14 @@ def figure(table: pd.DataFrame, path: Path) -> None:
                     if (train, test) in sub.index:
                         row = sub.loc[(train, test)]
                         grid[i, j] = row.success
-                        ax.text(j, i, f"{row.success:.2f}\n[{row.success_lo:.2f}, {row.success_hi:.2f}]",
-                                ha="center", va="center", fontsize=7)
+                        ax.text(
+                            j,
+                            i,
+                            f"{row.success:.2f}\n[{row.success_lo:.2f}, {row.success_hi:.2f}]",
+                            ha="center",
+                            va="center",
+                            fontsize=7,
+                        )
             ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn")
             ax.grid(False)
             ax.set_xticks(range(len(engines)), engines, fontsize=7)
@@ -98,16 +105,20 @@ def figure(table: pd.DataFrame, path: Path) -> None:
                 ax.set_ylabel("trained in")
             if r == len(groups) - 1:
                 ax.set_xlabel("tested in")
-    fig.suptitle("Sim-to-sim transfer: success rate of the final deterministic policies "
-                 "(mean over runs, 95% bootstrap interval over runs)", fontsize=9)
+    fig.suptitle(
+        "Sim-to-sim transfer: success rate of the final deterministic policies "
+        "(mean over runs, 95% bootstrap interval over runs)",
+        fontsize=9,
+    )
     fig.tight_layout()
     for ext in ("png", "pdf"):
         fig.savefig(path.with_suffix(f".{ext}"), dpi=120)
     plt.close(fig)
 
 
-def write_transfer(evaluations: pd.DataFrame, tables: Path, figures: Path | None,
-                   measures: dict = FIGURES) -> tuple[pd.DataFrame, pd.DataFrame]:
+def write_transfer(
+    evaluations: pd.DataFrame, tables: Path, figures: Path | None, measures: dict = FIGURES
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The transfer matrix and losses of ``measures`` (metric -> label; the success rate first, which
     the heatmap draws)."""
     runs = per_run(evaluations, measures)

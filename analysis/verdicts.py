@@ -11,8 +11,10 @@ import math
 import pandas as pd
 
 SYMBOLS = {"holds": "✓", "contradicted": "✗", "inconclusive": "?", "not measured": "–", "uninformative": "○"}
-LEGEND = ("✓ holds, ✗ contradicted, ? inconclusive (with the runs per condition that would decide it, if per-run "
-          "means and spreads stay as observed; > 100: over a hundred), – not measured, ○ uninformative")
+LEGEND = (
+    "✓ holds, ✗ contradicted, ? inconclusive (with the runs per condition that would decide it, if per-run "
+    "means and spreads stay as observed; > 100: over a hundred), – not measured, ○ uninformative"
+)
 ENGINE_ORDER = ("mujoco", "pybullet", "dart")
 
 
@@ -96,8 +98,9 @@ def verdict_grid(claims: pd.DataFrame) -> pd.DataFrame:
             row[column_name(*c)] = cell(by_cell[c]) if c in by_cell else SYMBOLS["not measured"]
         if key in top.index:
             t = top.loc[key]
-            row["interval at the most runs"] = (f"{t.value:.3g} [{t.ci_low:.3g}, {t.ci_high:.3g}] "
-                                                f"({t.backend}, n={t.seeds})")
+            row["interval at the most runs"] = (
+                f"{t.value:.3g} [{t.ci_low:.3g}, {t.ci_high:.3g}] ({t.backend}, n={t.seeds})"
+            )
         else:
             row["interval at the most runs"] = "not measured"
         row["paper: holds when"] = region_text(first.holds_from, first.holds_to)
@@ -124,8 +127,12 @@ def summary_lists(claims: pd.DataFrame) -> dict[str, list[str]]:
     """One item per claim under what holds everywhere, what is contradicted everywhere, what is
     undecided everywhere, and what depends on the engine or configuration (naming where), each
     engine and configuration at its most runs.  A long item goes on in an indented line."""
-    lists = {"holds everywhere": [], "is contradicted everywhere": [], "is undecided everywhere": [],
-             "depends on the engine or configuration": []}
+    lists: dict[str, list[str]] = {
+        "holds everywhere": [],
+        "is contradicted everywhere": [],
+        "is undecided everywhere": [],
+        "depends on the engine or configuration": [],
+    }
     for _, g in at_most_runs(claims).groupby("claim", sort=False):
         measured = g[g.evaluable]
         name = label(g.iloc[0])
@@ -133,13 +140,20 @@ def summary_lists(claims: pd.DataFrame) -> dict[str, list[str]]:
         if not verdicts:
             continue
         if len(verdicts) == 1:
-            kind = {"holds": "holds everywhere", "contradicted": "is contradicted everywhere",
-                    "inconclusive": "is undecided everywhere", "uninformative": "cannot inform anywhere"}[verdicts[0]]
+            kind = {
+                "holds": "holds everywhere",
+                "contradicted": "is contradicted everywhere",
+                "inconclusive": "is undecided everywhere",
+                "uninformative": "cannot inform anywhere",
+            }[verdicts[0]]
             lists.setdefault(kind, [])
             lists[kind].append(f"{name}: {where_text(measured)}")
             continue
-        where = [f"{v} in {where_text(measured[measured.verdict == v])}"
-                 for v in ("holds", "contradicted", "inconclusive") if v in verdicts]
+        where = [
+            f"{v} in {where_text(measured[measured.verdict == v])}"
+            for v in ("holds", "contradicted", "inconclusive")
+            if v in verdicts
+        ]
         lists["depends on the engine or configuration"].append(f"{name}:\n  " + "; ".join(where))
     return lists
 
@@ -155,11 +169,18 @@ def projection_check(claims: pd.DataFrame, projected_at: int = 10) -> pd.DataFra
             continue
         early, late = (g[g.seeds == n].set_index("claim") for n in (projected_at, most))
         for key in early.index.intersection(late.index):
-            e, l = early.loc[key], late.loc[key]
-            rows.append({"engine": backend, "configuration": config, "claim": label(e),
-                         f"n={projected_at}": e.verdict,
-                         "projected": projection_text(e),
-                         f"n={most}": l.verdict, "outcome": outcome(e, l, most)})
+            e, lt = early.loc[key], late.loc[key]
+            rows.append(
+                {
+                    "engine": backend,
+                    "configuration": config,
+                    "claim": label(e),
+                    f"n={projected_at}": e.verdict,
+                    "projected": projection_text(e),
+                    f"n={most}": lt.verdict,
+                    "outcome": outcome(e, lt, most),
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -167,7 +188,11 @@ def projection_text(early) -> str:
     if early.verdict != "inconclusive":
         return ""
     needed = needed_text(early.runs_needed)
-    return f"{early.would_be} at n={needed}" if isinstance(early.would_be, str) and early.would_be else f"undecided at n {needed}"
+    return (
+        f"{early.would_be} at n={needed}"
+        if isinstance(early.would_be, str) and early.would_be
+        else f"undecided at n {needed}"
+    )
 
 
 def outcome(early, late, most: int) -> str:
@@ -179,7 +204,11 @@ def outcome(early, late, most: int) -> str:
         if late.verdict == early.would_be:
             return "decided as projected"
         return "not decided yet" if late.verdict == "inconclusive" else f"decided the other way ({late.verdict})"
-    return "undecided, as projected" if late.verdict == "inconclusive" else f"decided sooner than projected ({late.verdict})"
+    return (
+        "undecided, as projected"
+        if late.verdict == "inconclusive"
+        else f"decided sooner than projected ({late.verdict})"
+    )
 
 
 def learner_verdicts(claims: pd.DataFrame, keys: tuple[str, ...]) -> pd.DataFrame:
@@ -199,8 +228,11 @@ def learner_verdicts(claims: pd.DataFrame, keys: tuple[str, ...]) -> pd.DataFram
             elif len(set(verdicts)) == 1:
                 row[learner] = f"{verdicts[0]} ({len(verdicts)})"
             else:
-                row[learner] = " ".join(f"{SYMBOLS[v]}{verdicts.count(v)}" for v in ("holds", "contradicted", "inconclusive")
-                                        if v in verdicts)
+                row[learner] = " ".join(
+                    f"{SYMBOLS[v]}{verdicts.count(v)}"
+                    for v in ("holds", "contradicted", "inconclusive")
+                    if v in verdicts
+                )
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -209,11 +241,16 @@ def under_every_learner(table: pd.DataFrame) -> list[str]:
     """REPORT.md's lines from :func:`learner_verdicts`: the claims (by key) that hold, and those that
     are contradicted, under every learner in every engine and configuration measured."""
     learners = [c for c in table.columns if c not in ("claim", "key")]
-    agree = {v: [r["key"] for r in table.to_dict(orient="records") if all(str(r[x]).startswith(v) for x in learners)]
-             for v in ("holds", "contradicted")}
+    agree = {
+        v: [r["key"] for r in table.to_dict(orient="records") if all(str(r[x]).startswith(v) for x in learners)]
+        for v in ("holds", "contradicted")
+    }
     n = len(agree["contradicted"])
-    return [f"**Across learners** ({', '.join(learners)}; each engine and configuration at its most runs), of the paper's "
-            f"{len(table)} reward claims and readings:",
-            f"under every learner, {len(agree['holds'])} hold ({', '.join(agree['holds']) or 'none'}) and {n} "
-            f"{'is' if n == 1 else 'are'} contradicted ({', '.join(agree['contradicted']) or 'none'}); the rest differ "
-            "by learner or engine, or are undecided.", ""]
+    return [
+        f"**Across learners** ({', '.join(learners)}; each engine and configuration at its most runs), of the paper's "
+        f"{len(table)} reward claims and readings:",
+        f"under every learner, {len(agree['holds'])} hold ({', '.join(agree['holds']) or 'none'}) and {n} "
+        f"{'is' if n == 1 else 'are'} contradicted ({', '.join(agree['contradicted']) or 'none'}); the rest differ "
+        "by learner or engine, or are undecided.",
+        "",
+    ]

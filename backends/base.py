@@ -155,6 +155,15 @@ class Backend(ABC):
         self.robot = robot
         self.control_period = control_period
 
+    _stair: StairSpec | None = None  # what ``build`` was last given
+
+    @property
+    def stair(self) -> StairSpec:
+        """The staircase of the last ``build``."""
+        if self._stair is None:
+            raise RuntimeError(f"backend {self.name!r}: build(stair) comes before anything else")
+        return self._stair
+
     def start_height(self, stair: StairSpec, x: float) -> float:
         """Where O is placed at a reset: one wheel radius, and 2 mm to settle, over the surface at x
         (the ground before an ascent, the upper landing before a descent)."""
@@ -200,7 +209,11 @@ class Backend(ABC):
     @abstractmethod
     def contacts(self) -> Contacts: ...
 
-    def close(self) -> None:
+    def render(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """An RGB image of the scene from the shared camera (``stairbench.backends.look``)."""
+        raise NotImplementedError(f"backend {self.name!r} does not render")
+
+    def close(self) -> None:  # noqa: B027  (a default, not a duty: an engine without resources keeps it)
         """Release engine resources; the default has none to release."""
 
 

@@ -2,10 +2,11 @@
 
 Backends turn these parts into engine objects; none of them computes a dimension itself.
 
-Body tree: ``chassis`` (free, its frame's origin O the midpoint of the main axle line) carries the main-track axles and two
-flipper pairs hinged on the main track's end axles.  Each flipper's frame sits at its pivot with x
-pointing to the tip; the rear one is turned half a turn about z, so that a positive angle about the
-frame's -y raises either tip.  Each axle is one body with a left and a right capsule wheel.
+Body tree: ``chassis`` (free, its frame's origin O the midpoint of the main axle line) carries the
+main-track axles and two flipper pairs hinged on the main track's end axles. Each flipper's frame
+sits at its pivot with x pointing to the tip; the rear one is turned half a turn about z, so that a
+positive angle about the frame's -y raises either tip. Each axle is one body with a left and a right
+capsule wheel.
 """
 
 from __future__ import annotations
@@ -57,24 +58,43 @@ def chassis(robot: RobotSpec) -> Chassis:
 
 def flippers(robot: RobotSpec) -> tuple[Flipper, Flipper]:
     half_l = robot.track_length / 2
-    common = dict(length=robot.flipper_length, plate_y=robot.flipper_track_y,
-                  plate_half_width=robot.flipper_track_width / 4, mass=robot.flipper_mass)
-    return (Flipper("front_flipper", half_l, 0.0, **common),
-            Flipper("rear_flipper", -half_l, math.pi, **common))
+    common = dict(
+        length=robot.flipper_length,
+        plate_y=robot.flipper_track_y,
+        plate_half_width=robot.flipper_track_width / 4,
+        mass=robot.flipper_mass,
+    )
+    return (Flipper("front_flipper", half_l, 0.0, **common), Flipper("rear_flipper", -half_l, math.pi, **common))
 
 
 def wheels(robot: RobotSpec) -> list[Wheel]:
     """Main-track axles first, then each flipper's axles from pivot to tip."""
     out = [
-        Wheel(f"main_wheel{i}", "chassis", x, robot.wheel_radius, robot.main_track_y,
-              robot.track_width / 2, robot.axle_mass, +1.0)
+        Wheel(
+            f"main_wheel{i}",
+            "chassis",
+            x,
+            robot.wheel_radius,
+            robot.main_track_y,
+            robot.track_width / 2,
+            robot.axle_mass,
+            +1.0,
+        )
         for i, x in enumerate(robot.main_wheel_x)
     ]
     for flip in flippers(robot):
         axis = +1.0 if flip.yaw == 0.0 else -1.0
         out += [
-            Wheel(f"{flip.name}_wheel{j}", flip.name, s, robot.flipper_wheel_radius(s),
-                  robot.flipper_track_y, robot.flipper_track_width / 2, robot.axle_mass, axis)
+            Wheel(
+                f"{flip.name}_wheel{j}",
+                flip.name,
+                s,
+                robot.flipper_wheel_radius(s),
+                robot.flipper_track_y,
+                robot.flipper_track_width / 2,
+                robot.axle_mass,
+                axis,
+            )
             for j, s in enumerate(robot.flipper_wheel_s)
         ]
     return out
@@ -101,8 +121,11 @@ def centre_of_mass(robot: RobotSpec, front: float, rear: float) -> tuple[float, 
     for f in flippers(robot):
         parts.append((f.mass, *_flipper_point(f, f.length / 2, angles[f.name])))
     for w in wheels(robot):
-        parts.append((w.mass, w.x, 0.0) if w.parent == "chassis"
-                     else (w.mass, *_flipper_point(flips[w.parent], w.x, angles[w.parent])))
+        parts.append(
+            (w.mass, w.x, 0.0)
+            if w.parent == "chassis"
+            else (w.mass, *_flipper_point(flips[w.parent], w.x, angles[w.parent]))
+        )
     total = sum(m for m, _, _ in parts)
     return (sum(m * x for m, x, _ in parts) / total, 0.0, sum(m * z for m, _, z in parts) / total)
 

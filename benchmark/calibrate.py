@@ -1,8 +1,8 @@
 """How hard the task is for a backend and robot model, measured without training anything.
 
 ``stairbench calibrate --backend B [--task T]`` runs four probes, and the task's own (its
-``Task.calibration`` module: descent's is :mod:`stairbench.benchmark.tasks.descent_calibration`), and reports the figures
-that the paper's task-difficulty anchors are checked against (REPRODUCE.md, "Calibration"):
+``Task.calibration`` module: descent's is :mod:`stairbench.benchmark.tasks.descent_calibration`), and
+reports the figures that the paper's task-difficulty anchors are checked against (REPRODUCE.md, "Calibration"):
 
 ==================  ==================================================================================
 probe               what it runs
@@ -29,6 +29,7 @@ from __future__ import annotations
 import functools
 import importlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,9 +38,9 @@ from tqdm import tqdm
 
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
-from stairbench.benchmark.stats import mean_ci
-from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
+from stairbench.benchmark.stats import mean_ci, wilson
 from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
 
 COLUMNS = ["backend", "probe", "stair", "episode", "metric", "value"]
 METRICS = ("return", "success", "length", "progress")
@@ -58,11 +59,12 @@ class Episode:
     index: int
     stair: StairSpec | None  # None: the generator, seeded with ``seed``
     seed: int
-    policy: object  # (obs, env, rng) -> normalised action
+    policy: Callable[[np.ndarray, TraversalEnv, np.random.Generator], np.ndarray]  # -> normalised action
 
 
 def untrained_policy(explore):
     """A probe policy from a learner's ``explore(rng) -> action``."""
+
     def policy(obs, env, rng) -> np.ndarray:
         return explore(rng)
 
@@ -84,7 +86,7 @@ def scripted(obs, env, rng) -> np.ndarray:
     return scripted_rule(env.task.name)(obs, env)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def scripted_rule(task: str):
     """The task's scripted rule, made once (``Task.scripted``)."""
     return get_task(task).scripted()
@@ -101,27 +103,34 @@ def posture_episodes(robot: RobotSpec, probe: str, stairs: list[tuple[str, Stair
     angles, out, k = posture_angles(robot), [], 0
     for front in angles:
         for rear in angles:
-            out += [Episode(probe, name, k, stair, seed, fixed_posture(float(front), float(rear)))
-                    for name, stair, seed in stairs]
+            out += [
+                Episode(probe, name, k, stair, seed, fixed_posture(float(front), float(rear)))
+                for name, stair, seed in stairs
+            ]
             k += 1
     return out
 
 
-def plan(episodes: int, seed: int, robot: RobotSpec, grid: int, tuning: bool = True, explore=None,
-         task: str = DEFAULT_TASK) -> list[Episode]:
+def plan(
+    episodes: int, seed: int, robot: RobotSpec, grid: int, tuning: bool = True, explore=None, task: str = DEFAULT_TASK
+) -> list[Episode]:
     """Every episode the four probes run, in a fixed order, then the task's own (:func:`task_part`);
     ``explore`` is the learner's (default PPO's)."""
     untrained = untrained_policy(explore or get_learner(DEFAULT_LEARNER).explore)
     overlap = set(TUNING_SEEDS) & set(range(seed, seed + episodes))
     if tuning and overlap:
-        raise ValueError(f"the generator staircases (seeds {seed}-{seed + episodes - 1}) must not overlap the tuning "
-                         f"seeds {TUNING_SEEDS.start}-{TUNING_SEEDS.stop - 1}; start at seed {TUNING_SEEDS.stop} or later")
+        raise ValueError(
+            f"the generator staircases (seeds {seed}-{seed + episodes - 1}) must not overlap the tuning "
+            f"seeds {TUNING_SEEDS.start}-{TUNING_SEEDS.stop - 1}; start at seed {TUNING_SEEDS.stop} or later"
+        )
     out = [Episode("untrained", "generator", i, None, seed + i, untrained) for i in range(episodes)]
     if tuning:
         out += [Episode("untrained", "tuning", i, None, s, untrained) for i, s in enumerate(TUNING_SEEDS)]
     out += [Episode("mid-posture", "generator", i, None, seed + i, mid_posture) for i in range(episodes)]
     out += [Episode("scripted", name, 0, stair, 0, scripted) for name, stair in TABLE_I.items()]
-    out += [Episode("scripted", "held-out", i, stair, i, scripted) for i, stair in enumerate(held_out_stairs(grid, robot))]
+    out += [
+        Episode("scripted", "held-out", i, stair, i, scripted) for i, stair in enumerate(held_out_stairs(grid, robot))
+    ]
     out += posture_episodes(robot, "postures", [(name, stair, 0) for name, stair in TABLE_I.items()])
     own = task_part(task)
     return out + (own.probes(robot, grid, tuning) if own else [])
@@ -146,9 +155,17 @@ def run(env: TraversalEnv, ep: Episode, tallies: dict) -> dict:
             return {**info["episode_stats"], **sums}
 
 
-def calibrate(backend: str, episodes: int = EPISODES, seed: int = SEED, robot: RobotSpec = DEFAULT_ROBOT,
-              grid: int = 4, progress: bool = True, tuning: bool = True, explore=None,
-              task: str = DEFAULT_TASK) -> pd.DataFrame:
+def calibrate(
+    backend: str,
+    episodes: int = EPISODES,
+    seed: int = SEED,
+    robot: RobotSpec = DEFAULT_ROBOT,
+    grid: int = 4,
+    progress: bool = True,
+    tuning: bool = True,
+    explore=None,
+    task: str = DEFAULT_TASK,
+) -> pd.DataFrame:
     """Tidy rows of every probe for one backend (see the module docstring); ``tuning=False`` leaves
     out the probes on the tuning staircases; ``explore`` is the untrained learner's (default PPO's).
     A task adds its own metrics and per-episode tallies (:func:`task_part`)."""
@@ -161,23 +178,12 @@ def calibrate(backend: str, episodes: int = EPISODES, seed: int = SEED, robot: R
     metrics = METRICS + extra + tuple(tallies)
     rows = []
     try:
-        for ep in tqdm(episodes_plan, desc=f"calibrate {task} {backend}", unit="episode",
-                       disable=not progress):
+        for ep in tqdm(episodes_plan, desc=f"calibrate {task} {backend}", unit="episode", disable=not progress):
             stats = run(env, ep, tallies)
             rows += [(backend, ep.probe, ep.stair_name, ep.index, m, float(stats[m])) for m in metrics]
     finally:
         env.close()
     return pd.DataFrame(rows, columns=COLUMNS)
-
-
-def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """The 95% Wilson score interval of a rate of ``successes`` in ``n``."""
-    if n == 0:
-        return math.nan, math.nan
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def summarise(rows: pd.DataFrame) -> pd.DataFrame:
@@ -190,18 +196,35 @@ def summarise(rows: pd.DataFrame) -> pd.DataFrame:
     for (backend, probe, stair), g in wide.groupby(level=["backend", "probe", "stair"], sort=False):
         successes = int(g.success.sum())
         mean, lo, hi = mean_ci(g["return"].values)
-        line = {"backend": backend, "probe": probe, "stair": stair, "episodes": len(g),
-                "return": mean, "return_lo": lo, "return_hi": hi, "success": successes / len(g),
-                "success_lo": wilson(successes, len(g))[0], "success_hi": wilson(successes, len(g))[1],
-                "successes": successes, "length": g.length.mean()}
+        line = {
+            "backend": backend,
+            "probe": probe,
+            "stair": stair,
+            "episodes": len(g),
+            "return": mean,
+            "return_lo": lo,
+            "return_hi": hi,
+            "success": successes / len(g),
+            "success_lo": wilson(successes, len(g))[0],
+            "success_hi": wilson(successes, len(g))[1],
+            "successes": successes,
+            "length": g.length.mean(),
+        }
         line["per 10k steps"] = 10_000 / line["length"] if probe != "postures" else math.nan
         if "peak_pitch_rate" in g:
             peak, peak_lo, peak_hi = mean_ci(g.peak_pitch_rate.values)
-            line.update({"peak pitch rate": peak, "peak_lo": peak_lo, "peak_hi": peak_hi,
-                         "tip-overs": int(g.tipped_over.sum()),
-                         "stalls": int(((g.success == 0) & (g.tipped_over == 0)).sum())})
+            line.update(
+                {
+                    "peak pitch rate": peak,
+                    "peak_lo": peak_lo,
+                    "peak_hi": peak_hi,
+                    "tip-overs": int(g.tipped_over.sum()),
+                    "stalls": int(((g.success == 0) & (g.tipped_over == 0)).sum()),
+                }
+            )
         out.append(line)
     order = {"untrained": 0, "mid-posture": 1, "scripted": 2, "flat": 3, "postures": 4}
     table = pd.DataFrame(out)
-    return table.sort_values(["backend", "probe"], key=lambda c: c.map(order) if c.name == "probe" else c,
-                             kind="stable").reset_index(drop=True)
+    return table.sort_values(
+        ["backend", "probe"], key=lambda c: c.map(order) if c.name == "probe" else c, kind="stable"
+    ).reset_index(drop=True)

@@ -8,6 +8,7 @@ example ``sp-low``), or ``<reward>`` for its noiseless condition.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from stairbench import backends
@@ -32,16 +33,18 @@ def parse_condition(name: str) -> Condition:
     hold hyphens: of the ways to split ``name`` into a registered reward and a registered noise
     level, the longest reward wins (``stay-low`` is the reward ``stay-low`` if it is registered,
     else ``stay`` with noise ``low``)."""
-    splits = [(name, "none")] + [(name[:i], name[i + 1:]) for i in range(len(name) - 1, 0, -1) if name[i] == "-"]
+    splits = [(name, "none")] + [(name[:i], name[i + 1 :]) for i in range(len(name) - 1, 0, -1) if name[i] == "-"]
     for reward, noise in splits:
         if reward in REWARDS and noise in NOISE_LEVELS:
             return Condition(reward, noise)
     rewards = [r for r, _ in splits if r in REWARDS]
     if not rewards:
         raise ValueError(f"condition {name!r}: no registered reward begins it; valid rewards: {sorted(REWARDS)}")
-    noise = name[len(rewards[0]) + 1:]
-    raise ValueError(f"condition {name!r}: reward {rewards[0]!r} with unknown noise level {noise!r}; valid noise "
-                     f"levels: {sorted(NOISE_LEVELS)}")
+    noise = name[len(rewards[0]) + 1 :]
+    raise ValueError(
+        f"condition {name!r}: reward {rewards[0]!r} with unknown noise level {noise!r}; valid noise "
+        f"levels: {sorted(NOISE_LEVELS)}"
+    )
 
 
 def resolve_conditions(names: list[str], task: str = DEFAULT_TASK) -> list[Condition]:
@@ -87,16 +90,22 @@ class RunSpec:
         return run_path(self.backend, self.condition, self.seed, self.learner, self.task)
 
 
-def run_path(backend: str, condition: Condition, seed: int, learner: str = DEFAULT_LEARNER,
-             task: str = DEFAULT_TASK) -> str:
+def run_path(
+    backend: str, condition: Condition, seed: int, learner: str = DEFAULT_LEARNER, task: str = DEFAULT_TASK
+) -> str:
     task_part = get_task(task).path_prefix
     learner_part = "" if learner == DEFAULT_LEARNER else f"{learner}/"
     return f"{task_part}{backend}/{condition.name}/{learner_part}seed{seed}"
 
 
-def grid(backend_names: list[str] | None = None, conditions: list[str] = ("paper",),
-         seeds: int = 3, steps: int = 10_000, learner: str = DEFAULT_LEARNER,
-         task: str = DEFAULT_TASK) -> list[RunSpec]:
+def grid(
+    backend_names: list[str] | None = None,
+    conditions: Sequence[str] = ("paper",),
+    seeds: int = 3,
+    steps: int = 10_000,
+    learner: str = DEFAULT_LEARNER,
+    task: str = DEFAULT_TASK,
+) -> list[RunSpec]:
     get_task(task)
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds}")

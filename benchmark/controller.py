@@ -4,15 +4,15 @@ Each reads only the observation the learner gets, so what it achieves is achieva
 the same inputs.  Each task names its rule (``Task.scripted``).  Ascent's, :class:`AscentController`,
 has three phases, told apart by where the next nosing is relative to the chassis origin O:
 
-* the nosing is high above G (``p_y > mount_height``) and near (``p_x < mount_reach``): raise the
+* the nosing is high above O (``p_y > mount_height``) and near (``p_x < mount_reach``): raise the
   front flipper so that its driven underside, not its tip, meets the nosing and hauls the front up;
 * otherwise keep the front flipper nearly flat (slightly raised, so that it meets the next nosing
   with its underside), and the robot rides on the nosings;
-* G is above the next nosing (``p_y < push_height``): push the rear flipper down so that the rear
+* O is above the next nosing (``p_y < push_height``): push the rear flipper down so that the rear
   is lifted and the centroid is carried over the nosing instead of see-sawing on it.
 
 The thresholds were searched on the Table I staircases in MuJoCo and PyBullet (162 rules,
-REPRODUCE.md) and taken where the rule climbs all three in both with the closest episode lengths,
+the engineering log) and taken where the rule climbs all three in both with the closest episode lengths,
 its neighbouring values doing so too.  Descent has its own rule, :class:`DescentController`.
 """
 

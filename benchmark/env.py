@@ -66,8 +66,8 @@ from stairbench.backends import Pose, make_backend
 from stairbench.backends.base import Motion
 from stairbench.benchmark.metrics import chassis_instability, footprint_points, footprint_ratio, instability
 from stairbench.benchmark.noise import noise_xi
-from stairbench.core.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
 from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
+from stairbench.core.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
 from stairbench.rewards import StepMeasures, make_reward
 
 STUCK_WINDOW = 25
@@ -75,21 +75,34 @@ STUCK_STD = 0.01
 TIPPED_UP_COMPONENT = 0.0
 AT_REST = Motion(0.0, 0.0, 0.0, 0.0)
 NOTHING_MEASURED = StepMeasures(0.0, 0.0, 1.0, False)
+
+
 def spaces(robot: RobotSpec, task: str = DEFAULT_TASK) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     """The observation space (p_x, p_y, phi_front, phi_rear) and the normalised action space; a
     stored policy is rebuilt on them without an engine."""
     low, high = get_task(task).observation_bounds(robot)
-    return (gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
-            gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32))
+    return (
+        gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
+        gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32),
+    )
 
 
 class TraversalEnv(gym.Env):
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}  # noqa: RUF012  (Gymnasium's own attribute)
+    layout: Layout  # the episode's distances, set by reset()
 
-    def __init__(self, backend: str = "mujoco", reward: str = "default", noise: str = "none",
-                 stair: StairSpec | None = None, robot: RobotSpec = DEFAULT_ROBOT,
-                 control_period: float = 0.3, max_steps: int = 100, render_mode: str | None = None,
-                 task: str = DEFAULT_TASK):
+    def __init__(
+        self,
+        backend: str = "mujoco",
+        reward: str = "default",
+        noise: str = "none",
+        stair: StairSpec | None = None,
+        robot: RobotSpec = DEFAULT_ROBOT,
+        control_period: float = 0.3,
+        max_steps: int = 100,
+        render_mode: str | None = None,
+        task: str = DEFAULT_TASK,
+    ):
         self.task = get_task(task)
         if stair is not None and not isinstance(stair, StairSpec):
             raise ValueError(f"stair must be a StairSpec or None, got {type(stair).__name__}")
@@ -106,7 +119,6 @@ class TraversalEnv(gym.Env):
         self._obs_lo, self._obs_hi = self.task.observation_bounds(robot)
         self._sigma = self.xi * np.array([1.0, robot.h_critical])
         self.observation_space, self.action_space = spaces(robot, task)
-        self.layout: Layout | None = None
         self.measures = NOTHING_MEASURED  # the last step's StepMeasures, which the calibration's tallies read
 
     # ---- mapping between the normalised action and flipper angles -------------------------
@@ -151,8 +163,9 @@ class TraversalEnv(gym.Env):
         self._peak_pitch_rate = self._peak_vertical_accel = 0.0
         self._peak_at = math.nan
         chassis = self.backend.chassis_pose()
-        return self._observe(chassis), self._info(chassis, {}, instab=0.0, instab_chassis=0.0, proj=1.0, flags={},
-                                                  motion=AT_REST)
+        return self._observe(chassis), self._info(
+            chassis, {}, instab=0.0, instab_chassis=0.0, proj=1.0, flags={}, motion=AT_REST
+        )
 
     def step(self, action):
         front_action, rear_action = self._validated(action)
@@ -183,8 +196,9 @@ class TraversalEnv(gym.Env):
         proj = footprint_ratio(self.layout, footprint, g_x)
         on_incline = self.layout.on_incline(g_x)
         tipped_over = float(chassis.rot[2, 2]) < TIPPED_UP_COMPONENT
-        self.measures = StepMeasures(progress, instab, proj, on_incline, motion.mean_pitch_rate, tipped_over,
-                                     motion.peak_pitch_rate)
+        self.measures = StepMeasures(
+            progress, instab, proj, on_incline, motion.mean_pitch_rate, tipped_over, motion.peak_pitch_rate
+        )
         terms = self.reward_fn(self.measures)
         reward = float(sum(terms.values()))
         if motion.peak_pitch_rate > self._peak_pitch_rate:
@@ -206,8 +220,9 @@ class TraversalEnv(gym.Env):
         flags = {"success": arrived, "tipped_over": tipped_over, "stuck": self._stuck()}
         terminated = any(flags.values())
         truncated = not terminated and self._t >= self.max_steps
-        info = self._info(chassis, terms, instab=instab, instab_chassis=instab_chassis, proj=proj, flags=flags,
-                          motion=motion)
+        info = self._info(
+            chassis, terms, instab=instab, instab_chassis=instab_chassis, proj=proj, flags=flags, motion=motion
+        )
         if terminated or truncated:
             info = self._finish(info)
         return self._observe(chassis), reward, terminated, truncated, info
@@ -243,8 +258,16 @@ class TraversalEnv(gym.Env):
             obs[:2] += self.np_random.normal(0.0, self._sigma)
         return np.clip(obs, self._obs_lo, self._obs_hi).astype(np.float32)
 
-    def _info(self, pose: Pose, terms: dict[str, float], instab: float, instab_chassis: float, proj: float,
-              flags: dict, motion: Motion) -> dict:
+    def _info(
+        self,
+        pose: Pose,
+        terms: dict[str, float],
+        instab: float,
+        instab_chassis: float,
+        proj: float,
+        flags: dict,
+        motion: Motion,
+    ) -> dict:
         lay = self.layout
         info = {
             "progress": (self._covered - lay.reward_start_x) / lay.d_max,
@@ -258,7 +281,10 @@ class TraversalEnv(gym.Env):
             "pitch_rate_mean": motion.mean_pitch_rate,
             "pitch_rate_peak": motion.peak_pitch_rate,
             "vertical_accel_peak": motion.peak_vertical_accel,
-            "success": False, "tipped_over": False, "stuck": False, "physics_blowup": False,
+            "success": False,
+            "tipped_over": False,
+            "stuck": False,
+            "physics_blowup": False,
             "stair_rise": lay.stair.rise,
             "stair_angle": lay.stair.angle,
         }

@@ -20,15 +20,22 @@ import pandas as pd
 from tqdm import tqdm
 
 from stairbench.benchmark.conditions import RunSpec
-from stairbench.core.spec import HELD_OUT_GRID, TABLE_I, held_out_stairs
+from stairbench.core.spec import HELD_OUT_GRID, TABLE_I, StairSpec, held_out_stairs
 
-COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric",
-           "value"]
-METRICS = ("return", "success", "length", "progress", "instability", "instability_chassis", "projection",
-           "projection_incline")
+COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric", "value"]
+METRICS = (
+    "return",
+    "success",
+    "length",
+    "progress",
+    "instability",
+    "instability_chassis",
+    "projection",
+    "projection_incline",
+)
 
 
-def staircases(grid: int) -> list[tuple[str, str, object]]:
+def staircases(grid: int) -> list[tuple[str, str, StairSpec]]:
     """(set, name, StairSpec) for every evaluation episode: Table I first, then the held-out grid."""
     out = [("table1", name, stair) for name, stair in TABLE_I.items()]
     out += [("held-out", f"h{i}", stair) for i, stair in enumerate(held_out_stairs(grid))]
@@ -50,8 +57,22 @@ def evaluate_policy(model, spec: RunSpec, config: dict, test_backends: list[str]
         try:
             for i, (group, name, stair) in enumerate(staircases(config["evaluation"]["grid"])):
                 stats = run_test_episode(model, env, seed=i, stair=stair)
-                rows += [(spec.backend, c.reward, c.noise, spec.seed, test_backend, group, name, stair.rise,
-                          float(np.degrees(stair.angle)), m, float(stats[m])) for m in metrics]
+                rows += [
+                    (
+                        spec.backend,
+                        c.reward,
+                        c.noise,
+                        spec.seed,
+                        test_backend,
+                        group,
+                        name,
+                        stair.rise,
+                        float(np.degrees(stair.angle)),
+                        m,
+                        float(stats[m]),
+                    )
+                    for m in metrics
+                ]
         finally:
             env.close()
     return rows
@@ -79,8 +100,9 @@ def evaluate_run(run_dir: Path, test_backends: list[str]) -> list[tuple]:
     return evaluate_policy(load_policy(run_dir), spec, cfg, test_backends)
 
 
-def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool = True,
-            replace: bool = False) -> dict[str, list[str]]:
+def fill_in(
+    root: Path, test_backends: list[str] | None = None, progress: bool = True, replace: bool = False
+) -> dict[str, list[str]]:
     """Evaluate every completed run under ``root`` in each of ``test_backends`` (default: every
     registered backend) that its ``evaluation.csv`` lacks; returns run paths by what was done.
 
@@ -99,8 +121,8 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
     """
     from stairbench import backends
     from stairbench.benchmark.policies import UnsafePolicy
-    from stairbench.core.provenance import git_state, platform_record, versions
     from stairbench.benchmark.store import read_run_file, scan_tree, write_files
+    from stairbench.core.provenance import git_state, platform_record, versions
 
     if replace and not test_backends:
         raise ValueError("replacing evaluations needs the backends whose rows to replace, e.g. --backend dart")
@@ -124,8 +146,13 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
         if not todo:
             summary["up to date"].append(run)
             continue
-        text = without_rows_of(read_run_file(run_dir, "evaluation.csv", manifest["files"]["evaluation.csv"]).decode(),
-                               todo) if done else ""
+        text = (
+            without_rows_of(
+                read_run_file(run_dir, "evaluation.csv", manifest["files"]["evaluation.csv"]).decode(), todo
+            )
+            if done
+            else ""
+        )
         try:
             new = to_csv(evaluate_run(run_dir, todo))
         except UnsafePolicy as err:
@@ -137,9 +164,12 @@ def fill_in(root: Path, test_backends: list[str] | None = None, progress: bool =
         record = {"test_backends": todo}
         if replace:
             record["replaced"] = [b for b in todo if b in done]
-        added = previous.get("added", []) + [{**record, **state}]
-        manifest["evaluation"] = {**previous, "test_backends": done + [b for b in todo if b not in done],
-                                  "added": added}
+        added = [*previous.get("added", []), {**record, **state}]
+        manifest["evaluation"] = {
+            **previous,
+            "test_backends": done + [b for b in todo if b not in done],
+            "added": added,
+        }
         write_files(run_dir, manifest, {"evaluation.csv": text.encode()})
         summary["evaluated"].append(run)
     return summary
@@ -167,6 +197,8 @@ def load_evaluations(root: Path, runs: dict[str, Path]) -> pd.DataFrame:
     """Every run's evaluation rows; a run without them is an error that says how to fill them in."""
     lacking = [run for run, d in runs.items() if not (d / "evaluation.csv").exists()]
     if lacking:
-        raise FileNotFoundError(f"{len(lacking)} runs under {root} have no evaluation.csv (first: {lacking[0]}); "
-                                f"run `stairbench evaluate {root}` to fill them in")
+        raise FileNotFoundError(
+            f"{len(lacking)} runs under {root} have no evaluation.csv (first: {lacking[0]}); "
+            f"run `stairbench evaluate {root}` to fill them in"
+        )
     return pd.concat([pd.read_csv(d / "evaluation.csv") for d in runs.values()], ignore_index=True)

@@ -27,8 +27,14 @@ from stairbench.core.spec import Layout, RobotSpec
 
 
 def _rectangle(length_from: float, length_to: float, half_width: float) -> np.ndarray:
-    return np.array([[length_from, half_width, 0.0], [length_from, -half_width, 0.0],
-                     [length_to, half_width, 0.0], [length_to, -half_width, 0.0]])
+    return np.array(
+        [
+            [length_from, half_width, 0.0],
+            [length_from, -half_width, 0.0],
+            [length_to, half_width, 0.0],
+            [length_to, -half_width, 0.0],
+        ]
+    )
 
 
 @lru_cache(maxsize=8)
@@ -43,8 +49,9 @@ def footprint_corners(robot: RobotSpec) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 def footprint_points(robot: RobotSpec, chassis: Pose, front: Pose, rear: Pose) -> np.ndarray:
     """World corners (12, 3) of the track footprint: main tracks and both flipper pairs."""
-    return np.concatenate([pose.pos + local @ pose.rot.T
-                           for pose, local in zip((chassis, front, rear), footprint_corners(robot))])
+    return np.concatenate(
+        [pose.pos + local @ pose.rot.T for pose, local in zip((chassis, front, rear), footprint_corners(robot))]
+    )
 
 
 HORIZONTAL = np.array([1.0, 0.0])

@@ -20,6 +20,9 @@ class BoundsScaler(FlattenExtractor):
     statistics, is part of the saved policy and identical in every run.
     """
 
+    centre: torch.Tensor  # buffers, saved with the policy
+    half_range: torch.Tensor
+
     def __init__(self, observation_space):
         super().__init__(observation_space)
         low = torch.as_tensor(observation_space.low, dtype=torch.float32)
@@ -38,10 +41,14 @@ def checked_arch(policy: dict, key: str = "net_arch") -> list[int]:
     """The ``policy`` section's layer widths under ``key`` (``net_arch``, the actor's; a critic's or a
     value network's own), refused unless within :data:`MAX_LAYERS` and :data:`MAX_WIDTH`."""
     arch = policy[key]
-    if not (isinstance(arch, list) and 1 <= len(arch) <= MAX_LAYERS
-            and all(isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_WIDTH for w in arch)):
-        raise ValueError(f"policy.{key} must be a list of 1 to {MAX_LAYERS} layer widths from 1 to {MAX_WIDTH}, "
-                         f"got {arch!r}")
+    if not (
+        isinstance(arch, list)
+        and 1 <= len(arch) <= MAX_LAYERS
+        and all(isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_WIDTH for w in arch)
+    ):
+        raise ValueError(
+            f"policy.{key} must be a list of 1 to {MAX_LAYERS} layer widths from 1 to {MAX_WIDTH}, got {arch!r}"
+        )
     return list(arch)
 
 

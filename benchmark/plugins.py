@@ -39,6 +39,8 @@ def load_plugin(spec: str) -> str:
                 raise FileNotFoundError(f"no such file {path}")
             name = path.stem
             module_spec = importlib.util.spec_from_file_location(name, path)
+            if module_spec is None or module_spec.loader is None:
+                raise PluginError(f"plugin {spec!r}: {path} cannot be loaded as a Python module")
             module = importlib.util.module_from_spec(module_spec)
             sys.modules[name] = module
             module_spec.loader.exec_module(module)
@@ -81,13 +83,15 @@ def recorded(out_root: Path) -> list[str]:
     try:
         specs = json.loads(path.read_text()).get("plugins", [])
     except (ValueError, AttributeError) as err:
-        raise PluginError(f"{path} is not a plugin record ({{\"plugins\": [...]}}): {err}") from None
+        raise PluginError(f'{path} is not a plugin record ({{"plugins": [...]}}): {err}') from None
     if not (isinstance(specs, list) and all(isinstance(s, str) for s in specs)):
         raise PluginError(f"{path}: its plugins are not a list of names")
     inside = files_inside(out_root, specs)
     if inside:
-        raise PluginError(f"{path} names plugin files inside the results tree ({inside}); a results tree is data, "
-                          "not code: pass --plugin yourself")
+        raise PluginError(
+            f"{path} names plugin files inside the results tree ({inside}); a results tree is data, "
+            "not code: pass --plugin yourself"
+        )
     return specs
 
 

@@ -35,18 +35,38 @@ from safetensors.torch import load as load_tensors
 from safetensors.torch import save as save_tensors
 
 from stairbench.benchmark.env import spaces
-from stairbench.core.spec import RobotSpec
 from stairbench.benchmark.tasks import DEFAULT_TASK
+from stairbench.core.spec import RobotSpec
 
 POLICY_FILE = "policy.safetensors"
 SB3_FILE = "policy.zip"
 FORMAT = "stairbench-policy/1"
-SB3_ENTRIES = {"data", "pytorch_variables.pth", "policy.pth", "policy.optimizer.pth", "_stable_baselines3_version",
-               "system_info.txt"}
+SB3_ENTRIES = {
+    "data",
+    "pytorch_variables.pth",
+    "policy.pth",
+    "policy.optimizer.pth",
+    "_stable_baselines3_version",
+    "system_info.txt",
+}
 # the fields stable-baselines3 2.x serialises with cloudpickle in a PPO's ``data``; none is read
-SB3_SERIALIZED = {"policy_class", "policy_kwargs", "_last_obs", "_last_episode_starts", "_last_original_obs",
-                  "ep_info_buffer", "ep_success_buffer", "observation_space", "action_space", "rollout_buffer_class",
-                  "clip_range", "clip_range_vf", "lr_schedule", "learning_rate", "action_noise"}
+SB3_SERIALIZED = {
+    "policy_class",
+    "policy_kwargs",
+    "_last_obs",
+    "_last_episode_starts",
+    "_last_original_obs",
+    "ep_info_buffer",
+    "ep_success_buffer",
+    "observation_space",
+    "action_space",
+    "rollout_buffer_class",
+    "clip_range",
+    "clip_range_vf",
+    "lr_schedule",
+    "learning_rate",
+    "action_noise",
+}
 
 
 # what a policy file may hold before anything is read: far above a 2 x 32 policy's 17 kB of tensors
@@ -85,21 +105,33 @@ def load_state(policy: torch.nn.Module, state: dict, where: str) -> torch.nn.Mod
     expected = policy.state_dict()
     missing, extra = sorted(set(expected) - set(state)), sorted(set(state) - set(expected))
     if missing or extra:
-        raise UnsafePolicy(f"{where}: the tensors are not the configured network's (missing {missing}, "
-                           f"unexpected {extra})")
+        raise UnsafePolicy(
+            f"{where}: the tensors are not the configured network's (missing {missing}, unexpected {extra})"
+        )
     for name, tensor in state.items():
         if not isinstance(tensor, torch.Tensor):
             raise UnsafePolicy(f"{where}: {name} is a {type(tensor).__name__}, not a tensor")
         if tensor.shape != expected[name].shape or tensor.dtype != expected[name].dtype:
-            raise UnsafePolicy(f"{where}: tensor {name} has shape {tuple(tensor.shape)} and {tensor.dtype}; the "
-                               f"configured network has {tuple(expected[name].shape)} and {expected[name].dtype}")
+            raise UnsafePolicy(
+                f"{where}: tensor {name} has shape {tuple(tensor.shape)} and {tensor.dtype}; the "
+                f"configured network has {tuple(expected[name].shape)} and {expected[name].dtype}"
+            )
     policy.load_state_dict(state, strict=True)
     return policy
 
 
-DTYPES = {"F32": torch.float32, "F64": torch.float64, "F16": torch.float16, "BF16": torch.bfloat16,
-          "I64": torch.int64, "I32": torch.int32, "I16": torch.int16, "I8": torch.int8, "U8": torch.uint8,
-          "BOOL": torch.bool}
+DTYPES = {
+    "F32": torch.float32,
+    "F64": torch.float64,
+    "F16": torch.float16,
+    "BF16": torch.bfloat16,
+    "I64": torch.int64,
+    "I32": torch.int32,
+    "I16": torch.int16,
+    "I8": torch.int8,
+    "U8": torch.uint8,
+    "BOOL": torch.bool,
+}
 
 
 def safetensors_header(data: bytes, where: str) -> dict:
@@ -108,10 +140,12 @@ def safetensors_header(data: bytes, where: str) -> dict:
         raise UnsafePolicy(f"{where}: not a safetensors file ({len(data)} bytes)")
     (length,) = struct.unpack("<Q", data[:8])
     if length > min(MAX_HEADER, len(data) - 8):
-        raise UnsafePolicy(f"{where}: its header claims {length} bytes, over the {MAX_HEADER} a policy's may have "
-                           f"or the {len(data) - 8} the file holds")
+        raise UnsafePolicy(
+            f"{where}: its header claims {length} bytes, over the {MAX_HEADER} a policy's may have "
+            f"or the {len(data) - 8} the file holds"
+        )
     try:
-        header = json.loads(data[8:8 + length])
+        header = json.loads(data[8 : 8 + length])
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise UnsafePolicy(f"{where}: its header is not JSON ({err})") from None
     if not isinstance(header, dict):
@@ -124,14 +158,19 @@ def check_header(header: dict, expected: dict, where: str) -> None:
     names = set(header) - {"__metadata__"}
     missing, extra = sorted(set(expected) - names), sorted(names - set(expected))
     if missing or extra:
-        raise UnsafePolicy(f"{where}: the tensors are not the configured network's (missing {missing}, "
-                           f"unexpected {extra})")
+        raise UnsafePolicy(
+            f"{where}: the tensors are not the configured network's (missing {missing}, unexpected {extra})"
+        )
     for name in names:
         entry = header[name]
-        shape, dtype = (entry.get("shape"), DTYPES.get(entry.get("dtype"))) if isinstance(entry, dict) else (None, None)
+        shape, dtype = None, None
+        if isinstance(entry, dict):
+            shape, dtype = entry.get("shape"), DTYPES.get(str(entry.get("dtype")))
         if shape != list(expected[name].shape) or dtype != expected[name].dtype:
-            raise UnsafePolicy(f"{where}: tensor {name} is recorded as {entry!r}; the configured network has "
-                               f"{tuple(expected[name].shape)} and {expected[name].dtype}")
+            raise UnsafePolicy(
+                f"{where}: tensor {name} is recorded as {entry!r}; the configured network has "
+                f"{tuple(expected[name].shape)} and {expected[name].dtype}"
+            )
 
 
 def policy_from_tensors(data: bytes, config: dict, where: str = "policy") -> torch.nn.Module:
@@ -149,7 +188,9 @@ def read_entry(archive: zipfile.ZipFile, name: str, where: str) -> bytes:
     """One entry of a zip, refused unread if it would decompress to more than :data:`MAX_ENTRY`."""
     size = archive.getinfo(name).file_size
     if size > MAX_ENTRY:
-        raise UnsafePolicy(f"{where}: its {name} entry decompresses to {size} bytes, over the {MAX_ENTRY} a policy's may")
+        raise UnsafePolicy(
+            f"{where}: its {name} entry decompresses to {size} bytes, over the {MAX_ENTRY} a policy's may"
+        )
     return archive.read(name)
 
 
@@ -161,9 +202,11 @@ def policy_from_sb3_zip(data: bytes, config: dict, where: str = "policy.zip") ->
     except zipfile.BadZipFile as err:
         raise UnsafePolicy(f"{where}: not a zip archive ({err})") from None
     if names - SB3_ENTRIES or "policy.pth" not in names:
-        raise UnsafePolicy(f"{where}: unexpected entries {sorted(names - SB3_ENTRIES)}"
-                           + ("" if "policy.pth" in names else " and no policy.pth")
-                           + f"; stable-baselines3 writes {sorted(SB3_ENTRIES)}")
+        raise UnsafePolicy(
+            f"{where}: unexpected entries {sorted(names - SB3_ENTRIES)}"
+            + ("" if "policy.pth" in names else " and no policy.pth")
+            + f"; stable-baselines3 writes {sorted(SB3_ENTRIES)}"
+        )
     if "data" in names:
         try:
             fields = json.loads(read_entry(archive, "data", where))
@@ -171,13 +214,17 @@ def policy_from_sb3_zip(data: bytes, config: dict, where: str = "policy.zip") ->
             raise UnsafePolicy(f"{where}: its data entry is not JSON ({err})") from None
         serialized = {k for k, v in fields.items() if isinstance(v, dict) and ":serialized:" in v}
         if serialized - SB3_SERIALIZED:
-            raise UnsafePolicy(f"{where}: unexpected serialized objects {sorted(serialized - SB3_SERIALIZED)} in its "
-                               "data entry (never un-pickled)")
+            raise UnsafePolicy(
+                f"{where}: unexpected serialized objects {sorted(serialized - SB3_SERIALIZED)} in its "
+                "data entry (never un-pickled)"
+            )
     try:
         state = torch.load(io.BytesIO(read_entry(archive, "policy.pth", where)), map_location="cpu", weights_only=True)
     except Exception as err:  # torch's restricted unpickler raises several types; each means "not just tensors"
-        raise UnsafePolicy(f"{where}: policy.pth holds more than tensors, refused by torch.load(weights_only=True): "
-                           f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}") from None
+        raise UnsafePolicy(
+            f"{where}: policy.pth holds more than tensors, refused by torch.load(weights_only=True): "
+            f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
+        ) from None
     if not isinstance(state, dict):
         raise UnsafePolicy(f"{where}: policy.pth holds a {type(state).__name__}, not a dict of tensors")
     return load_state(build_policy(config, where), state, where)

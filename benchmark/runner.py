@@ -17,12 +17,12 @@ import platform
 import sys
 import time
 import traceback
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Callable, Iterable, Iterator
 
 import pandas as pd
 import yaml
@@ -30,11 +30,11 @@ from tqdm import tqdm
 
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.learners import DEFAULT_LEARNER, LEARNERS, check_config, get_learner
-from stairbench.core.provenance import git_state, module_record, platform_record, versions
-from stairbench.core.spec import DEFAULT_ROBOT
-from stairbench.benchmark.tasks import TASKS, get_task
 from stairbench.benchmark.store import DamagedRun, run_directory, verify_run, write_result
-
+from stairbench.benchmark.tasks import TASKS, get_task
+from stairbench.core.provenance import git_state, module_record, platform_record, versions
+from stairbench.core.registry import Registry
+from stairbench.core.spec import DEFAULT_ROBOT
 
 
 def learner_of_config(name: str) -> str | None:
@@ -54,11 +54,11 @@ def load_config(name_or_path: str | os.PathLike | None = None, learner: str | No
     ``ppo2`` for ``ppo``), or a YAML file.  A file names its learner under ``learner:`` (``ppo``
     when it names none).  Returned with its ``name``, and its ``learner`` unless that is ``ppo``."""
     name = None if name_or_path is None else str(name_or_path)
+    owner: str | None
     if name is None:
         lrn = get_learner(learner or DEFAULT_LEARNER)
         config, owner = lrn.config(), lrn.name
-    elif learner_of_config(name):
-        owner = learner_of_config(name)
+    elif owner := learner_of_config(name):
         config = get_learner(owner).config(name)
     elif Path(name).is_file():
         config = yaml.safe_load(Path(name).read_text())
@@ -70,8 +70,10 @@ def load_config(name_or_path: str | os.PathLike | None = None, learner: str | No
         known = "; ".join(f"{lrn.name}: {', '.join(lrn.configs)}" for lrn in LEARNERS.values())
         raise FileNotFoundError(f"no config {name!r}: neither a registered configuration ({known}) nor a YAML file")
     if learner and owner != learner:
-        raise ValueError(f"config {name!r} is learner {owner!r}'s, not {learner!r}'s; {learner}'s configurations: "
-                         f"{', '.join(get_learner(learner).configs)}")
+        raise ValueError(
+            f"config {name!r} is learner {owner!r}'s, not {learner!r}'s; {learner}'s configurations: "
+            f"{', '.join(get_learner(learner).configs)}"
+        )
     config = {**config, "name": config_name(name_or_path, owner)}
     if owner != DEFAULT_LEARNER:
         config["learner"] = owner
@@ -87,11 +89,17 @@ def run_config(spec: RunSpec, config: dict) -> dict:
     so that a PPO run's hash is what it was before learners were a choice; likewise the task unless
     it is ``ascent``."""
     if spec.learner != config.get("learner", DEFAULT_LEARNER):
-        raise ValueError(f"run {spec.relpath} is learner {spec.learner!r}'s, but its configuration "
-                         f"{config.get('name')!r} is {config.get('learner', DEFAULT_LEARNER)!r}'s")
+        raise ValueError(
+            f"run {spec.relpath} is learner {spec.learner!r}'s, but its configuration "
+            f"{config.get('name')!r} is {config.get('learner', DEFAULT_LEARNER)!r}'s"
+        )
     cfg = {
-        "backend": spec.backend, "reward": spec.condition.reward, "noise": spec.condition.noise,
-        "seed": spec.seed, "steps": spec.steps, "robot": asdict(DEFAULT_ROBOT),
+        "backend": spec.backend,
+        "reward": spec.condition.reward,
+        "noise": spec.condition.noise,
+        "seed": spec.seed,
+        "steps": spec.steps,
+        "robot": asdict(DEFAULT_ROBOT),
         **{k: v for k, v in config.items() if k not in ("name", "plugins")},
     }
     cfg.update(get_task(spec.task).hash_payload())
@@ -111,19 +119,35 @@ def code_record(spec: RunSpec) -> dict:
     from stairbench.benchmark.noise import NOISE_LEVELS
     from stairbench.rewards import REWARDS
 
-    named = {"reward": (REWARDS, spec.condition.reward), "noise": (NOISE_LEVELS, spec.condition.noise),
-             "backend": (backends.BACKENDS, spec.backend), "learner": (LEARNERS, spec.learner),
-             "task": (TASKS, spec.task)}
-    return {kind: module_record(registry.module(name)) if name in registry else None
-            for kind, (registry, name) in named.items()}
+    named: dict[str, tuple[Registry, str]] = {
+        "reward": (REWARDS, spec.condition.reward),
+        "noise": (NOISE_LEVELS, spec.condition.noise),
+        "backend": (backends.BACKENDS, spec.backend),
+        "learner": (LEARNERS, spec.learner),
+        "task": (TASKS, spec.task),
+    }
+    return {
+        kind: module_record(registry.module(name)) if name in registry else None
+        for kind, (registry, name) in named.items()
+    }
 
 
 def manifest_header(spec: RunSpec, config: dict) -> dict:
     cfg = run_config(spec, config)
-    return {"run": spec.relpath, "env_id": get_task(spec.task).env_id, "task": spec.task, "config": cfg, "config_hash": config_hash(cfg),
-            "config_name": config.get("name"),
-            "plugins": config.get("plugins", []), "code": code_record(spec), "versions": versions(),
-            "platform": platform_record(), "command": sys.argv, **git_state()}
+    return {
+        "run": spec.relpath,
+        "env_id": get_task(spec.task).env_id,
+        "task": spec.task,
+        "config": cfg,
+        "config_hash": config_hash(cfg),
+        "config_name": config.get("name"),
+        "plugins": config.get("plugins", []),
+        "code": code_record(spec),
+        "versions": versions(),
+        "platform": platform_record(),
+        "command": sys.argv,
+        **git_state(),
+    }
 
 
 def execute(spec: RunSpec, config: dict) -> dict:
@@ -148,12 +172,22 @@ def execute(spec: RunSpec, config: dict) -> dict:
     except Exception:
         manifest.update(status="failed", traceback=traceback.format_exc(), finished=time.time())
         return {"spec": spec, "manifest": manifest}
-    manifest.update(status="completed", finished=time.time(), wall_seconds=out["wall_seconds"],
-                    physics_seconds=out["physics_seconds"], learn_episodes=out["learn_episodes"],
-                    updates=out["updates"], tests=out["tests"], final_test_return=out["final_test_return"],
-                    evaluation=evaluation)
-    files = {"metrics.csv": pd.DataFrame(out["rows"], columns=COLUMNS).to_csv(index=False, float_format="%.17g").encode(),
-             POLICY_FILE: out["policy"], "evaluation.csv": evaluation_csv(rows).encode()}
+    manifest.update(
+        status="completed",
+        finished=time.time(),
+        wall_seconds=out["wall_seconds"],
+        physics_seconds=out["physics_seconds"],
+        learn_episodes=out["learn_episodes"],
+        updates=out["updates"],
+        tests=out["tests"],
+        final_test_return=out["final_test_return"],
+        evaluation=evaluation,
+    )
+    files = {
+        "metrics.csv": pd.DataFrame(out["rows"], columns=COLUMNS).to_csv(index=False, float_format="%.17g").encode(),
+        POLICY_FILE: out["policy"],
+        "evaluation.csv": evaluation_csv(rows).encode(),
+    }
     return {"spec": spec, "manifest": manifest, "files": files}
 
 
@@ -166,8 +200,11 @@ def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
     except DamagedRun:
         return False
     env_id = get_task(spec.task).env_id
-    return (manifest.get("status") == "completed" and manifest.get("env_id", env_id) == env_id
-            and manifest.get("config_hash") == config_hash(run_config(spec, config)))
+    return (
+        manifest.get("status") == "completed"
+        and manifest.get("env_id", env_id) == env_id
+        and manifest.get("config_hash") == config_hash(run_config(spec, config))
+    )
 
 
 # ---- executors ----------------------------------------------------------------------------------------
@@ -176,8 +213,10 @@ Task = Callable[[RunSpec, dict], dict]
 
 def crashed(spec: RunSpec, config: dict, why: str) -> dict:
     """The result of a run whose worker died: no exception of its own to record."""
-    return {"spec": spec, "manifest": {**manifest_header(spec, config), "status": "failed", "traceback": why,
-                                       "finished": time.time()}}
+    return {
+        "spec": spec,
+        "manifest": {**manifest_header(spec, config), "status": "failed", "traceback": why, "finished": time.time()},
+    }
 
 
 class LocalExecutor:
@@ -297,16 +336,26 @@ def release(paths: Iterable[Path]) -> None:
             pass
 
 
-def sweep(specs: Iterable[RunSpec], out_root: str | os.PathLike, config: dict | None = None,
-          executor=None, task: Task = execute, progress: bool = True) -> dict[str, list[str]]:
+def sweep(
+    specs: Iterable[RunSpec],
+    out_root: str | os.PathLike,
+    config: dict | None = None,
+    executor=None,
+    task: Task = execute,
+    progress: bool = True,
+) -> dict[str, list[str]]:
     """Run every spec not already completed with the same config, and not claimed by another
     process (a sweep running beside this one on the same tree); return run paths by outcome."""
     config = config or load_config()
     out_root = Path(out_root)
     specs = list(specs)
     todo = [s for s in specs if not is_complete(out_root, s, config)]
-    summary = {"skipped": [s.relpath for s in specs if s not in todo], "completed": [], "failed": [],
-               "claimed elsewhere": []}
+    summary = {
+        "skipped": [s.relpath for s in specs if s not in todo],
+        "completed": [],
+        "failed": [],
+        "claimed elsewhere": [],
+    }
     if not todo:
         return summary
     for spec in todo:  # before any training: a run is written only inside the tree

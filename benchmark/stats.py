@@ -9,6 +9,8 @@ policy's trajectory.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.stats import bootstrap, trim_mean
 
@@ -22,8 +24,14 @@ def _interval(samples: list[np.ndarray], statistic) -> tuple[float, float, float
     value = float(statistic(*samples))
     if any(len(s) < 2 for s in samples) or len(np.unique(np.concatenate(samples))) < 2:
         return value, value, value
-    res = bootstrap(samples, lambda *xs, axis=-1: statistic(*xs, axis=axis), confidence_level=CONFIDENCE,
-                    n_resamples=RESAMPLES, method="percentile", random_state=np.random.default_rng(0))
+    res = bootstrap(
+        samples,
+        lambda *xs, axis=-1: statistic(*xs, axis=axis),
+        confidence_level=CONFIDENCE,
+        n_resamples=RESAMPLES,
+        method="percentile",
+        random_state=np.random.default_rng(0),
+    )
     return value, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
@@ -53,8 +61,7 @@ def stratified_diff_ci(a: list, b: list) -> tuple[float, float, float]:
     na, nb = len(a), len(b)
 
     def diff(*xs, axis=-1):
-        return (sum(np.mean(x, axis=axis) for x in xs[:na]) / na
-                - sum(np.mean(x, axis=axis) for x in xs[na:]) / nb)
+        return sum(np.mean(x, axis=axis) for x in xs[:na]) / na - sum(np.mean(x, axis=axis) for x in xs[na:]) / nb
 
     return _interval(list(a) + list(b), diff)
 
@@ -78,3 +85,13 @@ def probability_of_improvement(x, y) -> tuple[float, float, float]:
         return greater + 0.5 * ties
 
     return _interval([np.asarray(x, dtype=float), np.asarray(y, dtype=float)], poi)
+
+
+def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The 95% Wilson score interval of a rate of ``successes`` in ``n``."""
+    if n == 0:
+        return math.nan, math.nan
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)

@@ -45,8 +45,13 @@ RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv"
 # The largest file of each kind that a run may have.  The stored baselines' largest are 144 kB
 # (metrics.csv), 45 kB (evaluation.csv), 65 kB (a policy) and 4 kB (a manifest); a run of a
 # hundred times the paper's budget stays far below these.
-MAX_BYTES = {MANIFEST: 4 << 20, "metrics.csv": 256 << 20, "evaluation.csv": 64 << 20,
-             "policy.safetensors": 64 << 20, "policy.zip": 64 << 20}
+MAX_BYTES = {
+    MANIFEST: 4 << 20,
+    "metrics.csv": 256 << 20,
+    "evaluation.csv": 64 << 20,
+    "policy.safetensors": 64 << 20,
+    "policy.zip": 64 << 20,
+}
 CHUNK = 1 << 20
 RUN_PATH = re.compile(r"(?:[A-Za-z0-9_.+-]+/){2,4}seed[0-9]+")  # [task/]backend/condition/[learner/]seedK
 
@@ -88,8 +93,9 @@ def run_directory(out_root: Path, run: str) -> Path:
     run_dir = out_root / run
     for part in [out_root / Path(*Path(run).parts[:i]) for i in range(1, len(Path(run).parts) + 1)]:
         if part.is_symlink():
-            raise DamagedRun(f"{part}: a symbolic link inside the results tree; a run's directory must be a "
-                             "directory of the tree")
+            raise DamagedRun(
+                f"{part}: a symbolic link inside the results tree; a run's directory must be a directory of the tree"
+            )
     return run_dir
 
 
@@ -114,8 +120,13 @@ class DamagedRun(ValueError):
 
 # ---- reading one run's files, within bounds ---------------------------------------------------------
 def _kind(mode: int) -> str:
-    for test, name in ((stat.S_ISDIR, "directory"), (stat.S_ISFIFO, "FIFO"), (stat.S_ISCHR, "character device"),
-                       (stat.S_ISBLK, "block device"), (stat.S_ISSOCK, "socket")):
+    for test, name in (
+        (stat.S_ISDIR, "directory"),
+        (stat.S_ISFIFO, "FIFO"),
+        (stat.S_ISCHR, "character device"),
+        (stat.S_ISBLK, "block device"),
+        (stat.S_ISSOCK, "socket"),
+    ):
         if test(mode):
             return name
     return "special file"
@@ -132,8 +143,9 @@ def open_run_file(run_dir: Path, name: str) -> tuple[int, int]:
         raise DamagedRun(f"{run_dir}: {name} is missing") from None
     except OSError as err:
         if err.errno == errno.ELOOP:
-            raise DamagedRun(f"{run_dir}: {name} is a symbolic link; a run's files are regular files in its "
-                             "directory") from None
+            raise DamagedRun(
+                f"{run_dir}: {name} is a symbolic link; a run's files are regular files in its directory"
+            ) from None
         raise DamagedRun(f"{run_dir}: {name} cannot be opened ({err.strerror})") from None
     info = os.fstat(fd)
     if not stat.S_ISREG(info.st_mode):
@@ -148,9 +160,14 @@ def read_run_file(run_dir: Path, name: str, record: dict | None = None) -> bytes
     limit = MAX_BYTES[name] if record is None else checked_size(run_dir, name, record)
     with os.fdopen(fd, "rb") as f:
         if size > limit:
-            raise DamagedRun(f"{run_dir}: {name} has {size} bytes, " + (
-                f"over the {limit} that a run's {name} may have" if record is None else
-                f"its manifest records {limit} (altered)"))
+            raise DamagedRun(
+                f"{run_dir}: {name} has {size} bytes, "
+                + (
+                    f"over the {limit} that a run's {name} may have"
+                    if record is None
+                    else f"its manifest records {limit} (altered)"
+                )
+            )
         data = f.read(limit + 1)
     if len(data) > limit:
         raise DamagedRun(f"{run_dir}: {name} grew past {limit} bytes while it was read")
@@ -161,18 +178,24 @@ def read_run_file(run_dir: Path, name: str, record: dict | None = None) -> bytes
 
 def checked_size(run_dir: Path, name: str, record) -> int:
     """The size a manifest records for ``name``, if it is a plausible record of a plausible file."""
-    if not (isinstance(record, dict) and isinstance(record.get("bytes"), int) and isinstance(record.get("sha256"), str)):
+    if not (
+        isinstance(record, dict) and isinstance(record.get("bytes"), int) and isinstance(record.get("sha256"), str)
+    ):
         raise DamagedRun(f"{run_dir}: the manifest's record of {name} is not {{bytes, sha256}}")
     if not 0 <= record["bytes"] <= MAX_BYTES[name]:
-        raise DamagedRun(f"{run_dir}: the manifest records {record['bytes']} bytes for {name}, outside the 0 to "
-                         f"{MAX_BYTES[name]} that a run's {name} may have; not read")
+        raise DamagedRun(
+            f"{run_dir}: the manifest records {record['bytes']} bytes for {name}, outside the 0 to "
+            f"{MAX_BYTES[name]} that a run's {name} may have; not read"
+        )
     return record["bytes"]
 
 
 def check_record(run_dir: Path, name: str, record: dict, size: int, digest: str) -> None:
     if size != record["bytes"]:
-        raise DamagedRun(f"{run_dir}: {name} has {size}{'+' if size > record['bytes'] else ''} bytes, its manifest "
-                         f"records {record['bytes']} (truncated or altered)")
+        raise DamagedRun(
+            f"{run_dir}: {name} has {size}{'+' if size > record['bytes'] else ''} bytes, its manifest "
+            f"records {record['bytes']} (truncated or altered)"
+        )
     if digest != record["sha256"]:
         raise DamagedRun(f"{run_dir}: {name} does not match the sha256 in its manifest (altered)")
 
@@ -220,8 +243,13 @@ def claimed_run(run_dir: Path, manifest: dict) -> str:
     cfg = manifest.get("config")
     if isinstance(cfg, dict) and {"backend", "reward", "noise", "seed"} <= set(cfg):
         try:
-            from_config = run_path(cfg["backend"], Condition(cfg["reward"], cfg["noise"]), cfg["seed"],
-                                   cfg.get("learner", DEFAULT_LEARNER), cfg.get("task", DEFAULT_TASK))
+            from_config = run_path(
+                cfg["backend"],
+                Condition(cfg["reward"], cfg["noise"]),
+                cfg["seed"],
+                cfg.get("learner", DEFAULT_LEARNER),
+                cfg.get("task", DEFAULT_TASK),
+            )
         except ValueError as err:
             raise DamagedRun(f"{run_dir}: its manifest's config names no run: {err}") from None
         if from_config != run:
@@ -232,17 +260,21 @@ def claimed_run(run_dir: Path, manifest: dict) -> str:
 def check_identity(run_dir: Path, run: str) -> None:
     """A run is its path: the last components of ``run_dir`` must be the run it claims."""
     parts = Path(run).parts
-    if Path(run_dir).absolute().parts[-len(parts):] != parts:
-        raise DamagedRun(f"{run_dir}: its manifest says it is {run}, which is not its path; a run's identity is its "
-                         "path under the tree ([<task>/]backend/reward-noise/[learner/]seedK)")
+    if Path(run_dir).absolute().parts[-len(parts) :] != parts:
+        raise DamagedRun(
+            f"{run_dir}: its manifest says it is {run}, which is not its path; a run's identity is its "
+            "path under the tree ([<task>/]backend/reward-noise/[learner/]seedK)"
+        )
 
 
 def check_fields(run_dir: Path, manifest: dict) -> None:
     """The fields that readers of a completed run rely on, of the types they expect."""
     cfg = manifest.get("config")
     if not isinstance(cfg, dict) or not {"backend", "reward", "noise", "seed", "steps", "robot", "env"} <= set(cfg):
-        raise DamagedRun(f"{run_dir}: its manifest's config is not a run's (backend, reward, noise, seed, steps, "
-                         "robot, env and the configuration's sections)")
+        raise DamagedRun(
+            f"{run_dir}: its manifest's config is not a run's (backend, reward, noise, seed, steps, "
+            "robot, env and the configuration's sections)"
+        )
     for key in ("versions", "platform", "evaluation"):
         if key in manifest and not isinstance(manifest[key], dict):
             raise DamagedRun(f"{run_dir}: its manifest's {key} is not a mapping")
@@ -262,14 +294,18 @@ def verify_run(run_dir: Path, run: str | None = None) -> dict:
     check_fields(run_dir, manifest)
     records = manifest.get("files")
     if not records:
-        raise DamagedRun(f"{run_dir}: manifest.json records no file sizes and hashes (made before they existed); "
-                         "regenerate the run with `stairbench run`")
+        raise DamagedRun(
+            f"{run_dir}: manifest.json records no file sizes and hashes (made before they existed); "
+            "regenerate the run with `stairbench run`"
+        )
     if not isinstance(records, dict):
         raise DamagedRun(f"{run_dir}: the manifest's files are not a mapping of names to records")
     for name, record in records.items():
         if name == MANIFEST or name not in MAX_BYTES:
-            raise DamagedRun(f"{run_dir}: the manifest records {name!r}, which is not a file a run has (valid "
-                             f"names: {', '.join(RUN_FILES)})")
+            raise DamagedRun(
+                f"{run_dir}: the manifest records {name!r}, which is not a file a run has (valid "
+                f"names: {', '.join(RUN_FILES)})"
+            )
         hash_run_file(run_dir, name, record)
     return manifest
 
@@ -280,21 +316,25 @@ class Tree:
     """What a tree holds: its verified runs by path, and one line for each run that is not one."""
 
     root: Path
-    runs: dict[str, Path] = field(default_factory=dict)          # completed and verified
+    runs: dict[str, Path] = field(default_factory=dict)  # completed and verified
     manifests: dict[str, dict] = field(default_factory=dict)
-    failed: list[str] = field(default_factory=list)              # status other than completed
-    damaged: list[str] = field(default_factory=list)             # unreadable, altered, outside itself
-    conflicts: list[str] = field(default_factory=list)           # a manifest that is not its path's run
+    failed: list[str] = field(default_factory=list)  # status other than completed
+    damaged: list[str] = field(default_factory=list)  # unreadable, altered, outside itself
+    conflicts: list[str] = field(default_factory=list)  # a manifest that is not its path's run
 
     def check(self, allow_incomplete: bool = False) -> None:
         """Refuse a tree whose runs are not their paths' (always), or that has damaged runs (unless
         ``allow_incomplete``, which goes on with the verified ones)."""
         if self.conflicts:
-            raise DamagedRun(f"{self.root}: {len(self.conflicts)} run directories are not the runs they claim; a run's "
-                             "identity is its path:\n  " + "\n  ".join(self.conflicts))
+            raise DamagedRun(
+                f"{self.root}: {len(self.conflicts)} run directories are not the runs they claim; a run's "
+                "identity is its path:\n  " + "\n  ".join(self.conflicts)
+            )
         if self.damaged and not allow_incomplete:
-            raise DamagedRun(f"{len(self.damaged)} damaged runs; fix or rerun them, or pass --allow-incomplete:\n  "
-                             + "\n  ".join(self.damaged))
+            raise DamagedRun(
+                f"{len(self.damaged)} damaged runs; fix or rerun them, or pass --allow-incomplete:\n  "
+                + "\n  ".join(self.damaged)
+            )
 
 
 def run_directories(root: Path) -> tuple[list[Path], list[str]]:
@@ -303,8 +343,11 @@ def run_directories(root: Path) -> tuple[list[Path], list[str]]:
     found, links = [], []
     for dirpath, dirnames, filenames in os.walk(root, followlinks=False):
         here = Path(dirpath)
-        links += [f"{here / d}: a symbolic link inside the tree, not followed" for d in sorted(dirnames)
-                  if (here / d).is_symlink()]
+        links += [
+            f"{here / d}: a symbolic link inside the tree, not followed"
+            for d in sorted(dirnames)
+            if (here / d).is_symlink()
+        ]
         if MANIFEST in filenames or MANIFEST in dirnames:
             found.append(here)
     return sorted(found), links
@@ -369,8 +412,14 @@ def load_run(run_dir: str | os.PathLike) -> tuple[RunSpec, dict]:
     if manifest is None:
         raise FileNotFoundError(f"no readable manifest.json in {run_dir}")
     cfg = manifest["config"]
-    return RunSpec(cfg["backend"], Condition(cfg["reward"], cfg["noise"]), cfg["seed"], cfg["steps"],
-                   cfg.get("learner", DEFAULT_LEARNER), cfg.get("task", DEFAULT_TASK)), cfg
+    return RunSpec(
+        cfg["backend"],
+        Condition(cfg["reward"], cfg["noise"]),
+        cfg["seed"],
+        cfg["steps"],
+        cfg.get("learner", DEFAULT_LEARNER),
+        cfg.get("task", DEFAULT_TASK),
+    ), cfg
 
 
 def load_policy(run_dir: str | os.PathLike):

@@ -20,8 +20,7 @@ from stairbench.benchmark.learners import get_learner
 from stairbench.benchmark.learners.protocol import Protocol, make_env
 from stairbench.benchmark.policies import policy_to_bytes
 
-COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep",
-           "metric", "value"]
+COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep", "metric", "value"]
 
 
 def configure_torch() -> None:

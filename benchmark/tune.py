@@ -49,17 +49,20 @@ def sample_ppo(trial) -> dict:
     """rl-zoo3's PPO space; ``policy.value_net_arch`` for its net_arch (the actor stays the paper's)."""
     n_steps = trial.suggest_categorical("n_steps", [32, 64, 128, 256, 512, 1024, 2048])
     batch_size = trial.suggest_categorical("batch_size", [32, 64, 128, 256, 512])
-    return {"ppo": {
-        "n_steps": n_steps,
-        "batch_size": min(batch_size, n_steps),  # a minibatch is at most the rollout
-        "gamma": 1 - trial.suggest_float("one_minus_gamma", 0.0001, 0.03, log=True),
-        "gae_lambda": 1 - trial.suggest_float("one_minus_gae_lambda", 0.0001, 0.1, log=True),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 0.002, log=True),
-        "ent_coef": trial.suggest_float("ent_coef", 1e-8, 0.1, log=True),
-        "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3, 0.4]),
-        "n_epochs": trial.suggest_categorical("n_epochs", [1, 5, 10, 20]),
-        "max_grad_norm": trial.suggest_float("max_grad_norm", 0.3, 2.0),
-    }, "policy": {"value_net_arch": VALUE_SIZES[trial.suggest_categorical("value_net", list(VALUE_SIZES))]}}
+    return {
+        "ppo": {
+            "n_steps": n_steps,
+            "batch_size": min(batch_size, n_steps),  # a minibatch is at most the rollout
+            "gamma": 1 - trial.suggest_float("one_minus_gamma", 0.0001, 0.03, log=True),
+            "gae_lambda": 1 - trial.suggest_float("one_minus_gae_lambda", 0.0001, 0.1, log=True),
+            "learning_rate": trial.suggest_float("learning_rate", 1e-5, 0.002, log=True),
+            "ent_coef": trial.suggest_float("ent_coef", 1e-8, 0.1, log=True),
+            "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3, 0.4]),
+            "n_epochs": trial.suggest_categorical("n_epochs", [1, 5, 10, 20]),
+            "max_grad_norm": trial.suggest_float("max_grad_norm", 0.3, 2.0),
+        },
+        "policy": {"value_net_arch": VALUE_SIZES[trial.suggest_categorical("value_net", list(VALUE_SIZES))]},
+    }
 
 
 def off_policy_common(trial, learning_starts: bool) -> dict:
@@ -139,8 +142,17 @@ def train_trial(learner: str, config: dict, backend: str, seed: int, steps: int)
         protocol.close()
 
 
-def tune(learner: str, trials: int, steps: int, out: Path, backend: str = "mujoco", seeds: int = 2,
-         sampler_seed: int = 0, staircases: int = SCORE_STAIRCASES, progress: bool = True) -> dict:
+def tune(
+    learner: str,
+    trials: int,
+    steps: int,
+    out: Path,
+    backend: str = "mujoco",
+    seeds: int = 2,
+    sampler_seed: int = 0,
+    staircases: int = SCORE_STAIRCASES,
+    progress: bool = True,
+) -> dict:
     """Run the study (see the module docstring); return where it wrote its files and the best trial."""
     import optuna
 
@@ -154,9 +166,14 @@ def tune(learner: str, trials: int, steps: int, out: Path, backend: str = "mujoc
     out.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = f"sqlite:///{(out / 'study.db').resolve()}"
-    study = optuna.create_study(study_name=f"{learner}-tuning", storage=storage, direction="maximize",
-                                load_if_exists=True, sampler=optuna.samplers.TPESampler(seed=sampler_seed),
-                                pruner=optuna.pruners.MedianPruner(n_startup_trials=5))
+    study = optuna.create_study(
+        study_name=f"{learner}-tuning",
+        storage=storage,
+        direction="maximize",
+        load_if_exists=True,
+        sampler=optuna.samplers.TPESampler(seed=sampler_seed),
+        pruner=optuna.pruners.MedianPruner(n_startup_trials=5),
+    )
 
     def objective(trial) -> float:
         sampled = SPACES[learner](trial)
@@ -179,20 +196,29 @@ def tune(learner: str, trials: int, steps: int, out: Path, backend: str = "mujoc
     best = study.best_trial
     path = out / f"{learner}-tuned.yaml"
     path.write_text(tuned_yaml(learner, base, best, trials, steps, seeds, backend, staircases))
-    return {"trials": out / "trials.csv", "storage": out / "study.db", "config": path, "best": best.number,
-            "score": best.value, "seconds": time.perf_counter() - started}
+    return {
+        "trials": out / "trials.csv",
+        "storage": out / "study.db",
+        "config": path,
+        "best": best.number,
+        "score": best.value,
+        "seconds": time.perf_counter() - started,
+    }
 
 
-def tuned_yaml(learner: str, base: dict, best, trials: int, steps: int, seeds: int, backend: str,
-               staircases: int) -> str:
+def tuned_yaml(
+    learner: str, base: dict, best, trials: int, steps: int, seeds: int, backend: str, staircases: int
+) -> str:
     """The winning configuration as YAML, each tuned value commented with the trial that chose it."""
     tuned = best.user_attrs["sampled"]
     config = {k: v for k, v in trial_config(base, learner, tuned).items() if k not in ("name", "learner")}
-    header = [f"# {learner}, tuned by `stairbench tune --learner {learner} --trials {trials} --steps {steps}` "
-              f"({seeds} training seeds from {TRAIN_SEED}, {backend}): trial {best.number} of {trials}, "
-              f"mean R(tau) {best.value:.3f} on tuning staircases 0-{staircases - 1}.",
-              "# Every value marked 'trial N' was chosen by the study; the rest are the learner's default "
-              "configuration's.", f"learner: {learner}"]
+    header = [
+        f"# {learner}, tuned by `stairbench tune --learner {learner} --trials {trials} --steps {steps}` "
+        f"({seeds} training seeds from {TRAIN_SEED}, {backend}): trial {best.number} of {trials}, "
+        f"mean R(tau) {best.value:.3f} on tuning staircases 0-{staircases - 1}.",
+        "# Every value marked 'trial N' was chosen by the study; the rest are the learner's default configuration's.",
+        f"learner: {learner}",
+    ]
     lines = []
     for section, values in config.items():
         lines.append(f"{section}:")

@@ -31,5 +31,7 @@ def load_entry_points(group: str) -> None:
         try:
             ep.load()
         except Exception as err:
-            raise PluginError(f"plugin {ep.name!r} ({ep.value}) of {dist}, entry point group {group}, failed to "
-                              f"load: {type(err).__name__}: {err}") from err
+            raise PluginError(
+                f"plugin {ep.name!r} ({ep.value}) of {dist}, entry point group {group}, failed to "
+                f"load: {type(err).__name__}: {err}"
+            ) from err

@@ -12,12 +12,22 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = ("stairbench", "numpy", "torch", "stable_baselines3", "gymnasium", "mujoco", "pybullet", "dartpy",
-            "scipy", "pandas")
+PACKAGES = (
+    "stairbench",
+    "numpy",
+    "torch",
+    "stable_baselines3",
+    "gymnasium",
+    "mujoco",
+    "pybullet",
+    "dartpy",
+    "scipy",
+    "pandas",
+)
 
 
 def versions() -> dict:
-    out = {"python": platform.python_version()}
+    out: dict[str, str | None] = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
             out[name] = metadata.version(name)
@@ -26,7 +36,14 @@ def versions() -> dict:
     return out
 
 
-CODE_PATHS = ("stairbench", "core", "backends", "benchmark", "rewards", "pyproject.toml")  # what decides a run's numbers
+CODE_PATHS = (
+    "stairbench",
+    "core",
+    "backends",
+    "benchmark",
+    "rewards",
+    "pyproject.toml",
+)  # what decides a run's numbers
 
 
 def git_state() -> dict:
@@ -61,9 +78,15 @@ def platform_record() -> dict:
     CPUs, and the closed loop of a policy and an engine amplifies them into other episodes."""
     import torch
 
-    return {"system": platform.system(), "release": platform.release(), "machine": platform.machine(),
-            "processor": platform.processor(), "cpu": cpu_model(),
-            "cpu_capability": torch.backends.cpu.get_cpu_capability(), "cpus": os.cpu_count()}
+    return {
+        "system": platform.system(),
+        "release": platform.release(),
+        "machine": platform.machine(),
+        "processor": platform.processor(),
+        "cpu": cpu_model(),
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "cpus": os.cpu_count(),
+    }
 
 
 def module_record(module: str) -> dict:

@@ -46,8 +46,14 @@ class Registry(MutableMapping[str, T], Generic[T]):
     Item assignment replaces an entry as a dict's does (tests swap an engine so); it checks the name.
     """
 
-    def __init__(self, kind: str, plural: str | None = None, *, identity: Callable[[T], Any] = lambda item: item,
-                 describe: Callable[[T], str] = lambda item: ""):
+    def __init__(
+        self,
+        kind: str,
+        plural: str | None = None,
+        *,
+        identity: Callable[[T], Any] = lambda item: item,
+        describe: Callable[[T], str] = lambda item: "",
+    ):
         self.kind, self.plural = kind, plural or f"{kind}s"
         self._identity, self._describe = identity, describe
         self._items: dict[str, T] = {}
@@ -58,8 +64,10 @@ class Registry(MutableMapping[str, T], Generic[T]):
         if name in self._items:
             old, old_module = self._items[name], self._modules[name]
             if old_module != module or self._identity(old) != self._identity(item):
-                raise ValueError(f"{self.kind} {name!r} is registered twice: by {origin(old_module)}"
-                                 f"{self._describe(old)} and by {origin(module)}{self._describe(item)}")
+                raise ValueError(
+                    f"{self.kind} {name!r} is registered twice: by {origin(old_module)}"
+                    f"{self._describe(old)} and by {origin(module)}{self._describe(item)}"
+                )
         self._items[name], self._modules[name] = item, module
         return item
 

@@ -13,10 +13,11 @@ MuJoCo, PyBullet and DART worlds cannot drift apart.  Frame conventions shared b
 * Ascending, the first riser stands at x = 0; the nosing of step k (k = 1..n_steps) is at
   (x, z) = ((k - 1) * tread, k * rise).  The top of step ``n_steps`` is the upper landing.
 * Descending (the task decides, ``stairbench.benchmark.tasks``), the same staircase is mirrored
-  about x = 0 and shifted by its last nosing, so that the robot keeps its heading: the upper landing lies before x = 0, the nosings are met in
-  travel order at (x, z) = ((k - 1) * tread, (n_steps - k + 1) * rise), and the last riser, under
-  the last nosing, drops to the ground.  The first and the last nosing keep their x, so the
-  episode's distances (``Layout``) are the same both ways.
+  about x = 0 and shifted by its last nosing, so that the robot keeps its heading: the upper landing
+  lies before x = 0, the nosings are met in travel order at
+  (x, z) = ((k - 1) * tread, (n_steps - k + 1) * rise), and the last riser, under the last nosing,
+  drops to the ground.  The first and the last nosing keep their x, so the episode's distances
+  (``Layout``) are the same both ways.
 """
 
 from __future__ import annotations
@@ -88,10 +89,22 @@ class RobotSpec:
 
     def __post_init__(self) -> None:
         positive = (
-            "track_length", "flipper_length", "height", "width", "track_width",
-            "flipper_track_width", "wheel_radius", "flipper_tip_radius", "wheel_spacing_max",
-            "chassis_mass", "flipper_mass", "wheels_mass", "track_speed", "wheel_torque_max",
-            "flipper_torque_max", "flipper_speed_max",
+            "track_length",
+            "flipper_length",
+            "height",
+            "width",
+            "track_width",
+            "flipper_track_width",
+            "wheel_radius",
+            "flipper_tip_radius",
+            "wheel_spacing_max",
+            "chassis_mass",
+            "flipper_mass",
+            "wheels_mass",
+            "track_speed",
+            "wheel_torque_max",
+            "flipper_torque_max",
+            "flipper_speed_max",
         )
         for name in positive:
             value = getattr(self, name)
@@ -134,6 +147,7 @@ class RobotSpec:
         stay small against the nosing (REPRODUCE.md).  Flipper wheels taper, so their notch is
         bounded with the tip radius.
         """
+
         def notch(spacing: float, radius: float) -> float:
             return radius - math.sqrt(radius**2 - (spacing / 2) ** 2)
 
@@ -253,9 +267,7 @@ class StairSpec:
         if not (isinstance(self.rise, (int, float)) and math.isfinite(self.rise) and self.rise > 0):
             raise ValueError(f"StairSpec.rise must be a finite number > 0 m, got {self.rise!r}")
         if not (isinstance(self.angle, (int, float)) and 0 < self.angle < math.pi / 2):
-            raise ValueError(
-                f"StairSpec.angle must be in (0, pi/2) rad, i.e. (0 deg, 90 deg), got {self.angle!r} rad"
-            )
+            raise ValueError(f"StairSpec.angle must be in (0, pi/2) rad, i.e. (0 deg, 90 deg), got {self.angle!r} rad")
         if not (isinstance(self.n_steps, int) and self.n_steps >= 1):
             raise ValueError(f"StairSpec.n_steps must be an integer >= 1, got {self.n_steps!r}")
         for name in ("landing", "width", "friction"):
@@ -304,8 +316,10 @@ class StairSpec:
         """
         if self.descending:
             start = -self.landing
-            return [(np.array([(start + x) / 2, 0.0, z / 2]), np.array([(x - start) / 2, self.width / 2, z / 2]))
-                    for x, z in self.nosings.tolist()]
+            return [
+                (np.array([(start + x) / 2, 0.0, z / 2]), np.array([(x - start) / 2, self.width / 2, z / 2]))
+                for x, z in self.nosings.tolist()
+            ]
         end = self.last_nosing_x + self.landing
         out = []
         for k in range(1, self.n_steps + 1):
@@ -396,8 +410,10 @@ HELD_OUT_GRID = 4
 def check_held_out_grid(grid) -> int:
     """An even grid size: an odd one has the ranges' midpoint, the medium Table I staircase, as a cell centre."""
     if not (isinstance(grid, int) and grid >= 2 and grid % 2 == 0):
-        raise ValueError(f"the held-out grid needs an even integer size >= 2 (an odd one contains the medium "
-                         f"Table I staircase), got {grid!r}")
+        raise ValueError(
+            f"the held-out grid needs an even integer size >= 2 (an odd one contains the medium "
+            f"Table I staircase), got {grid!r}"
+        )
     return grid
 
 
@@ -407,5 +423,8 @@ def held_out_stairs(grid: int = HELD_OUT_GRID, robot: RobotSpec = DEFAULT_ROBOT)
     check_held_out_grid(grid)
     lo, hi = robot.rise_range
     fractions = (np.arange(grid) + 0.5) / grid
-    return [StairSpec(rise=float(lo + f * (hi - lo)), angle=float(BETA_RANGE[0] + g * (BETA_RANGE[1] - BETA_RANGE[0])))
-            for f in fractions for g in fractions]
+    return [
+        StairSpec(rise=float(lo + f * (hi - lo)), angle=float(BETA_RANGE[0] + g * (BETA_RANGE[1] - BETA_RANGE[0])))
+        for f in fractions
+        for g in fractions
+    ]

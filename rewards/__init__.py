@@ -1,11 +1,12 @@
-"""Reward variants.  Importing this package registers the paper's three and descent's two (``pitch-rate``, ``shock``)."""
+"""Reward variants.  Importing this package registers the paper's three and descent's two
+(``pitch-rate``, ``shock``)."""
 
-from stairbench.rewards.registry import REWARDS, StepMeasures, make_reward, register_reward
-from stairbench.rewards import paper as _paper  # noqa: F401  (registers default, nesm, sp)
 from stairbench.rewards import descent as _descent  # noqa: F401  (registers pitch-rate and shock)
+from stairbench.rewards import paper as _paper  # noqa: F401  (registers default, nesm, sp)
+from stairbench.rewards.registry import REWARDS, StepMeasures, make_reward, register_reward
 
 __all__ = ["REWARDS", "StepMeasures", "make_reward", "register_reward"]
 
-from stairbench.core.entry_points import load_entry_points  # noqa: E402
+from stairbench.core.entry_points import load_entry_points
 
 load_entry_points("stairbench.rewards")

@@ -28,9 +28,11 @@ TIP_OVER = -1.0
 @register_reward("pitch-rate")
 def pitch_rate(m: StepMeasures) -> dict[str, float]:
     """r_t = Delta x_t / ||D_max|| - K_Omega |Omega_t| (G over the incline), -1 on a tip-over."""
-    return {"progress": m.progress,
-            "pitch_rate": -K_OMEGA * m.pitch_rate if m.on_incline else 0.0,
-            "tip_over": TIP_OVER if m.tipped_over else 0.0}
+    return {
+        "progress": m.progress,
+        "pitch_rate": -K_OMEGA * m.pitch_rate if m.on_incline else 0.0,
+        "tip_over": TIP_OVER if m.tipped_over else 0.0,
+    }
 
 
 def shock_excess(peak_pitch: float, omega_0: float = OMEGA_0) -> float:
@@ -41,6 +43,8 @@ def shock_excess(peak_pitch: float, omega_0: float = OMEGA_0) -> float:
 @register_reward("shock")
 def shock(m: StepMeasures) -> dict[str, float]:
     """r_t = Delta x_t / ||D_max|| - K_S max(0, peak |Omega_t| - Omega_0)^2, -1 on a tip-over."""
-    return {"progress": m.progress,
-            "shock": -K_SHOCK * shock_excess(m.peak_pitch),
-            "tip_over": TIP_OVER if m.tipped_over else 0.0}
+    return {
+        "progress": m.progress,
+        "shock": -K_SHOCK * shock_excess(m.peak_pitch),
+        "tip_over": TIP_OVER if m.tipped_over else 0.0,
+    }

@@ -1,7 +1,6 @@
-"""The ``stairbench`` command line: play, list, calibrate, run, evaluate, analyze, compare, render.
+"""The ``stairbench`` command line: play, list, calibrate, tune, run, evaluate, analyze, compare, render."""
 
-The face of the package: it stands above every part and may import any of them; no part imports it.
-"""
+# The face of the package: it stands above every part and may import any of them; no part imports it.
 
 from __future__ import annotations
 
@@ -24,11 +23,11 @@ from stairbench.benchmark.evaluation import fill_in
 from stairbench.benchmark.learners import LEARNERS, get_learner
 from stairbench.benchmark.noise import NOISE_LEVELS
 from stairbench.benchmark.plugins import RECORD, PluginError, load_plugins, not_given, record, resolved
-from stairbench.core.provenance import origin
 from stairbench.benchmark.runner import CLAIMS, LocalExecutor, RayExecutor, is_complete, load_config, sweep
-from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, check_held_out_grid
-from stairbench.benchmark.tasks import DEFAULT_TASK
 from stairbench.benchmark.store import load_policy, load_run, verify_run
+from stairbench.benchmark.tasks import DEFAULT_TASK
+from stairbench.core.provenance import origin
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, check_held_out_grid
 from stairbench.rewards import REWARDS
 
 # Imported by the verbs that need them, being slow to import (seconds on this machine) and needed
@@ -57,13 +56,24 @@ def cmd_play(args) -> int:
         raise SystemExit(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
     if args.backend not in backends.BACKENDS:
         raise SystemExit(f"unknown backend {args.backend!r}; valid: {sorted(backends.BACKENDS)}")
-    env = TraversalEnv(backend=args.backend, reward=args.reward, noise=args.noise, stair=TABLE_I[args.stair],
-                       task=args.task)
+    env = TraversalEnv(
+        backend=args.backend, reward=args.reward, noise=args.noise, stair=TABLE_I[args.stair], task=args.task
+    )
     controller = env.task.scripted()
     obs, info = env.reset(seed=args.seed)
     table = Table(title=f"scripted controller, {args.task}, {args.backend}, {args.stair} staircase")
-    for col in ("step", "p_x", "p_y", "psi_front", "psi_rear", "progress", "I [m]", "P/P_max", "peak pitch rate",
-                "reward"):
+    for col in (
+        "step",
+        "p_x",
+        "p_y",
+        "psi_front",
+        "psi_rear",
+        "progress",
+        "I [m]",
+        "P/P_max",
+        "peak pitch rate",
+        "reward",
+    ):
         table.add_column(col, justify="right")
     done = False
     while not done:
@@ -71,33 +81,52 @@ def cmd_play(args) -> int:
         psi = env.action_to_angles(action)
         obs, reward, terminated, truncated, info = env.step(action)
         done = terminated or truncated
-        table.add_row(str(env._t), f"{obs[0]:.3f}", f"{obs[1]:.3f}", f"{psi[0]:.2f}", f"{psi[1]:.2f}",
-                      f"{info['progress']:.3f}", f"{info['instability']:.3f}", f"{info['projection']:.3f}",
-                      f"{info['pitch_rate_peak']:.2f}", f"{reward:.4f}")
+        table.add_row(
+            str(env._t),
+            f"{obs[0]:.3f}",
+            f"{obs[1]:.3f}",
+            f"{psi[0]:.2f}",
+            f"{psi[1]:.2f}",
+            f"{info['progress']:.3f}",
+            f"{info['instability']:.3f}",
+            f"{info['projection']:.3f}",
+            f"{info['pitch_rate_peak']:.2f}",
+            f"{reward:.4f}",
+        )
     console.print(table)
     stats = info["episode_stats"]
-    outcome = "success" if stats["success"] else next(
-        (k for k in ("tipped_over", "physics_blowup", "stuck") if info[k]), "truncated")
-    console.print(f"outcome: [bold]{outcome}[/bold]  return {stats['return']:.3f}  steps {stats['length']}  "
-                  f"mean I {stats['instability']:.4f} m  mean P/P_max {stats['projection']:.3f}  "
-                  f"peak pitch rate {stats['peak_pitch_rate']:.2f} rad/s")
+    outcome = (
+        "success"
+        if stats["success"]
+        else next((k for k in ("tipped_over", "physics_blowup", "stuck") if info[k]), "truncated")
+    )
+    console.print(
+        f"outcome: [bold]{outcome}[/bold]  return {stats['return']:.3f}  steps {stats['length']}  "
+        f"mean I {stats['instability']:.4f} m  mean P/P_max {stats['projection']:.3f}  "
+        f"peak pitch rate {stats['peak_pitch_rate']:.2f} rad/s"
+    )
     env.close()
     return 0 if stats["success"] else 1
 
 
 def cmd_list(args) -> int:
     rows = [("reward", name, origin(fn.__module__)) for name, fn in sorted(REWARDS.items())]
-    rows += [("noise", f"{name} (xi {NOISE_LEVELS[name]:g})", origin(NOISE_LEVELS.module(name))) for name in sorted(NOISE_LEVELS)]
+    rows += [
+        ("noise", f"{name} (xi {NOISE_LEVELS[name]:g})", origin(NOISE_LEVELS.module(name)))
+        for name in sorted(NOISE_LEVELS)
+    ]
     rows += [("backend", name, origin(cls.__module__)) for name, cls in sorted(backends.BACKENDS.items())]
-    rows += [("learner", f"{name} (configurations {', '.join(lrn.configs)})", origin(lrn.module))
-             for name, lrn in sorted(LEARNERS.items())]
+    rows += [
+        ("learner", f"{name} (configurations {', '.join(lrn.configs)})", origin(lrn.module))
+        for name, lrn in sorted(LEARNERS.items())
+    ]
     print_table(pd.DataFrame(rows, columns=["kind", "name", "from"]), "registered names")
     learner = args.learner or "ppo"
     specs = grid(args.backend, args.conditions, args.seeds, args.steps, learner, args.task)
     table = Table(title=f"{len(specs)} runs of learner {learner}, {args.task}")
     for col in ("backend", "reward", "noise", "seeds", "steps"):
         table.add_column(col)
-    seen = {}
+    seen: dict[tuple, list[int]] = {}
     for s in specs:
         seen.setdefault((s.backend, s.condition), []).append(s.seed)
     for (backend, cond), seeds in seen.items():
@@ -125,12 +154,15 @@ def cmd_run(args) -> int:
     config["evaluation"]["backends"] = eval_backends(args.eval_backends, specs)
     out = Path(args.out)
     todo = [s for s in specs if not is_complete(out, s, config)]
-    console.print(f"{len(specs)} runs in the grid, {len(specs) - len(todo)} already completed, {len(todo)} to run "
-                  f"with the {args.executor} executor")
+    console.print(
+        f"{len(specs)} runs in the grid, {len(specs) - len(todo)} already completed, {len(todo)} to run "
+        f"with the {args.executor} executor"
+    )
     if args.dry_run:
         for s in todo:
             console.print(f"  would run {s.relpath} ({s.steps} steps)")
         return 0
+    executor: LocalExecutor | RayExecutor
     if args.executor == "ray":
         executor = RayExecutor(address=args.address, num_cpus=args.workers)
     else:
@@ -140,8 +172,9 @@ def cmd_run(args) -> int:
     finally:
         if hasattr(executor, "close"):
             executor.close()
-    console.print(f"completed {len(summary['completed'])}, skipped {len(summary['skipped'])}, "
-                  f"failed {len(summary['failed'])}")
+    console.print(
+        f"completed {len(summary['completed'])}, skipped {len(summary['skipped'])}, failed {len(summary['failed'])}"
+    )
     for run in summary["claimed elsewhere"]:
         console.print(f"  skipped {run}: another process running on this tree has claimed it ({CLAIMS}/)")
     for run in summary["failed"]:
@@ -156,14 +189,25 @@ def cmd_calibrate(args) -> int:
     if args.backend not in backends.BACKENDS:
         raise ValueError(f"unknown backend {args.backend!r}; valid backends: {sorted(backends.BACKENDS)}")
     explore = get_learner(args.learner).explore
-    rows = calibrate(args.backend, args.episodes, args.seed, grid=check_held_out_grid(args.grid),
-                     tuning=not args.no_tuning, explore=explore,
-                     task=args.task)
+    rows = calibrate(
+        args.backend,
+        args.episodes,
+        args.seed,
+        grid=check_held_out_grid(args.grid),
+        tuning=not args.no_tuning,
+        explore=explore,
+        task=args.task,
+    )
     summary = summarise(rows)
-    print_table(summary.drop(columns="backend"),
-                f"{args.task} difficulty, {args.backend} ({args.episodes} generator staircases from seed {args.seed}"
-                + ("" if args.no_tuning else "; tuning: seeds 0-99") + f"; untrained: {args.learner}'s)")
-    suffix = ("" if args.task == DEFAULT_TASK else f"-{args.task}") + ("" if args.learner == "ppo" else f"-{args.learner}")
+    print_table(
+        summary.drop(columns="backend"),
+        f"{args.task} difficulty, {args.backend} ({args.episodes} generator staircases from seed {args.seed}"
+        + ("" if args.no_tuning else "; tuning: seeds 0-99")
+        + f"; untrained: {args.learner}'s)",
+    )
+    suffix = ("" if args.task == DEFAULT_TASK else f"-{args.task}") + (
+        "" if args.learner == "ppo" else f"-{args.learner}"
+    )
     out = Path(args.out or f"results/calibration/{args.backend}{suffix}.csv")
     summary_path = out.with_name(out.stem + "_summary.csv")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -184,11 +228,23 @@ def cmd_tune(args) -> int:
     from stairbench.benchmark.tune import tune
 
     out = Path(args.out or f"results/tuning/{args.learner}")
-    done = tune(args.learner, args.trials, args.steps, out, backend=args.backend, seeds=args.seeds,
-                sampler_seed=args.seed, staircases=args.staircases, progress=True)
-    console.print(f"best trial {done['best']}, mean R(tau) {done['score']:.3f} on the tuning staircases, "
-                  f"{done['seconds']:.0f} s; trials in {done['trials'].resolve()}, the study in "
-                  f"{done['storage'].resolve()}, the configuration in {done['config'].resolve()}", soft_wrap=True)
+    done = tune(
+        args.learner,
+        args.trials,
+        args.steps,
+        out,
+        backend=args.backend,
+        seeds=args.seeds,
+        sampler_seed=args.seed,
+        staircases=args.staircases,
+        progress=True,
+    )
+    console.print(
+        f"best trial {done['best']}, mean R(tau) {done['score']:.3f} on the tuning staircases, "
+        f"{done['seconds']:.0f} s; trials in {done['trials'].resolve()}, the study in "
+        f"{done['storage'].resolve()}, the configuration in {done['config'].resolve()}",
+        soft_wrap=True,
+    )
     return 0
 
 
@@ -196,8 +252,10 @@ def cmd_evaluate(args) -> int:
     summary = fill_in(Path(args.runs), args.backend, replace=args.replace)
     for reason in summary["refused"]:
         console.print(f"[red]refused:[/red] {escape(reason)}", soft_wrap=True)
-    console.print(f"evaluated {len(summary['evaluated'])} runs, {len(summary['up to date'])} already up to date, "
-                  f"{len(summary['refused'])} refused; evaluation.csv files are in {Path(args.runs).resolve()}")
+    console.print(
+        f"evaluated {len(summary['evaluated'])} runs, {len(summary['up to date'])} already up to date, "
+        f"{len(summary['refused'])} refused; evaluation.csv files are in {Path(args.runs).resolve()}"
+    )
     return 1 if summary["refused"] else 0
 
 
@@ -205,8 +263,14 @@ def cmd_analyze(args) -> int:
     from stairbench.analysis.report import analyze, parse_variant
 
     variants = dict(parse_variant(v) for v in args.variant)
-    report = analyze(Path(args.runs), Path(args.out), args.allow_incomplete, variants, figures=not args.no_figures,
-                     calibration=Path(args.calibration))
+    report = analyze(
+        Path(args.runs),
+        Path(args.out),
+        args.allow_incomplete,
+        variants,
+        figures=not args.no_figures,
+        calibration=Path(args.calibration),
+    )
     out = Path(args.out).resolve()
     print_grid(pd.read_csv(out / "claims.csv"))
     figures = "figures not drawn" if args.no_figures else f"figures in {out / 'figures'}"
@@ -222,8 +286,12 @@ def print_grid(claims: pd.DataFrame) -> None:
     if not console.is_terminal:  # a log or a pipe has no width to squeeze the columns into
         print(f"the paper's claims\n\n{grid.to_markdown(index=False)}\n\n{LEGEND}")
         return
-    table = Table(title="the paper's claims (REPORT.md has each one's sentence and interval)", caption=LEGEND,
-                  box=box.SIMPLE_HEAD, pad_edge=False)
+    table = Table(
+        title="the paper's claims (REPORT.md has each one's sentence and interval)",
+        caption=LEGEND,
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+    )
     for col in grid.columns:
         table.add_column(col.replace(" ", "\n"), justify="left" if col == "claim" else "center", no_wrap=True)
     for row in grid.itertuples(index=False):
@@ -242,10 +310,24 @@ def cmd_compare(args) -> int:
         verdict += f"; --require-all: {len(result.missing)} baseline runs have no new counterpart"
     ok = result.ok and not incomplete
     if args.format == "json":
-        print(json.dumps({"new": args.new, "baseline": args.baseline, "summary": result.summary(), "mode": result.mode,
-                          "ok": ok, "verdict": verdict, "compared": result.compared, "missing": result.missing,
-                          "unpaired": result.unpaired, "damaged": result.damaged,
-                          "rows": table.to_dict(orient="records")}, indent=2))
+        print(
+            json.dumps(
+                {
+                    "new": args.new,
+                    "baseline": args.baseline,
+                    "summary": result.summary(),
+                    "mode": result.mode,
+                    "ok": ok,
+                    "verdict": verdict,
+                    "compared": result.compared,
+                    "missing": result.missing,
+                    "unpaired": result.unpaired,
+                    "damaged": result.damaged,
+                    "rows": table.to_dict(orient="records"),
+                },
+                indent=2,
+            )
+        )
         return 0 if ok else 1
     shown = table.assign(diff=table["diff"].map("{:+.4f}".format), ok=table.ok.map({True: "ok", False: "OUT"}))
     print_table(shown, f"{args.new} against {args.baseline}", markdown=args.format == "markdown")
@@ -272,31 +354,70 @@ def cmd_render(args) -> int:
     stats = run_test_episode(model, env, seed=0, on_state=lambda: frames.append(env.render()))
     env.close()
     imageio.mimsave(args.out, frames, duration=cfg["env"]["control_period"], loop=0)
-    console.print(f"{len(frames)} frames, return {stats['return']:.3f}, success {stats['success']}: "
-                  f"GIF written to {Path(args.out).resolve()}")
+    console.print(
+        f"{len(frames)} frames, return {stats['return']:.3f}, success {stats['success']}: "
+        f"GIF written to {Path(args.out).resolve()}"
+    )
     return 0
 
 
 def add_grid_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", nargs="+", default=None, help="backends (default: every registered one)")
-    p.add_argument("--conditions", nargs="+", default=["paper"],
-                   help="'paper' for the paper's six, or reward[-noise] names")
+    p.add_argument(
+        "--conditions", nargs="+", default=["paper"], help="'paper' for the paper's six, or reward[-noise] names"
+    )
     p.add_argument("--seeds", type=int, default=3)
     p.add_argument("--steps", type=int, default=10_000, help="environment steps per run (paper: 10,000)")
-    p.add_argument("--learner", default=None,
-                   help="a registered learner (ppo, the default, sac, td3, or a plugin's); see 'stairbench list'")
-    p.add_argument("--task", default=DEFAULT_TASK,
-                   help="a registered task: ascent (the paper's; default), descent ('paper' then adds its rewards "
-                        "pitch-rate and shock), or a plugin's")
+    p.add_argument(
+        "--learner",
+        default=None,
+        help="a registered learner (ppo, the default, sac, td3, or a plugin's); see 'stairbench list'",
+    )
+    p.add_argument(
+        "--task",
+        default=DEFAULT_TASK,
+        help="a registered task: ascent (the paper's; default), descent ('paper' then adds its rewards "
+        "pitch-rate and shock), or a plugin's",
+    )
+
+
+DESCRIPTION = """\
+Train and evaluate flipper control of a tracked robot on staircases (Mitriakov et al., FUZZ-IEEE
+2020) in MuJoCo, PyBullet and DART, and decide the paper's claims from the runs.
+
+The usual order:
+  play       watch the scripted rule climb one staircase (no training)
+  calibrate  measure a task's difficulty in an engine, without training
+  list       show the grid of runs and where each reward, engine and learner comes from
+  run        train every run of the grid that is not done yet (resumable), and evaluate it
+  analyze    the paper's tables, figures and claims from a tree of runs (reads only)
+  compare    your runs beside the stored baselines
+and, when needed: evaluate (an engine a run lacks), tune (a seeded hyperparameter study),
+render (a GIF of a stored policy)."""
+
+EXAMPLE = """\
+example, one condition in MuJoCo, then its analysis against the stored runs:
+  stairbench run --backend mujoco --conditions default-none --seeds 3 --out runs
+  stairbench analyze runs --out report --allow-incomplete
+  stairbench compare runs --baseline results/baselines
+
+'stairbench COMMAND --help' describes each command."""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="stairbench", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="stairbench", description=DESCRIPTION, epilog=EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     plugins = argparse.ArgumentParser(add_help=False)
-    plugins.add_argument("--plugin", action="append", default=[], metavar="MODULE",
-                         help="a module name or .py file that registers rewards, noise levels or backends "
-                              "(repeatable; installed entry points load by themselves)")
+    plugins.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="a module name or .py file that registers rewards, noise levels, backends, learners or tasks "
+        "(repeatable; installed entry points load by themselves)",
+    )
 
     play = sub.add_parser("play", parents=[plugins], help="run the scripted controller on one Table I staircase")
     play.add_argument("--backend", default="mujoco")
@@ -304,7 +425,9 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--reward", default="default")
     play.add_argument("--noise", default="none")
     play.add_argument("--seed", type=int, default=0)
-    play.add_argument("--task", default=DEFAULT_TASK, help="a registered task: ascent (default), descent, or a plugin's")
+    play.add_argument(
+        "--task", default=DEFAULT_TASK, help="a registered task: ascent (default), descent, or a plugin's"
+    )
     play.set_defaults(func=cmd_play)
 
     lst = sub.add_parser("list", parents=[plugins], help="print the experiment grid and where each name comes from")
@@ -317,73 +440,123 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--executor", choices=["local", "ray"], default="local")
     run.add_argument("--address", default=None, help="Ray cluster address (default: start a local one)")
     run.add_argument("--out", default="results/runs")
-    run.add_argument("--config", default=None,
-                     help="a registered configuration by name (default: the learner's own; ppo's are ppo2 and sb3) "
-                          "or a YAML file")
-    run.add_argument("--eval-grid", type=int, default=None,
-                     help="side of the held-out evaluation grid (default: the config's, 4)")
-    run.add_argument("--eval-backends", nargs="+", default=None,
-                     help="engines each final policy is evaluated in (default: the engines trained)")
+    run.add_argument(
+        "--config",
+        default=None,
+        help="a registered configuration by name (default: the learner's own; ppo's are ppo2 and sb3) or a YAML file",
+    )
+    run.add_argument(
+        "--eval-grid", type=int, default=None, help="side of the held-out evaluation grid (default: the config's, 4)"
+    )
+    run.add_argument(
+        "--eval-backends",
+        nargs="+",
+        default=None,
+        help="engines each final policy is evaluated in (default: the engines trained)",
+    )
     run.add_argument("--dry-run", action="store_true")
     run.set_defaults(func=cmd_run)
 
-    cal = sub.add_parser("calibrate", parents=[plugins], help="task difficulty without training: untrained, fixed and scripted policies")
+    cal = sub.add_parser(
+        "calibrate", parents=[plugins], help="task difficulty without training: untrained, fixed and scripted policies"
+    )
     cal.add_argument("--backend", default="mujoco")
     cal.add_argument("--learner", default="ppo", help="whose untrained policy the 'untrained' probe runs")
     cal.add_argument("--task", default=DEFAULT_TASK, help="a registered task: ascent (default), descent, or a plugin's")
     cal.add_argument("--episodes", type=int, default=500, help="generator staircases for the untrained policy")
-    cal.add_argument("--seed", type=int, default=1000,
-                     help="the first generator staircase seed (past the tuning seeds 0-99)")
+    cal.add_argument(
+        "--seed", type=int, default=1000, help="the first generator staircase seed (past the tuning seeds 0-99)"
+    )
     cal.add_argument("--no-tuning", action="store_true", help="leave out the probes on the tuning staircases")
     cal.add_argument("--grid", type=int, default=4, help="side of the held-out grid (default 4, the runs' own)")
-    cal.add_argument("--out", default=None,
-                     help="tidy CSV (default: results/calibration/<backend>[-<task>][-<learner>].csv)")
+    cal.add_argument(
+        "--out", default=None, help="tidy CSV (default: results/calibration/<backend>[-<task>][-<learner>].csv)"
+    )
     cal.set_defaults(func=cmd_calibrate)
 
-    tun = sub.add_parser("tune", parents=[plugins],
-                         help="tune a learner's hyperparameters with Optuna, the same budget for every learner")
+    tun = sub.add_parser(
+        "tune",
+        parents=[plugins],
+        help="tune a learner's hyperparameters with Optuna, the same budget for every learner",
+    )
     tun.add_argument("--learner", required=True, help="ppo, sac or td3")
     tun.add_argument("--trials", type=int, default=40)
     tun.add_argument("--steps", type=int, default=10_000, help="environment steps per training run (paper: 10,000)")
     tun.add_argument("--seeds", type=int, default=2, help="training seeds per trial (90000, 90001, ...)")
     tun.add_argument("--backend", default="mujoco")
     tun.add_argument("--seed", type=int, default=0, help="the sampler's seed")
-    tun.add_argument("--staircases", type=int, default=20,
-                     help="tuning-range generator staircases a trial is scored on (seeds 0 to N-1, N <= 100)")
+    tun.add_argument(
+        "--staircases",
+        type=int,
+        default=20,
+        help="tuning-range generator staircases a trial is scored on (seeds 0 to N-1, N <= 100)",
+    )
     tun.add_argument("--out", default=None, help="default: results/tuning/<learner>")
     tun.set_defaults(func=cmd_tune)
 
-    ev = sub.add_parser("evaluate", parents=[plugins], help="evaluate stored policies in every backend they lack (resumable)")
+    ev = sub.add_parser(
+        "evaluate", parents=[plugins], help="evaluate stored policies in every backend they lack (resumable)"
+    )
     ev.add_argument("runs", help="a directory written by 'stairbench run'")
     ev.add_argument("--backend", nargs="+", default=None, help="test backends (default: every registered one)")
-    ev.add_argument("--replace", action="store_true",
-                    help="evaluate again in --backend and replace its rows (after its model changed)")
+    ev.add_argument(
+        "--replace",
+        action="store_true",
+        help="evaluate again in --backend and replace its rows (after its model changed)",
+    )
     ev.set_defaults(func=cmd_evaluate)
 
     ana = sub.add_parser("analyze", help="tables, figures, claims and REPORT.md from a results directory")
     ana.add_argument("runs", help="a directory written by 'stairbench run'")
     ana.add_argument("--out", default="results")
-    ana.add_argument("--variant", action="append", default=[], metavar="NAME=DIR",
-                     help="another PPO configuration's result tree, analysed beside RUNS (repeatable)")
-    ana.add_argument("--allow-incomplete", action="store_true",
-                     help="report on the runs there are when some are missing, failed or damaged")
-    ana.add_argument("--no-figures", action="store_true",
-                     help="every table, claim and REPORT.md, without drawing the figures (nine tenths of the time)")
-    ana.add_argument("--calibration", default="results/calibration",
-                     help="the folder of 'stairbench calibrate' files a task's report reads (default: the stored ones)")
+    ana.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="NAME=DIR",
+        help="another PPO configuration's result tree, analysed beside RUNS (repeatable)",
+    )
+    ana.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="report on the runs there are when some are missing, failed or damaged",
+    )
+    ana.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="every table, claim and REPORT.md, without drawing the figures (nine tenths of the time)",
+    )
+    ana.add_argument(
+        "--calibration",
+        default="results/calibration",
+        help="the folder of 'stairbench calibrate' files a task's report reads (default: the stored ones)",
+    )
     ana.set_defaults(func=cmd_analyze)
 
     cmp_ = sub.add_parser("compare", help="compare final metrics with stored baselines; non-zero exit if outside")
     cmp_.add_argument("new")
     cmp_.add_argument("--baseline", default="results/baselines")
-    cmp_.add_argument("--allow-incomplete", action="store_true",
-                      help="compare the verified runs when some are damaged, and list those left out")
-    cmp_.add_argument("--list-missing", action="store_true",
-                      help="name every baseline run of the new tree's seeds that the new tree lacks")
-    cmp_.add_argument("--require-all", action="store_true",
-                      help="fail when a baseline run of the new tree's seeds has no new counterpart (whole sweeps in CI)")
-    cmp_.add_argument("--format", choices=["table", "markdown", "json"], default="table",
-                      help="table (whole cells when not a terminal), markdown, or json for scripts")
+    cmp_.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="compare the verified runs when some are damaged, and list those left out",
+    )
+    cmp_.add_argument(
+        "--list-missing",
+        action="store_true",
+        help="name every baseline run of the new tree's seeds that the new tree lacks",
+    )
+    cmp_.add_argument(
+        "--require-all",
+        action="store_true",
+        help="fail when a baseline run of the new tree's seeds has no new counterpart (whole sweeps in CI)",
+    )
+    cmp_.add_argument(
+        "--format",
+        choices=["table", "markdown", "json"],
+        default="table",
+        help="table (whole cells when not a terminal), markdown, or json for scripts",
+    )
     cmp_.set_defaults(func=cmd_compare)
 
     ren = sub.add_parser("render", parents=[plugins], help="GIF of a trained policy on a Table I staircase")
@@ -402,9 +575,11 @@ def main(argv: list[str] | None = None) -> int:
             if args.command == "run":
                 missing = not_given(Path(args.out), args.plugin)
                 if missing:
-                    raise PluginError(f"{Path(args.out) / RECORD} records plugins this command does not load: "
-                                      f"{', '.join(missing)}; a recorded plugin is provenance, not an instruction: "
-                                      "pass each with --plugin, or install it")
+                    raise PluginError(
+                        f"{Path(args.out) / RECORD} records plugins this command does not load: "
+                        f"{', '.join(missing)}; a recorded plugin is provenance, not an instruction: "
+                        "pass each with --plugin, or install it"
+                    )
                 record(Path(args.out), args.plugin)
             load_plugins(args.plugin)
         return args.func(args)

@@ -1,9 +1,9 @@
 import shutil
 
 import pytest
-
-import stairbench  # noqa: F401  (registers StairClimb-v1)
 from helpers import ALL_BACKENDS, SMOKE_BACKENDS
+
+import stairbench as _stairbench  # noqa: F401  (registers StairClimb-v1)
 
 
 # Under pytest-xdist (`make test` runs two workers) each module's tests share a worker, so that its
@@ -31,8 +31,21 @@ def smoke(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("smoke")
     runs, report = root / "runs", root / "report"
-    stairbench("run", "--backend", *SMOKE_BACKENDS, "--seeds", "1", "--steps", "128", "--workers", "2",
-               "--eval-grid", "2", "--out", str(runs))
+    stairbench(
+        "run",
+        "--backend",
+        *SMOKE_BACKENDS,
+        "--seeds",
+        "1",
+        "--steps",
+        "128",
+        "--workers",
+        "2",
+        "--eval-grid",
+        "2",
+        "--out",
+        str(runs),
+    )
     out = stairbench("analyze", str(runs), "--out", str(report))
     assert str(report / "REPORT.md") in out.stdout.replace("\n", "")
     return runs, report
@@ -47,8 +60,29 @@ def with_sac(smoke, tmp_path_factory):
     root = tmp_path_factory.mktemp("learners")
     runs, report = root / "runs", root / "report"
     shutil.copytree(smoke[0] / "mujoco", runs / "mujoco")
-    stairbench("run", "--learner", "sac", "--backend", "mujoco", "--conditions", "default", "nesm", "sp", "--seeds", "1",
-               "--steps", "128", "--workers", "2", "--eval-grid", "2", "--eval-backends", "mujoco", "--out", str(runs))
+    stairbench(
+        "run",
+        "--learner",
+        "sac",
+        "--backend",
+        "mujoco",
+        "--conditions",
+        "default",
+        "nesm",
+        "sp",
+        "--seeds",
+        "1",
+        "--steps",
+        "128",
+        "--workers",
+        "2",
+        "--eval-grid",
+        "2",
+        "--eval-backends",
+        "mujoco",
+        "--out",
+        str(runs),
+    )
     stairbench("analyze", str(runs), "--out", str(report))
     return runs, report
 
@@ -78,8 +112,20 @@ def with_descent(tmp_path_factory):
     stairbench("run", *quick, "--seeds", "1", "--out", str(root / "ascent-runs"))
     shutil.copytree(root / "ascent-runs", runs)
     stairbench("run", "--task", "descent", *quick, "--seeds", "2", "--out", str(runs))
-    stairbench("calibrate", "--backend", "mujoco", "--task", "descent", "--episodes", "5", "--no-tuning", "--grid", "2",
-               "--out", str(report / "calibration" / "mujoco-descent.csv"))
+    stairbench(
+        "calibrate",
+        "--backend",
+        "mujoco",
+        "--task",
+        "descent",
+        "--episodes",
+        "5",
+        "--no-tuning",
+        "--grid",
+        "2",
+        "--out",
+        str(report / "calibration" / "mujoco-descent.csv"),
+    )
     stairbench("analyze", str(runs), "--out", str(report), "--calibration", str(report / "calibration"))
     stairbench("analyze", str(root / "ascent-runs"), "--out", str(alone), "--no-figures")  # its tables only
     return runs, report, alone

@@ -42,9 +42,13 @@ def fixed(env: TraversalEnv, front: float, rear: float):
 
 # The distribution's one import name over the repository's folders (pyproject's package-dir)
 # import name -> folder, as pyproject's package-dir maps them (the top-level packages only)
-SOURCE_FOLDERS = {name: folder for name, folder in
-                  tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["tool"]["setuptools"]
-                  ["package-dir"].items() if name.count(".") <= 1}
+SOURCE_FOLDERS = {
+    name: folder
+    for name, folder in tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["tool"]["setuptools"][
+        "package-dir"
+    ].items()
+    if name.count(".") <= 1
+}
 
 STAIRBENCH = [sys.executable, "-m", "stairbench"]
 # one MuJoCo run of one PPO update, evaluated on a 2 x 2 grid in MuJoCo only: a CLI run that is quick

@@ -6,24 +6,45 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import SMOKE_BACKENDS, rewrite_run_file, stairbench
 
 from stairbench.analysis.claims import CLAIMS
 from stairbench.analysis.curves import ema
-from helpers import SMOKE_BACKENDS, rewrite_run_file, stairbench
 
 
 def test_smoke_writes_every_table_figure_and_the_report(smoke):
     _, report = smoke
-    expected = ["REPORT.md", "claims.csv", "generalisation.csv", "tables/table1_staircases.md",
-                "tables/table1_staircases.csv"]
+    expected = [
+        "REPORT.md",
+        "claims.csv",
+        "generalisation.csv",
+        "tables/table1_staircases.md",
+        "tables/table1_staircases.csv",
+    ]
     for backend in SMOKE_BACKENDS:
         for t in ("table2_learning", "table3_testing"):
             expected += [f"tables/{t}_{backend}.md", f"tables/{t}_{backend}.csv"]
-    expected += ["tables/transfer.csv", "tables/transfer.md", "figures/transfer.png", "figures/transfer.pdf",
-                 "tables/aggregates.csv", "tables/aggregates.md", "tables/improvement.csv", "figures/aggregates.png",
-                 "figures/claims.png", "figures/claims.pdf"]
-    for fig in ("fig5_return", "fig5_shaped_return", "fig6_instability", "fig6_instability_chassis", "fig7_projection",
-                "fig8_return_noise", "fig5a_configurations"):
+    expected += [
+        "tables/transfer.csv",
+        "tables/transfer.md",
+        "figures/transfer.png",
+        "figures/transfer.pdf",
+        "tables/aggregates.csv",
+        "tables/aggregates.md",
+        "tables/improvement.csv",
+        "figures/aggregates.png",
+        "figures/claims.png",
+        "figures/claims.pdf",
+    ]
+    for fig in (
+        "fig5_return",
+        "fig5_shaped_return",
+        "fig6_instability",
+        "fig6_instability_chassis",
+        "fig7_projection",
+        "fig8_return_noise",
+        "fig5a_configurations",
+    ):
         expected += [f"figures/{fig}.png", f"figures/{fig}.pdf"]
     for name in expected:
         assert (report / name).stat().st_size > 0, name
@@ -40,8 +61,11 @@ def test_without_figures_every_table_and_claim_is_the_same_and_no_image_is_linke
     before = {p.name: p.stat().st_mtime_ns for p in (out / "figures").iterdir()}
     stairbench("analyze", str(runs), "--out", str(out), "--no-figures")
     assert {p.name: p.stat().st_mtime_ns for p in (out / "figures").iterdir()} == before
-    for name in ["claims.csv", "generalisation.csv", *(p.relative_to(report).as_posix()
-                                                        for p in (report / "tables").iterdir())]:
+    for name in [
+        "claims.csv",
+        "generalisation.csv",
+        *(p.relative_to(report).as_posix() for p in (report / "tables").iterdir()),
+    ]:
         assert (out / name).read_bytes() == (report / name).read_bytes(), name
     text = (out / "REPORT.md").read_text()
     assert "![" not in text
@@ -58,10 +82,16 @@ def test_tables_hold_the_expected_rows(smoke):
             t = pd.read_csv(report / f"tables/{table}_{backend}.csv")
             assert list(t.columns) == ["reading", "measure", "Without", "Low", "Medium", "High"]
             assert list(t.reading.unique()) == ["every episode", "converged"]
-            assert set(t.measure) == {"I, centroid G [m]", "I, chassis origin [m]", "P/P_max, every step",
-                                      "P/P_max, G over the incline"}
+            assert set(t.measure) == {
+                "I, centroid G [m]",
+                "I, chassis origin [m]",
+                "P/P_max, every step",
+                "P/P_max, G over the incline",
+            }
             every = t[(t.reading == "every episode") & (t.measure == "P/P_max, every step")]
-            assert all("±" in cell and "(n=" in cell for cell in every[["Without", "Low", "Medium", "High"]].values.ravel())
+            assert all(
+                "±" in cell and "(n=" in cell for cell in every[["Without", "Low", "Medium", "High"]].values.ravel()
+            )
             near = pd.read_csv(report / f"tables/{table}_{backend}_closeness.csv")
             assert set(near["paper measure"]) == {"I", "P/P_max"}
     text = (report / "REPORT.md").read_text()
@@ -153,8 +183,22 @@ def test_transfer_loss_pairs_each_run_with_itself():
         for test, success in (("a", own_success), ("b", own_success - 0.5 * own_success)):
             for metric, value in (("success", success), ("progress", success)):
                 rows.append(("a", "default", "none", seed, test, "held-out", "h0", 0.3, 25.0, metric, value))
-    ev = pd.DataFrame(rows, columns=["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise",
-                                     "angle_deg", "metric", "value"])
+    ev = pd.DataFrame(
+        rows,
+        columns=[
+            "backend",
+            "reward",
+            "noise",
+            "seed",
+            "test_backend",
+            "set",
+            "stair",
+            "rise",
+            "angle_deg",
+            "metric",
+            "value",
+        ],
+    )
     lost = losses(per_run(ev)).iloc[0]
     # per-run changes -0.5, 0, -0.5: an unpaired difference of means would be the same mean, but the
     # interval must come from the three paired changes only

@@ -11,12 +11,12 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import ALL_BACKENDS
 
 from stairbench.benchmark.calibrate import calibrate, summarise
-from stairbench.cli import main
 from stairbench.benchmark.env import TraversalEnv
+from stairbench.cli import main
 from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
-from helpers import ALL_BACKENDS
 
 EPISODES = 30
 
@@ -25,8 +25,9 @@ EPISODES = 30
 SLOW = {"dart"}
 
 
-@pytest.fixture(scope="module",
-                params=[pytest.param(b, marks=pytest.mark.slow) if b in SLOW else b for b in ALL_BACKENDS])
+@pytest.fixture(
+    scope="module", params=[pytest.param(b, marks=pytest.mark.slow) if b in SLOW else b for b in ALL_BACKENDS]
+)
 def calibration(request):
     rows = calibrate(request.param, episodes=EPISODES, seed=0, progress=False, tuning=False)
     summary = summarise(rows).set_index(["probe", "stair"])
@@ -103,7 +104,8 @@ def test_calibrate_command_prints_the_figures_and_writes_tidy_rows(tmp_path, cap
 
 
 def test_wilson_intervals_and_held_out_staircase_seeds():
-    from stairbench.benchmark.calibrate import TUNING_SEEDS, plan, wilson
+    from stairbench.benchmark.calibrate import TUNING_SEEDS, plan
+    from stairbench.benchmark.stats import wilson
 
     lo, hi = wilson(15, 100)
     assert lo == pytest.approx(0.0930, abs=1e-3) and hi == pytest.approx(0.2321, abs=1e-3)

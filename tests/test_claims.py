@@ -4,8 +4,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from stairbench.analysis.claims import (CLAIMS, c_nesm_not_safer, c_sp_most_traction, directional, evaluate_claims,
-                                       slightly, within)
+from stairbench.analysis.claims import (
+    CLAIMS,
+    c_nesm_not_safer,
+    c_sp_most_traction,
+    directional,
+    evaluate_claims,
+    slightly,
+    within,
+)
 from stairbench.benchmark.stats import iqm, probability_of_improvement, stratified_diff_ci
 
 COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep", "metric", "value"]
@@ -30,13 +37,17 @@ def test_runs_that_disagree_in_sign_are_inconclusive_however_many_episodes(episo
     """Pooling 2000 episodes per run would make any difference look certain; per run it is not."""
     base = [0.90, 0.90, 0.90, 0.90, 0.90]
     sp = [0.95, 0.86, 0.94, 0.87, 0.93]  # per-run differences +0.05, -0.04, +0.04, -0.03, +0.03
-    df = frame(learning_rows("sp", "projection", sp, episodes),
-               *(learning_rows(r, "projection", base, episodes) for r in ("default", "nesm")))
-    value, lo, hi, verdict, _, _ = c_sp_most_traction(df)
+    df = frame(
+        learning_rows("sp", "projection", sp, episodes),
+        *(learning_rows(r, "projection", base, episodes) for r in ("default", "nesm")),
+    )
+    _value, lo, hi, verdict, _, _ = c_sp_most_traction(df)
     assert verdict == "inconclusive"
     assert lo < 0 < hi
-    pooled_lo = np.percentile(np.random.default_rng(0).choice(
-        np.repeat(np.array(sp) - 0.9, episodes), (2000, len(sp) * episodes)).mean(1), 2.5)
+    pooled_lo = np.percentile(
+        np.random.default_rng(0).choice(np.repeat(np.array(sp) - 0.9, episodes), (2000, len(sp) * episodes)).mean(1),
+        2.5,
+    )
     if episodes == 2000:
         assert pooled_lo > 0  # what pooled episodes would have claimed
 
@@ -46,8 +57,10 @@ def test_consistently_separated_runs_hold_and_the_reverse_contradicts():
     higher = [0.97, 0.98, 0.96, 0.97]
     lower = [0.80, 0.81, 0.79, 0.80]
     for sp, expected in ((higher, "holds"), (lower, "contradicted")):
-        df = frame(learning_rows("sp", "projection", sp, 30),
-                   *(learning_rows(r, "projection", base, 30) for r in ("default", "nesm")))
+        df = frame(
+            learning_rows("sp", "projection", sp, 30),
+            *(learning_rows(r, "projection", base, 30) for r in ("default", "nesm")),
+        )
         assert c_sp_most_traction(df)[3] == expected
 
 
@@ -93,8 +106,13 @@ def test_iqm_and_probability_of_improvement():
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the synthetic grid lacks the noise conditions
 def test_every_verdict_is_one_of_three_words_and_seeds_can_be_cut():
-    df = frame(*(learning_rows(r, m, [0.5, 0.6, 0.7], 120) for r in ("default", "nesm", "sp")
-                 for m in ("return", "instability", "projection")))
+    df = frame(
+        *(
+            learning_rows(r, m, [0.5, 0.6, 0.7], 120)
+            for r in ("default", "nesm", "sp")
+            for m in ("return", "instability", "projection")
+        )
+    )
     claims = evaluate_claims(df)
     assert set(claims.verdict) <= {"holds", "contradicted", "inconclusive"}
     assert set(evaluate_claims(df, seeds=2).runs) == {2}
@@ -102,8 +120,10 @@ def test_every_verdict_is_one_of_three_words_and_seeds_can_be_cut():
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the synthetic grid lacks the noise conditions
 def test_one_run_per_condition_decides_nothing():
-    df = frame(learning_rows("sp", "projection", [0.99], 30),
-               *(learning_rows(r, "projection", [0.5], 30) for r in ("default", "nesm")))
+    df = frame(
+        learning_rows("sp", "projection", [0.99], 30),
+        *(learning_rows(r, "projection", [0.5], 30) for r in ("default", "nesm")),
+    )
     claims = evaluate_claims(df).set_index("claim")
     assert claims.loc["sp-highest-projection", "value"] > 0.4
     assert claims.loc["sp-highest-projection", "verdict"] == "inconclusive"
@@ -114,25 +134,41 @@ def synthetic_tree(penalty_scale: float) -> pd.DataFrame:
     (``progress``) rises from 0.5 to 1, and the shaped return adds NESM's and SP's penalties,
     scaled by ``penalty_scale``."""
     rng = np.random.default_rng(7)
-    conditions = [("default", "none"), ("nesm", "none"), ("sp", "none"), ("default", "low"), ("default", "medium"),
-                  ("default", "high")]
+    conditions = [
+        ("default", "none"),
+        ("nesm", "none"),
+        ("sp", "none"),
+        ("default", "low"),
+        ("default", "medium"),
+        ("default", "high"),
+    ]
     rows = []
     for reward, noise in conditions:
         penalty = {"default": 0.0, "nesm": -0.01, "sp": -0.4}[reward] * penalty_scale
         for seed in range(4):
             for e in range(150):
                 progress = float(np.clip(0.5 + 0.5 * min(1.0, e / 90) + 0.05 * rng.standard_normal(), 0, 1))
-                for metric, value in (("progress", progress), ("return", progress + penalty),
-                                      ("instability", 0.004 + 0.001 * rng.random()),
-                                      ("instability_chassis", 0.002 + 0.001 * rng.random()),
-                                      ("projection", 0.93 + 0.01 * rng.random()), ("length", 60.0)):
-                    rows.append(("mujoco", reward, noise, seed, "learn", "random", e, e // 2, 60 * (e + 1), metric, value))
+                for metric, value in (
+                    ("progress", progress),
+                    ("return", progress + penalty),
+                    ("instability", 0.004 + 0.001 * rng.random()),
+                    ("instability_chassis", 0.002 + 0.001 * rng.random()),
+                    ("projection", 0.93 + 0.01 * rng.random()),
+                    ("length", 60.0),
+                ):
+                    rows.append(
+                        ("mujoco", reward, noise, seed, "learn", "random", e, e // 2, 60 * (e + 1), metric, value)
+                    )
             for k in range(10):
                 for stair in ("small", "medium", "big"):
                     progress = min(1.0, 0.3 + 0.08 * k)
-                    for metric, value in (("progress", progress), ("return", progress + 40 * penalty),
-                                          ("instability", 0.004), ("instability_chassis", 0.002),
-                                          ("projection", 0.95)):
+                    for metric, value in (
+                        ("progress", progress),
+                        ("return", progress + 40 * penalty),
+                        ("instability", 0.004),
+                        ("instability_chassis", 0.002),
+                        ("projection", 0.95),
+                    ):
                         rows.append(("mujoco", reward, noise, seed, "test", stair, k, 1 + 8 * k, 0, metric, value))
     return pd.DataFrame(rows, columns=COLUMNS)
 
@@ -152,18 +188,37 @@ def test_a_hundredfold_penalty_leaves_every_eq4_verdict_unchanged():
 
 
 def test_smoothed_claims_read_the_ema_curve_not_the_raw_episodes():
-    """"0.5 at the beginning" is read off the EMA-0.95 curve, which starts at the first episode
+    """ "0.5 at the beginning" is read off the EMA-0.95 curve, which starts at the first episode
     and lags the raw rise; convergence comes in episodes and in the steps those episodes ended at."""
     from stairbench.analysis.claims import convergence, smoothed_start
     from stairbench.analysis.curves import ema
 
     df = synthetic_tree(1.0)
-    raw_first = df[(df.phase == "learn") & (df.metric == "progress") & (df.reward == "default") & (df.noise == "none")
-                   & (df.episode < 20)].groupby("seed").value.mean().values
+    raw_first = (
+        df[
+            (df.phase == "learn")
+            & (df.metric == "progress")
+            & (df.reward == "default")
+            & (df.noise == "none")
+            & (df.episode < 20)
+        ]
+        .groupby("seed")
+        .value.mean()
+        .values
+    )
     start = smoothed_start(df, "default", "none")
     assert (start < raw_first).all()
-    one = df[(df.phase == "learn") & (df.metric == "progress") & (df.reward == "default") & (df.noise == "none")
-             & (df.seed == 0)].sort_values("episode").value.values
+    one = (
+        df[
+            (df.phase == "learn")
+            & (df.metric == "progress")
+            & (df.reward == "default")
+            & (df.noise == "none")
+            & (df.seed == 0)
+        ]
+        .sort_values("episode")
+        .value.values
+    )
     assert start[0] == pytest.approx(ema(one, 0.95)[:20].mean())
     episodes, steps = convergence(df, "default", "none"), convergence(df, "default", "none", "steps")
     assert steps == pytest.approx(60 * (episodes + 1))
@@ -179,6 +234,8 @@ def test_a_claim_whose_quantity_has_no_spread_is_uninformative_however_many_runs
     assert row.verdict == "uninformative" and row.runs_needed == ""
     assert row.detail.startswith("uninformative: never decided by more runs (no spread)")
     # the same rows with a spread over runs are decided as before
-    spread = frame(learning_rows("sp", "projection", [0.95, 0.96, 0.97, 0.95, 0.96], 30),
-                   *(learning_rows(r, "projection", same, 30) for r in ("default", "nesm")))
+    spread = frame(
+        learning_rows("sp", "projection", [0.95, 0.96, 0.97, 0.95, 0.96], 30),
+        *(learning_rows(r, "projection", same, 30) for r in ("default", "nesm")),
+    )
     assert c_sp_most_traction(spread)[3] == "holds"

@@ -16,12 +16,20 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import FAST_RUN, stairbench
 
 from stairbench.benchmark.policies import UnsafePolicy
 from stairbench.benchmark.runner import is_complete, load_config
-from stairbench.benchmark.store import MAX_BYTES, DamagedRun, load_policy, load_run, read_manifest, scan_tree, verify_run
+from stairbench.benchmark.store import (
+    MAX_BYTES,
+    DamagedRun,
+    load_policy,
+    load_run,
+    read_manifest,
+    scan_tree,
+    verify_run,
+)
 from stairbench.cli import main
-from helpers import FAST_RUN, stairbench
 
 BASELINES = Path(__file__).parents[1] / "results" / "baselines"
 RUN = "mujoco/default-none/seed0"
@@ -30,6 +38,7 @@ RUN = "mujoco/default-none/seed0"
 @contextlib.contextmanager
 def within(seconds: int):
     """Fail, instead of hanging, if the block takes longer (a FIFO read would block for ever)."""
+
     def expire(*_):
         raise TimeoutError(f"took more than {seconds} s")
 
@@ -64,7 +73,9 @@ def names_a_file_outside(root: Path) -> Path:
     outside = root.parent / "secret.txt"
     outside.write_text("not the tree's\n")
     data = outside.read_bytes()
-    record(root / RUN / "manifest.json", "../" * 8 + str(outside).lstrip("/"), len(data), hashlib.sha256(data).hexdigest())
+    record(
+        root / RUN / "manifest.json", "../" * 8 + str(outside).lstrip("/"), len(data), hashlib.sha256(data).hexdigest()
+    )
     return root / RUN
 
 
@@ -105,18 +116,26 @@ ATTACKS = {  # what each one builds, the entry it names, and what the refusal sa
     "a symlink out of the tree": (links_out_of_the_tree, "metrics.csv", "is a symbolic link"),
     "a FIFO": (is_a_fifo, "metrics.csv", "is a FIFO, not a regular file"),
     "a 2 GB sparse metrics.csv": (is_a_2_gb_sparse_file, "metrics.csv", "records 2147483648 bytes"),
-    "a manifest that disagrees with its path": (disagrees_with_its_path, "mujoco/default-none/seed0",
-                                                "which is not its path"),
-    "two directories that claim one run": (two_directories_claim_one_run, "mujoco/default-none/seed0",
-                                           "is claimed by 2 directories"),
+    "a manifest that disagrees with its path": (
+        disagrees_with_its_path,
+        "mujoco/default-none/seed0",
+        "which is not its path",
+    ),
+    "two directories that claim one run": (
+        two_directories_claim_one_run,
+        "mujoco/default-none/seed0",
+        "is claimed by 2 directories",
+    ),
 }
 
 
 def verbs(root: Path, run_dir: Path, out: Path) -> dict[str, list[str]]:
-    return {"analyze": ["analyze", str(root), "--out", str(out / "report")],
-            "compare": ["compare", str(root), "--baseline", str(BASELINES)],
-            "evaluate": ["evaluate", str(root), "--backend", "mujoco"],
-            "render": ["render", str(run_dir), "--stair", "small", "--out", str(out / "climb.gif")]}
+    return {
+        "analyze": ["analyze", str(root), "--out", str(out / "report")],
+        "compare": ["compare", str(root), "--baseline", str(BASELINES)],
+        "evaluate": ["evaluate", str(root), "--backend", "mujoco"],
+        "render": ["render", str(run_dir), "--stair", "small", "--out", str(out / "climb.gif")],
+    }
 
 
 @pytest.mark.parametrize("attack", sorted(ATTACKS))
@@ -176,7 +195,7 @@ def test_a_file_larger_than_its_record_is_read_only_one_byte_past_it(tree):
 def test_a_manifest_above_its_bound_is_not_read(tree):
     with open(tree / RUN / "manifest.json", "ab") as f:
         f.truncate(MAX_BYTES["manifest.json"] + 1)
-    with pytest.raises(DamagedRun, match="manifest.json has .* over the"):
+    with pytest.raises(DamagedRun, match=r"manifest.json has .* over the"):
         verify_run(tree / RUN)
 
 
@@ -227,12 +246,12 @@ def test_a_safetensors_header_claiming_more_than_its_bound_is_refused(tree, tmp_
     with pytest.raises(UnsafePolicy, match="header claims 1099511627776 bytes"):
         policy_from_tensors(forged, cfg)
     header_len = int.from_bytes(data[:8], "little")
-    header = json.loads(data[8:8 + header_len])
+    header = json.loads(data[8 : 8 + header_len])
     name = next(k for k in header if k != "__metadata__")
     header[name]["shape"] = [100_000, 100_000]
     text = json.dumps(header).encode()
     with pytest.raises(UnsafePolicy, match=f"tensor {name} is recorded as"):
-        policy_from_tensors(len(text).to_bytes(8, "little") + text + data[8 + header_len:], cfg)
+        policy_from_tensors(len(text).to_bytes(8, "little") + text + data[8 + header_len :], cfg)
 
 
 def test_resume_reruns_a_directory_that_claims_another_run(tree):
@@ -258,9 +277,25 @@ def test_a_run_leaves_nothing_in_the_temporary_directory(tmp_path):
     scratch = tmp_path / "tmp"
     scratch.mkdir()
     env = {**os.environ, "TMPDIR": str(scratch)}
-    out = subprocess.run([sys.executable, "-m", "stairbench", "run", "--conditions", "default-none", *FAST_RUN,
-                          "--workers", "1", "--out", str(tmp_path / "runs")], env=env, capture_output=True,
-                         text=True, timeout=600)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stairbench",
+            "run",
+            "--conditions",
+            "default-none",
+            *FAST_RUN,
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path / "runs"),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert out.returncode == 0, out.stdout + out.stderr
     assert (tmp_path / "runs" / RUN / "metrics.csv").exists()
     assert sorted(p.name for p in scratch.iterdir()) == []

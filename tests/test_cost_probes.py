@@ -5,14 +5,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from helpers import run_episode, scripted
 
 from stairbench.backends.params import MUJOCO
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
-from helpers import run_episode, scripted
 
 sys.path.insert(0, str(Path(__file__).parent / "bench"))
-import cost_probes  # noqa: E402
+import cost_probes
 
 
 def test_the_timestep_probe_given_the_stored_params_simulates_the_stored_climb():

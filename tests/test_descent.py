@@ -7,18 +7,18 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from helpers import FAST_RUN, fixed, run_episode, stairbench
 
 from stairbench.benchmark.conditions import Condition, RunSpec, grid
 from stairbench.benchmark.controller import DescentController
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.metrics import footprint_points
 from stairbench.benchmark.runner import config_hash, load_config, run_config
-from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, Layout, StairSpec
 from stairbench.benchmark.tasks import get_task
 from stairbench.benchmark.tasks.descent import GROUND_CONTACT_Z
+from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, Layout, StairSpec
 from stairbench.rewards import StepMeasures, make_reward
 from stairbench.rewards.descent import K_OMEGA, K_SHOCK, OMEGA_0
-from helpers import FAST_RUN, fixed, run_episode, stairbench
 
 
 def descending(name: str = "medium") -> StairSpec:
@@ -170,8 +170,10 @@ def test_a_descent_run_has_its_task_in_its_path_config_and_hash():
     assert down.relpath == "descent/mujoco/default-none/seed0" and up.relpath == "mujoco/default-none/seed0"
     assert "task" not in run_config(up, config) and run_config(down, config)["task"] == "descent"
     assert config_hash(run_config(up, config)) != config_hash(run_config(down, config))
-    assert [s.condition.name for s in grid(["mujoco"], ["paper"], 1, task="descent")][-2:] == ["pitch-rate-none",
-                                                                                                 "shock-none"]
+    assert [s.condition.name for s in grid(["mujoco"], ["paper"], 1, task="descent")][-2:] == [
+        "pitch-rate-none",
+        "shock-none",
+    ]
     assert len(grid(["mujoco"], ["paper"], 1)) == 6
 
 
@@ -179,11 +181,16 @@ def test_the_ascent_config_hash_is_the_stored_baselines():
     """Descent joined the task without moving ascent: the stored seed-0 baseline's hash is today's."""
     from pathlib import Path
 
-    manifest = json.loads((Path(__file__).parents[1] / "results" / "baselines" / "mujoco" / "default-none" / "seed0"
-                           / "manifest.json").read_text())
+    manifest = json.loads(
+        (
+            Path(__file__).parents[1] / "results" / "baselines" / "mujoco" / "default-none" / "seed0" / "manifest.json"
+        ).read_text()
+    )
     assert "task" not in manifest["config"]
-    assert config_hash(run_config(RunSpec("mujoco", Condition("default"), 0, 10_000), load_config("ppo2"))) \
+    assert (
+        config_hash(run_config(RunSpec("mujoco", Condition("default"), 0, 10_000), load_config("ppo2")))
         == manifest["config_hash"]
+    )
 
 
 def test_a_descent_run_is_stored_with_its_task_and_its_shocks(tmp_path):
@@ -219,8 +226,9 @@ def test_the_shock_reward_ranks_fixed_postures_as_their_peaks_do(backend_name):
     returns, peaks = [], []
     for front in angles:
         for rear in angles:
-            stats = [run(env, Episode("postures", "tuning", 0, None, seed, fixed_posture(front, rear)), {})
-                     for seed in (0,)]
+            stats = [
+                run(env, Episode("postures", "tuning", 0, None, seed, fixed_posture(front, rear)), {}) for seed in (0,)
+            ]
             returns.append(np.mean([s["return"] for s in stats]))
             peaks.append(np.mean([s["peak_pitch_rate"] for s in stats]))
     env.close()

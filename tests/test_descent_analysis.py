@@ -3,10 +3,17 @@
 import numpy as np
 import pandas as pd
 import pytest
-
-from stairbench.analysis.descent import (FOLLOW_UP, LEARNING_COURSE, UNINFORMATIVE_AT, c_pitch_rate_lowers_peak,
-                                         mark_uninformative, section_of, summary_lines)
 from test_report import check_report
+
+from stairbench.analysis.descent import (
+    FOLLOW_UP,
+    LEARNING_COURSE,
+    UNINFORMATIVE_AT,
+    c_pitch_rate_lowers_peak,
+    mark_uninformative,
+    section_of,
+    summary_lines,
+)
 
 
 def test_the_ascent_analysis_does_not_see_the_descent_runs(with_descent):
@@ -53,7 +60,11 @@ def test_the_report_has_a_descent_section_and_descent_its_own_report(with_descen
     head = pd.read_csv(report / "descent" / "tables" / "headline.csv")
     assert list(head.backend) == ["mujoco"] and head["all seeds"].iloc[0].endswith("of 2")
     beats = pd.read_csv(report / "descent" / "tables" / "headline_claims.csv")
-    assert set(beats.claim) == {"learned-below-flat-default", "learned-below-flat-pitch-rate", "learned-below-flat-shock"}
+    assert set(beats.claim) == {
+        "learned-below-flat-default",
+        "learned-below-flat-pitch-rate",
+        "learned-below-flat-shock",
+    }
     assert (beats.runs == 2).all() and beats.verdict.isin(["holds", "contradicted", "inconclusive"]).all()
 
 
@@ -65,38 +76,80 @@ def tidy(peaks: dict[str, list[float]], returns: dict[str, list[float]]) -> pd.D
             for stair in ("small", "medium", "big"):
                 for metric, value in (("peak_pitch_rate", peak), ("progress", ret)):
                     rows.append(("mujoco", reward, "none", seed, "test", stair, 9, 0, 0, metric, value))
-    return pd.DataFrame(rows, columns=["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update",
-                                       "timestep", "metric", "value"])
+    return pd.DataFrame(
+        rows,
+        columns=[
+            "backend",
+            "reward",
+            "noise",
+            "seed",
+            "phase",
+            "stair",
+            "episode",
+            "update",
+            "timestep",
+            "metric",
+            "value",
+        ],
+    )
 
 
 @pytest.mark.parametrize("pitch_rate_return, verdict", [(1.0, "holds"), (0.8, "contradicted")])
 def test_the_follow_ups_claim_needs_a_lower_peak_without_losing_return(pitch_rate_return, verdict):
     rng = np.random.default_rng(0)
-    df = tidy({"default": list(3.5 + 0.05 * rng.standard_normal(6)), "pitch-rate": list(2.5 + 0.05 * rng.standard_normal(6))},
-              {"default": [1.0] * 6, "pitch-rate": [pitch_rate_return] * 6})
-    value, lo, hi, got, detail, region, parts = c_pitch_rate_lowers_peak(df)
+    df = tidy(
+        {"default": list(3.5 + 0.05 * rng.standard_normal(6)), "pitch-rate": list(2.5 + 0.05 * rng.standard_normal(6))},
+        {"default": [1.0] * 6, "pitch-rate": [pitch_rate_return] * 6},
+    )
+    value, _lo, hi, got, detail, _region, parts = c_pitch_rate_lowers_peak(df)
     assert got == verdict and hi < 0 and value == pytest.approx(-1.0, abs=0.1)
     assert len(parts) == 2 and "R(tau)" in detail
 
 
 def test_only_an_engine_whose_untrained_policy_returns_about_one_makes_course_claims_uninformative():
-    claims = pd.DataFrame({"backend": ["a", "a", "b"], "claim": [LEARNING_COURSE[0], "nesm-not-safer", LEARNING_COURSE[0]],
-                           "evaluable": True, "verdict": "holds", "runs_needed": "", "would_be": "", "detail": "x"})
-    untrained = pd.DataFrame({"backend": ["a", "b"], "untrained": [UNINFORMATIVE_AT, UNINFORMATIVE_AT - 0.01],
-                              "lo": [0.9, 0.9], "hi": [1.0, 1.0], "runs": [6, 6]})
+    claims = pd.DataFrame(
+        {
+            "backend": ["a", "a", "b"],
+            "claim": [LEARNING_COURSE[0], "nesm-not-safer", LEARNING_COURSE[0]],
+            "evaluable": True,
+            "verdict": "holds",
+            "runs_needed": "",
+            "would_be": "",
+            "detail": "x",
+        }
+    )
+    untrained = pd.DataFrame(
+        {
+            "backend": ["a", "b"],
+            "untrained": [UNINFORMATIVE_AT, UNINFORMATIVE_AT - 0.01],
+            "lo": [0.9, 0.9],
+            "hi": [1.0, 1.0],
+            "runs": [6, 6],
+        }
+    )
     marked = mark_uninformative(claims, untrained)
     assert list(marked.verdict) == ["uninformative", "holds", "holds"]
 
 
 def test_the_short_summary_names_the_engines_of_a_claim_that_depends_on_them():
     """Each engine at its most runs: MuJoCo's 3-run cell is left out for its 10-run one."""
-    rows = [("mujoco", 10, "a", "holds"), ("mujoco", 3, "a", "inconclusive"), ("dart", 3, "a", "holds"),
-            ("mujoco", 10, "b", "holds"), ("dart", 3, "b", "inconclusive"), ("pybullet", 10, "b", "holds"),
-            ("mujoco", 10, "c", "holds"), ("dart", 3, "c", "holds"), ("pybullet", 10, "c", "holds")]
+    rows = [
+        ("mujoco", 10, "a", "holds"),
+        ("mujoco", 3, "a", "inconclusive"),
+        ("dart", 3, "a", "holds"),
+        ("mujoco", 10, "b", "holds"),
+        ("dart", 3, "b", "inconclusive"),
+        ("pybullet", 10, "b", "holds"),
+        ("mujoco", 10, "c", "holds"),
+        ("dart", 3, "c", "holds"),
+        ("pybullet", 10, "c", "holds"),
+    ]
     claims = pd.DataFrame(rows, columns=["backend", "seeds", "claim", "verdict"]).assign(evaluable=True)
     claims.loc[(claims.backend == "pybullet") & (claims.claim == "c"), "evaluable"] = False
-    assert section_of(claims) == {"holds": ["a", "c"], "depends on the engine": ["b: holds in mujoco, pybullet; "
-                                                                                 "inconclusive in dart"]}
+    assert section_of(claims) == {
+        "holds": ["a", "c"],
+        "depends on the engine": ["b: holds in mujoco, pybullet; inconclusive in dart"],
+    }
 
 
 def test_the_short_summary_wraps_claim_keys_whole():
@@ -115,17 +168,50 @@ def test_the_headline_claims_set_each_run_beside_the_best_posture_chosen_on_the_
 
     tuning = [2.6, 2.5, 2.4, 2.0] + [3.0] * 21
     rows = [("mujoco", "flat", "held-out", i, "peak_pitch_rate", 3.0) for i in range(4)]
-    rows += [("mujoco", "postures", "held-out", k * 4 + i, "peak_pitch_rate", 1.0 if k == 0 else 2.0 + 0.1 * k)
-             for k in range(25) for i in range(4)]
+    rows += [
+        ("mujoco", "postures", "held-out", k * 4 + i, "peak_pitch_rate", 1.0 if k == 0 else 2.0 + 0.1 * k)
+        for k in range(25)
+        for i in range(4)
+    ]
     pd.DataFrame(rows, columns=["backend", "probe", "stair", "episode", "metric", "value"]).to_csv(
-        tmp_path / "mujoco-descent.csv", index=False)
-    pd.DataFrame({"front": 0.0, "rear": 0.0, "tuning peak": tuning, "tuning successes": 30,
-                  "tuning episodes": 30}).to_csv(tmp_path / "mujoco-descent_postures.csv", index=False)
+        tmp_path / "mujoco-descent.csv", index=False
+    )
+    pd.DataFrame(
+        {"front": 0.0, "rear": 0.0, "tuning peak": tuning, "tuning successes": 30, "tuning episodes": 30}
+    ).to_csv(tmp_path / "mujoco-descent_postures.csv", index=False)
     evaluations = pd.DataFrame(
-        [("mujoco", reward, "none", seed, "mujoco", "held-out", f"h{i}", 0.2, 25.0, "peak_pitch_rate", 2.0 + 0.02 * seed)
-         for reward in ("default", "pitch-rate", "shock") for seed in range(5) for i in range(4)],
-        columns=["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric",
-                 "value"])
+        [
+            (
+                "mujoco",
+                reward,
+                "none",
+                seed,
+                "mujoco",
+                "held-out",
+                f"h{i}",
+                0.2,
+                25.0,
+                "peak_pitch_rate",
+                2.0 + 0.02 * seed,
+            )
+            for reward in ("default", "pitch-rate", "shock")
+            for seed in range(5)
+            for i in range(4)
+        ],
+        columns=[
+            "backend",
+            "reward",
+            "noise",
+            "seed",
+            "test_backend",
+            "set",
+            "stair",
+            "rise",
+            "angle_deg",
+            "metric",
+            "value",
+        ],
+    )
     claims = headline_claims(evaluations, tmp_path).set_index("claim")
     best = claims.loc["learned-below-best-posture-shock"]
     assert best["posture peak"] == pytest.approx(2.3) and best.runs == 5

@@ -4,6 +4,7 @@ import dataclasses
 
 import gymnasium as gym
 import pytest
+from helpers import ALL_BACKENDS, run_episode, scripted
 
 from stairbench import backends
 from stairbench.backends.mujoco import MujocoBackend
@@ -11,7 +12,6 @@ from stairbench.backends.params import MUJOCO
 from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
-from helpers import ALL_BACKENDS, run_episode, scripted
 
 
 def climb(backend: str, stair: str) -> dict:
@@ -96,6 +96,6 @@ def test_a_registered_backend_is_picked_up_by_the_registry_env_and_grid(fine_muj
     assert fine_mujoco in backends.BACKENDS
     env = gym.make("StairClimb-v1", backend=fine_mujoco, stair=TABLE_I["small"])
     assert env.unwrapped.backend.n_substeps == 150
-    _, rewards, infos = run_episode(env.unwrapped, scripted(env.unwrapped))
+    _, _rewards, infos = run_episode(env.unwrapped, scripted(env.unwrapped))
     assert infos[-1]["success"]
     assert {r.backend for r in grid(seeds=1)} == set(ALL_BACKENDS) | {"mujoco-2ms"}

@@ -6,10 +6,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from helpers import run_episode
 
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.core.spec import TABLE_I
-from helpers import run_episode
 
 
 def test_check_env_passes(backend_name):
@@ -61,8 +61,18 @@ def test_info_reports_each_reward_term_and_the_measures(backend_name):
     env = TraversalEnv(backend=backend_name, reward="sp")
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(2, dtype=np.float32))
-    for key in ("progress", "success", "instability", "projection", "reward_progress", "reward_nesm",
-                "reward_sp", "tipped_over", "physics_blowup", "stuck"):
+    for key in (
+        "progress",
+        "success",
+        "instability",
+        "projection",
+        "reward_progress",
+        "reward_nesm",
+        "reward_sp",
+        "tipped_over",
+        "physics_blowup",
+        "stuck",
+    ):
         assert key in info
     assert reward == pytest.approx(info["reward_progress"] + info["reward_sp"])
 
@@ -84,12 +94,15 @@ def test_unknown_names_list_the_valid_ones(kind, value):
     assert expected in message
 
 
-@pytest.mark.parametrize("action,match", [
-    (np.array([np.nan, 0.0]), "finite"),
-    (np.array([0.0, np.inf]), "finite"),
-    (np.zeros(3), r"shape \(2,\)"),
-    (np.zeros((2, 1)), r"shape \(2,\)"),
-])
+@pytest.mark.parametrize(
+    "action,match",
+    [
+        (np.array([np.nan, 0.0]), "finite"),
+        (np.array([0.0, np.inf]), "finite"),
+        (np.zeros(3), r"shape \(2,\)"),
+        (np.zeros((2, 1)), r"shape \(2,\)"),
+    ],
+)
 def test_bad_actions_are_rejected_clearly(backend_name, action, match):
     env = TraversalEnv(backend=backend_name)
     env.reset(seed=0)
@@ -114,8 +127,14 @@ def test_progress_pays_new_ground_only():
     env = TraversalEnv(stair=TABLE_I["small"])
     env.reset(seed=0)
     lay = env.layout
-    xs = [lay.reward_start_x - 0.2, lay.reward_start_x + 0.3, lay.reward_start_x + 0.1,
-          lay.reward_start_x + 0.3, lay.reward_start_x + 0.5, lay.goal_x + 1.0]
+    xs = [
+        lay.reward_start_x - 0.2,
+        lay.reward_start_x + 0.3,
+        lay.reward_start_x + 0.1,
+        lay.reward_start_x + 0.3,
+        lay.reward_start_x + 0.5,
+        lay.goal_x + 1.0,
+    ]
     paid = [env._advance(x) for x in xs]
     assert paid[0] == 0.0 and paid[2] == 0.0 and paid[3] == 0.0
     assert paid[1] == pytest.approx(0.3 / lay.d_max)
@@ -162,8 +181,9 @@ def test_a_tip_over_terminates_with_a_flag(backend_name):
     elif b.name == "pybullet":
         from stairbench.backends.pybullet.quiet import pybullet as p
 
-        p.resetBasePositionAndOrientation(b._robot, [b.chassis_pose().pos[0], 0, 0.3], [1, 0, 0, 0],
-                                          physicsClientId=b.client)
+        p.resetBasePositionAndOrientation(
+            b._robot, [b.chassis_pose().pos[0], 0, 0.3], [1, 0, 0, 0], physicsClientId=b.client
+        )
     elif b.name == "dart":
         b._robot.getRootJoint().setPositions([0.3, b.chassis_pose().pos[0], math.pi])  # z, x, pitch: upside down
     else:

@@ -12,7 +12,6 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
 from helpers import SOURCE_FOLDERS
 
 ROOT = Path(__file__).parents[1]
@@ -86,9 +85,9 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
         state[node] = "open"
         for nxt in sorted(graph[node]):
             if state.get(nxt) == "open":
-                found.append(path[path.index(nxt):] + [nxt])
+                found.append([*path[path.index(nxt) :], nxt])
             elif nxt not in state:
-                visit(nxt, path + [nxt])
+                visit(nxt, [*path, nxt])
         state[node] = "done"
 
     for node in sorted(graph):
@@ -110,8 +109,17 @@ def write_tree(root: Path, files: dict[str, str]) -> None:
 
 def test_a_circle_between_packages_is_found_where_no_module_circles(tmp_path):
     # two parts whose modules import each other's *other* modules: no module imports itself back
-    write_tree(tmp_path, {"a/__init__.py": "", "a/x.py": "from pkg.b import y\n", "a/w.py": "",
-                          "b/__init__.py": "", "b/y.py": "", "b/z.py": "import pkg.a.w\n"})
+    write_tree(
+        tmp_path,
+        {
+            "a/__init__.py": "",
+            "a/x.py": "from pkg.b import y\n",
+            "a/w.py": "",
+            "b/__init__.py": "",
+            "b/y.py": "",
+            "b/z.py": "import pkg.a.w\n",
+        },
+    )
     folders = {"pkg.a": "a", "pkg.b": "b"}
     graph = import_graph(tmp_path, folders)
     assert graph["pkg.a.x"] == {"pkg.b.y"} and graph["pkg.b.z"] == {"pkg.a.w"}
@@ -139,10 +147,15 @@ def test_no_module_of_the_package_imports_itself_through_others():
 
 def test_the_parts_stand_below_the_face_and_the_task_below_the_analysis():
     graph = import_graph()
-    below_analysis = [m for m in graph if m.startswith(("stairbench.benchmark", "stairbench.backends", "stairbench.rewards"))]
+    below_analysis = [
+        m for m in graph if m.startswith(("stairbench.benchmark", "stairbench.backends", "stairbench.rewards"))
+    ]
     assert len(below_analysis) > 20
-    assert {m: sorted(t for t in graph[m] if t.startswith("stairbench.analysis")) for m in below_analysis
-            if any(t.startswith("stairbench.analysis") for t in graph[m])} == {}
+    assert {
+        m: sorted(t for t in graph[m] if t.startswith("stairbench.analysis"))
+        for m in below_analysis
+        if any(t.startswith("stairbench.analysis") for t in graph[m])
+    } == {}
     parts = [m for m in graph if not m.startswith(("stairbench.cli", "stairbench.__main__"))]
     assert [m for m in parts if "stairbench.cli" in graph[m]] == []
 
@@ -151,8 +164,9 @@ def test_no_source_file_imports_the_old_top_level_names():
     """Inside the repository `import backends` would still resolve (the working directory is on
     sys.path), and load a second copy of every registry; installed, it fails."""
     sources = [p for folder in [*SOURCE_FOLDERS.values(), "tests", "examples"] for p in (ROOT / folder).rglob("*.py")]
-    found = {str(p.relative_to(ROOT)): sorted(n for n in imported_names(p) if n.split(".")[0] in OLD_NAMES)
-             for p in sources}
+    found = {
+        str(p.relative_to(ROOT)): sorted(n for n in imported_names(p) if n.split(".")[0] in OLD_NAMES) for p in sources
+    }
     assert {k: v for k, v in found.items() if v} == {}
 
 
@@ -164,8 +178,12 @@ def wheel(tmp_path_factory) -> Path:
     for name in ["pyproject.toml", "README.md", *SOURCE_FOLDERS.values()]:
         copy = shutil.copytree if (ROOT / name).is_dir() else shutil.copy
         copy(ROOT / name, source / name)
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet",
-                    "--wheel-dir", str(out), str(source)], check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "--wheel-dir", str(out), str(source)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     return next(out.glob("stairbench-*.whl"))
 
 
@@ -174,9 +192,10 @@ def test_the_built_wheel_installs_one_top_level_name_and_every_module(wheel):
         names = zf.namelist()
     dist_info = {n.split("/")[0] for n in names if n.split("/")[0].endswith(".dist-info")}
     assert {n.split("/")[0] for n in names} - dist_info == {"stairbench"}
-    assert {f"stairbench/{'/'.join(m.split('.')[1:])}" for m in ("stairbench.backends.mujoco.backend",
-                                                              "stairbench.benchmark.env", "stairbench.cli")} \
-        <= {n.removesuffix(".py") for n in names}
+    assert {
+        f"stairbench/{'/'.join(m.split('.')[1:])}"
+        for m in ("stairbench.backends.mujoco.backend", "stairbench.benchmark.env", "stairbench.cli")
+    } <= {n.removesuffix(".py") for n in names}
     assert "stairbench/benchmark/configs/ppo2.yaml" in names
     with zipfile.ZipFile(wheel) as zf:
         top_level = zf.read(f"{dist_info.pop()}/top_level.txt").decode().split()
@@ -186,11 +205,13 @@ def test_the_built_wheel_installs_one_top_level_name_and_every_module(wheel):
 def test_a_users_own_benchmark_and_analysis_modules_change_nothing(tmp_path):
     for name in OLD_NAMES:
         (tmp_path / f"{name}.py").write_text("raise RuntimeError('the user script was imported')\n")
-    script = ("import gymnasium as gym, stairbench\n"
-              "from stairbench.analysis import report\n"
-              "env = gym.make('StairClimb-v1', backend='mujoco')\n"
-              "obs, info = env.reset(seed=0)\n"
-              "print(report.__name__, obs.shape)\n")
+    script = (
+        "import gymnasium as gym, stairbench\n"
+        "from stairbench.analysis import report\n"
+        "env = gym.make('StairClimb-v1', backend='mujoco')\n"
+        "obs, info = env.reset(seed=0)\n"
+        "print(report.__name__, obs.shape)\n"
+    )
     out = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["stairbench.analysis.report", "(4,)"]

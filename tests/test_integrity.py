@@ -9,6 +9,7 @@ import shutil
 
 import pandas as pd
 import pytest
+from helpers import FAST_RUN, SMOKE_BACKENDS, stairbench
 
 from stairbench import backends
 from stairbench.analysis.report import analyze
@@ -16,7 +17,6 @@ from stairbench.backends.mujoco import MujocoBackend
 from stairbench.backends.params import MUJOCO
 from stairbench.benchmark.evaluation import fill_in
 from stairbench.benchmark.store import DamagedRun, read_manifest, verify_run
-from helpers import FAST_RUN, SMOKE_BACKENDS, stairbench
 
 RUN = "mujoco/default-none/seed0"
 
@@ -109,7 +109,7 @@ def test_evaluate_fills_in_a_backend_registered_later_and_resumes(copy):
         assert after.startswith(before)
         assert "mujoco-2ms" in after and "mujoco-2ms" not in before
         manifest = verify_run(copy / RUN)
-        assert manifest["evaluation"]["test_backends"] == SMOKE_BACKENDS + ["mujoco-2ms"]
+        assert manifest["evaluation"]["test_backends"] == [*SMOKE_BACKENDS, "mujoco-2ms"]
         added = manifest["evaluation"]["added"]
         assert [a["test_backends"] for a in added] == [["mujoco-2ms"]] and len(added[0]["git_commit"]) == 40
         assert added[0]["platform"]["cpu"] and added[0]["versions"]["torch"]
@@ -146,7 +146,7 @@ def test_evaluate_replace_swaps_the_rows_of_a_backend_whose_model_changed_and_re
     assert rows(after, False) == rows(before, False)  # every other engine's rows, byte for byte
     assert len(rows(after, True)) == len(rows(before, True)) and rows(after, True) != rows(before, True)
     manifest = verify_run(copy / RUN)
-    assert manifest["evaluation"]["test_backends"] == SMOKE_BACKENDS + ["mujoco-fine"]
+    assert manifest["evaluation"]["test_backends"] == [*SMOKE_BACKENDS, "mujoco-fine"]
     assert manifest["evaluation"]["added"][-1]["replaced"] == ["mujoco-fine"]
     assert fill_in(one, ["mujoco-fine"], progress=False, replace=True)["up to date"] == [RUN]
     with pytest.raises(ValueError, match="--backend"):
@@ -205,7 +205,9 @@ def test_compare_fails_on_a_damaged_tree_and_names_each_run(damaged):
         text = " ".join(out.stdout.split())
         assert out.returncode != 0 and "3 damaged runs" in text
         assert "mujoco/default-none/seed0: manifest.json is not valid JSON" in text
-        assert "pybullet/sp-none/seed0: metrics.csv has" in text and "pybullet/nesm-none/seed0: policy.safetensors" in text
+        assert (
+            "pybullet/sp-none/seed0: metrics.csv has" in text and "pybullet/nesm-none/seed0: policy.safetensors" in text
+        )
     allowed = stairbench("compare", str(tree), "--baseline", str(runs), "--allow-incomplete")
     assert "3 damaged runs left out" in " ".join(allowed.stdout.split())
 

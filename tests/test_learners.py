@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import FAST_RUN, stairbench
+
 from stairbench.benchmark.conditions import Condition, RunSpec
 from stairbench.benchmark.learners import LEARNERS, get_learner
 from stairbench.benchmark.learners.protocol import Protocol, make_env
@@ -42,8 +42,10 @@ def test_a_second_learner_under_a_taken_name_is_refused_naming_both_modules():
     def train_again(spec, config):
         return {}
 
-    with pytest.raises(ValueError, match="learner 'ppo' is registered twice: by stairbench.benchmark.learners.sb3 .* "
-                                         "and by test_learners"):
+    with pytest.raises(
+        ValueError,
+        match=r"learner 'ppo' is registered twice: by stairbench\.benchmark\.learners\.sb3 .* and by test_learners",
+    ):
         register_learner("ppo", configs=ppo.configs, build_policy=ppo.build_policy)(train_again)
     assert LEARNERS["ppo"] is ppo
 
@@ -51,9 +53,11 @@ def test_a_second_learner_under_a_taken_name_is_refused_naming_both_modules():
 def test_loading_the_learners_imports_no_deep_learning_library():
     """Every command loads the installed learners, ``analyze`` and ``list`` too: none of them may
     import torch or stable-baselines3 before it trains or reads a policy."""
-    probe = ("import sys, stairbench.cli, stairbench.analysis.report; "
-             "from stairbench.benchmark.learners import LEARNERS; assert 'cem' in LEARNERS; "
-             "print(sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))")
+    probe = (
+        "import sys, stairbench.cli, stairbench.analysis.report; "
+        "from stairbench.benchmark.learners import LEARNERS; assert 'cem' in LEARNERS; "
+        "print(sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 
@@ -88,8 +92,10 @@ def test_a_reloaded_off_policy_policy_gives_identical_actions(learner):
     expected = trained.predict(observations, deterministic=True)[0]
     assert np.abs(expected).max() > 0  # a real action, not an empty network
     assert np.array_equal(rebuilt.predict(observations, deterministic=True)[0], expected)
-    fresh = policy_from_tensors(policy_to_bytes(get_learner(learner).build_policy(
-        config, env.observation_space, env.action_space)), run_config(run, config))
+    fresh = policy_from_tensors(
+        policy_to_bytes(get_learner(learner).build_policy(config, env.observation_space, env.action_space)),
+        run_config(run, config),
+    )
     assert not np.array_equal(fresh.predict(observations, deterministic=True)[0], expected)
 
 
@@ -108,7 +114,7 @@ def test_a_learner_is_in_the_runs_path_config_and_hash():
     cfg = run_config(sac, load_config(learner="sac"))
     assert cfg["learner"] == "sac" and "sac" in cfg and "ppo" not in cfg
     assert config_hash(cfg) != config_hash(run_config(spec("td3", 10_000), load_config(learner="td3")))
-    with pytest.raises(ValueError, match="learner 'sac'.*'ppo'"):
+    with pytest.raises(ValueError, match=r"learner 'sac'.*'ppo'"):
         run_config(sac, load_config())
 
 
@@ -128,8 +134,10 @@ def stored_runs() -> list[tuple[Path, dict, str]]:
     runs = []
     for tree, config_name in STORED.items():
         scanned = scan_tree(ROOT / tree)
-        runs += [(scanned.runs[r], scanned.manifests[r], scanned.manifests[r].get("config_name", config_name))
-                 for r in sorted(scanned.runs)]
+        runs += [
+            (scanned.runs[r], scanned.manifests[r], scanned.manifests[r].get("config_name", config_name))
+            for r in sorted(scanned.runs)
+        ]
     return runs
 
 
@@ -180,16 +188,28 @@ RAISES = """
 def test_a_broken_learner_plugin_is_named_in_its_error(tmp_path):
     bad = tmp_path / "half_done.py"
     bad.write_text(textwrap.dedent(BAD_CONFIG))
-    out = stairbench("run", "--plugin", str(bad), "--learner", "half-done", *FAST_RUN, "--out", str(tmp_path / "a"),
-                     check=False)
+    out = stairbench(
+        "run", "--plugin", str(bad), "--learner", "half-done", *FAST_RUN, "--out", str(tmp_path / "a"), check=False
+    )
     text = " ".join((out.stdout + out.stderr).split())
     assert out.returncode == 2 and "half_done.py" in text and "learner 'half-done'" in text
     assert "missing section(s) test, evaluation" in text
     raises = tmp_path / "raises.py"
     raises.write_text(textwrap.dedent(RAISES))
     runs = tmp_path / "b"
-    out = stairbench("run", "--plugin", str(raises), "--learner", "raises", "--workers", "1", *FAST_RUN,
-                     "--out", str(runs), check=False)
+    out = stairbench(
+        "run",
+        "--plugin",
+        str(raises),
+        "--learner",
+        "raises",
+        "--workers",
+        "1",
+        *FAST_RUN,
+        "--out",
+        str(runs),
+        check=False,
+    )
     assert out.returncode == 1 and "failed" in out.stdout
     m = json.loads((runs / "mujoco/default-none/raises/seed0/manifest.json").read_text())
     assert m["status"] == "failed" and "this learner cannot learn" in m["traceback"]
@@ -222,13 +242,16 @@ def test_calibrate_runs_the_learners_own_untrained_behaviour():
     assert abs(sac.std() - 1 / np.sqrt(3)) < 0.02
 
 
-@pytest.mark.parametrize("edit, complaint", [
-    (lambda c: c.pop("evaluation"), "missing section(s) evaluation"),
-    (lambda c: c.update(evaluaton={"grid": 4}), "unknown section(s) evaluaton"),
-    (lambda c: c["env"].update(max_step=100), "env section has unknown key(s) max_step"),
-    (lambda c: c["env"].update(control_period=-0.3), "env.control_period must be a number > 0"),
-    (lambda c: c["evaluation"].update(grid=3), "evaluation section must be"),
-])
+@pytest.mark.parametrize(
+    "edit, complaint",
+    [
+        (lambda c: c.pop("evaluation"), "missing section(s) evaluation"),
+        (lambda c: c.update(evaluaton={"grid": 4}), "unknown section(s) evaluaton"),
+        (lambda c: c["env"].update(max_step=100), "env section has unknown key(s) max_step"),
+        (lambda c: c["env"].update(control_period=-0.3), "env.control_period must be a number > 0"),
+        (lambda c: c["evaluation"].update(grid=3), "evaluation section must be"),
+    ],
+)
 def test_a_configuration_is_refused_at_registration_naming_the_section_and_the_learner(edit, complaint):
     """Before any run: a plugin learner's configuration without ``evaluation`` used to register and
     then crash ``stairbench run`` with a KeyError."""

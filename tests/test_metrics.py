@@ -90,7 +90,8 @@ def test_the_centroid_rides_above_the_chassis_origin_by_the_spec_offset():
     from stairbench.backends.geometry import centre_of_mass, resting_centroid_height
 
     assert resting_centroid_height(DEFAULT_ROBOT) == pytest.approx(
-        DEFAULT_ROBOT.wheel_radius + centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0)[2])
+        DEFAULT_ROBOT.wheel_radius + centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0)[2]
+    )
     lay = Layout(DEFAULT_ROBOT, TABLE_I["medium"])
     chassis, _, _ = robot_on_incline(lay, along=0.6)
     offset = chassis.rot @ np.array(centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0))
@@ -107,6 +108,7 @@ def test_raising_the_flippers_lifts_the_centroid_but_not_the_chassis_origin():
     chassis, _, _ = robot_on_incline(lay, along=0.6)
     flat, raised = (chassis.pos + chassis.rot @ np.array(centre_of_mass(DEFAULT_ROBOT, a, a)) for a in (0.0, 0.8))
     assert instability(lay, raised) == pytest.approx(
-        centre_of_mass(DEFAULT_ROBOT, 0.8, 0.8)[2] - centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0)[2], abs=1e-9)
+        centre_of_mass(DEFAULT_ROBOT, 0.8, 0.8)[2] - centre_of_mass(DEFAULT_ROBOT, 0.0, 0.0)[2], abs=1e-9
+    )
     assert instability(lay, raised) > 0.02 > instability(lay, flat)
     assert chassis_instability(lay, chassis.pos) == pytest.approx(0.0, abs=1e-9)

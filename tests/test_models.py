@@ -76,8 +76,9 @@ def test_pybullet_joints_match_the_spec(pb):
         assert p.getJointInfo(pb._robot, j, physicsClientId=pb.client)[13] == pytest.approx((0, -1, 0))
     for j, w in zip(pb._wheel_joint, geometry.wheels(ROBOT)):
         info = p.getJointInfo(pb._robot, j, physicsClientId=pb.client)
-        parent_name = "chassis" if info[16] == -1 else (
-            "front_flipper" if info[16] == pb._flipper_joint[0] else "rear_flipper")
+        parent_name = (
+            "chassis" if info[16] == -1 else ("front_flipper" if info[16] == pb._flipper_joint[0] else "rear_flipper")
+        )
         assert parent_name == w.parent
         assert info[13] == pytest.approx((0, w.axis_y, 0))
 
@@ -87,9 +88,15 @@ def test_pybullet_flipper_joint_limits_hold_against_the_servo(target, limit):
     """Bullet's getJointInfo does not report limits set with changeDynamics, so push against them."""
     b = built("pybullet")
     for j in b._flipper_joint:
-        p.setJointMotorControl2(b._robot, j, p.POSITION_CONTROL, targetPosition=target,
-                                force=ROBOT.flipper_torque_max, maxVelocity=ROBOT.flipper_speed_max,
-                                physicsClientId=b.client)
+        p.setJointMotorControl2(
+            b._robot,
+            j,
+            p.POSITION_CONTROL,
+            targetPosition=target,
+            force=ROBOT.flipper_torque_max,
+            maxVelocity=ROBOT.flipper_speed_max,
+            physicsClientId=b.client,
+        )
     for _ in range(math.ceil(abs(limit) / ROBOT.flipper_speed_max / 0.2) + 5):  # the gear limit sets the time
         b.step()
     assert b.flipper_angles() == pytest.approx((limit, limit), abs=0.02)
@@ -224,10 +231,12 @@ def test_pybullet_places_the_hull_and_flipper_masses_where_the_other_engines_do(
     """Bullet puts a link's mass at its inertial frame; the hull's belongs at its box centre and a
     flipper pair's at mid-length, not at the link frames (chassis origin, pivot)."""
     assert p.getDynamicsInfo(pb._robot, -1, physicsClientId=pb.client)[3] == pytest.approx(
-        (0.0, 0.0, geometry.chassis(ROBOT).offset_z))
+        (0.0, 0.0, geometry.chassis(ROBOT).offset_z)
+    )
     for j in pb._flipper_joint:
         assert p.getDynamicsInfo(pb._robot, j, physicsClientId=pb.client)[3] == pytest.approx(
-            (ROBOT.flipper_length / 2, 0.0, 0.0))
+            (ROBOT.flipper_length / 2, 0.0, 0.0)
+        )
     pb.reset(-1.0, (0.0, 0.0))
     assert pb.chassis_pose().pos == pytest.approx([-1.0, 0.0, ROBOT.wheel_radius + 0.002], abs=1e-6)
 
@@ -237,8 +246,13 @@ def place_flat_on_incline(b, along: float) -> None:
     (no stepping: a kinematic placement through each engine's own state)."""
     stair, beta = b._stair, b._stair.angle
     first = stair.nosings[0]
-    origin = np.array([first[0] + along * math.cos(beta) - ROBOT.wheel_radius * math.sin(beta), 0.0,
-                       first[1] + along * math.sin(beta) + ROBOT.wheel_radius * math.cos(beta)])
+    origin = np.array(
+        [
+            first[0] + along * math.cos(beta) - ROBOT.wheel_radius * math.sin(beta),
+            0.0,
+            first[1] + along * math.sin(beta) + ROBOT.wheel_radius * math.cos(beta),
+        ]
+    )
     if b.name == "mujoco":
         b.data.qpos[0:3] = origin
         b.data.qpos[3:7] = (math.cos(beta / 2), 0.0, -math.sin(beta / 2), 0.0)  # nose up: about -y
@@ -246,8 +260,9 @@ def place_flat_on_incline(b, along: float) -> None:
     elif b.name == "pybullet":
         rot = np.array([[math.cos(beta), 0, -math.sin(beta)], [0, 1, 0], [math.sin(beta), 0, math.cos(beta)]])
         centre = origin + rot @ b._hull_centre  # Bullet places the base by its centre of mass
-        p.resetBasePositionAndOrientation(b._robot, centre.tolist(), p.getQuaternionFromEuler((0, -beta, 0)),
-                                          physicsClientId=b.client)
+        p.resetBasePositionAndOrientation(
+            b._robot, centre.tolist(), p.getQuaternionFromEuler((0, -beta, 0)), physicsClientId=b.client
+        )
     else:
         b._robot.getJoint(0).setPositions([origin[2], origin[0], -beta])  # the ZX plane: z, x, pitch
 

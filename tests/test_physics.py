@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from helpers import fixed, run_episode, scripted
 
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec
-from helpers import fixed, run_episode, scripted
 
 
 @pytest.mark.parametrize("stair", sorted(TABLE_I))
@@ -99,9 +99,14 @@ def test_raising_the_flippers_on_the_incline_lowers_the_projection(backend_name)
         """P/P_max over the incline once both measured flipper angles are within ``within`` of the
         posture (the gear limit takes up to 3 s to raise them)."""
         observations, _, infos = run_episode(env, fixed_after_mount(env, front, rear))
-        return [i["projection"] for o, i in zip(observations[1:], infos[1:])
-                if i["x"] > switch and env.layout.on_incline(i["x"])
-                and abs(o[2] - front) <= within and abs(o[3] - rear) <= within]
+        return [
+            i["projection"]
+            for o, i in zip(observations[1:], infos[1:])
+            if i["x"] > switch
+            and env.layout.on_incline(i["x"])
+            and abs(o[2] - front) <= within
+            and abs(o[3] - rear) <= within
+        ]
 
     flat, raised = held_projections(0.0, 0.0, 0.05), held_projections(math.pi / 2, math.pi / 2, 0.37)
     assert flat and raised

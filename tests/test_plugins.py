@@ -5,9 +5,9 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from helpers import FAST_RUN, stairbench
 
 from stairbench.benchmark.noise import NOISE_LEVELS
-from helpers import FAST_RUN, stairbench
 from stairbench.rewards import REWARDS
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "stairbench-stay-low"
@@ -50,8 +50,11 @@ def test_readmes_hyphenated_reward_runs_from_the_cli_in_a_spawned_worker(tmp_pat
     m = manifest(out / "mujoco/stay-low-very-low/seed0")
     assert m["status"] == "completed" and m["config"]["reward"] == "stay-low"
     code = m["code"]["reward"]
-    assert (code["module"], code["distribution"], code["version"]) == ("stairbench_stay_low", "stairbench-stay-low",
-                                                                     "0.1.0")
+    assert (code["module"], code["distribution"], code["version"]) == (
+        "stairbench_stay_low",
+        "stairbench-stay-low",
+        "0.1.0",
+    )
     import hashlib
 
     assert code["sha256"] == hashlib.sha256((EXAMPLE / "stairbench_stay_low.py").read_bytes()).hexdigest()
@@ -64,17 +67,33 @@ def test_a_plugin_file_runs_on_ray_and_a_resumed_sweep_needs_it_again(tmp_path):
     The tree records the plugin, but a resume loads it only when its own command line names it."""
     plugin = plugin_file(tmp_path, "my_rewards", FILE_REWARD)
     out = tmp_path / "runs"
-    stairbench("run", "--plugin", str(plugin), "--conditions", "file-reward", "--learner", "sac", "--executor", "ray",
-               "--workers", "1", *FAST_RUN, "--out", str(out))
+    stairbench(
+        "run",
+        "--plugin",
+        str(plugin),
+        "--conditions",
+        "file-reward",
+        "--learner",
+        "sac",
+        "--executor",
+        "ray",
+        "--workers",
+        "1",
+        *FAST_RUN,
+        "--out",
+        str(out),
+    )
     m = manifest(out / "mujoco/file-reward-none/sac/seed0")
     assert m["status"] == "completed" and m["plugins"] == [str(plugin.resolve())]
     assert m["config"]["learner"] == "sac" and m["code"]["learner"]["module"] == "stairbench.benchmark.learners.sb3"
     assert m["code"]["reward"]["module"] == "my_rewards" and m["code"]["reward"]["distribution"] is None
-    refused = stairbench("run", "--conditions", "file-reward", "--learner", "sac", *FAST_RUN,
-                         "--out", str(out), check=False)  # no --plugin
+    refused = stairbench(
+        "run", "--conditions", "file-reward", "--learner", "sac", *FAST_RUN, "--out", str(out), check=False
+    )  # no --plugin
     assert refused.returncode == 2 and str(plugin.resolve()) in " ".join(refused.stdout.split()).replace(" ", "")
-    again = stairbench("run", "--plugin", str(plugin), "--conditions", "file-reward", "--learner", "sac", *FAST_RUN,
-                       "--out", str(out))
+    again = stairbench(
+        "run", "--plugin", str(plugin), "--conditions", "file-reward", "--learner", "sac", *FAST_RUN, "--out", str(out)
+    )
     assert "1 already completed, 0 to run" in again.stdout.replace("\n", " ")
 
 
@@ -167,7 +186,10 @@ def test_an_edited_plugin_record_is_refused_on_resume_and_nothing_is_imported(tm
     marker = tmp_path / "imported"
     trap = plugin_file(tmp_path, "trap", f"open({str(marker)!r}, 'w').write('ran')\n")
     (out / "plugins.json").write_text(json.dumps({"plugins": [str(trap)]}))
-    for command in (["run", *FAST_RUN, "--conditions", "default"], ["run", *FAST_RUN, "--conditions", "default", "--dry-run"]):
+    for command in (
+        ["run", *FAST_RUN, "--conditions", "default"],
+        ["run", *FAST_RUN, "--conditions", "default", "--dry-run"],
+    ):
         result = stairbench(*command, "--out", str(out), check=False)
         text = " ".join((result.stdout + result.stderr).split()).replace(" ", "")
         assert result.returncode == 2 and str(trap).replace(" ", "") in text and "provenance" in text

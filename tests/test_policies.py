@@ -12,17 +12,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from helpers import SOURCE_FOLDERS, stairbench
 
 from stairbench.benchmark.env import spaces
 from stairbench.benchmark.policies import POLICY_FILE, UnsafePolicy
-from stairbench.core.spec import DEFAULT_ROBOT
 from stairbench.benchmark.store import load_policy, read_manifest, write_files
-from helpers import SOURCE_FOLDERS, stairbench
+from stairbench.core.spec import DEFAULT_ROBOT
 
 ROOT = Path(__file__).parents[1]
 STORED = ROOT / "results" / "variants" / "ppo-sb3"
-SAMPLE = ["mujoco/default-none/seed0", "mujoco/default-high/seed9", "pybullet/nesm-none/seed4", "dart/sp-none/seed2",
-          "dart/default-medium/seed1"]
+SAMPLE = [
+    "mujoco/default-none/seed0",
+    "mujoco/default-high/seed9",
+    "pybullet/nesm-none/seed4",
+    "dart/sp-none/seed2",
+    "dart/default-medium/seed1",
+]
 
 
 def observations(n: int = 256) -> np.ndarray:
@@ -60,8 +65,9 @@ def test_stored_sb3_policies_give_the_actions_that_ppo_load_gives(run, old_modul
 
     reference = PPO.load(STORED / run / "policy.zip", device="cpu")  # our own file: trusted here only
     obs = observations()
-    assert np.array_equal(load_policy(STORED / run).predict(obs, deterministic=True)[0],
-                          reference.predict(obs, deterministic=True)[0])
+    assert np.array_equal(
+        load_policy(STORED / run).predict(obs, deterministic=True)[0], reference.predict(obs, deterministic=True)[0]
+    )
 
 
 @pytest.mark.slow
@@ -120,14 +126,27 @@ def test_a_booby_trapped_serialized_policy_class_is_never_unpickled(copied, tmp_
     assert not marker.exists()
 
 
-@pytest.mark.parametrize("tamper,message", [
-    (lambda e, m: e.__setitem__("extra.py", b"print('hi')"), "unexpected entries \\['extra.py'\\]"),
-    (lambda e, m: e.__setitem__("data", json.dumps({**json.loads(e["data"]), "payload": serialized(Marker(m))}).encode()),
-     "unexpected serialized objects \\['payload'\\]"),
-    (lambda e, m: e.__setitem__("policy.pth", pickle.dumps(Marker(m))), "refused by torch.load\\(weights_only=True\\)"),
-    (lambda e, m: e.__setitem__("policy.pth", torch_bytes(wrong_shape(e))), "tensor action_net.weight has shape \\(3, 32\\)"),
-    (lambda e, m: e.pop("policy.pth"), "no policy.pth"),
-])
+@pytest.mark.parametrize(
+    "tamper,message",
+    [
+        (lambda e, m: e.__setitem__("extra.py", b"print('hi')"), "unexpected entries \\['extra.py'\\]"),
+        (
+            lambda e, m: e.__setitem__(
+                "data", json.dumps({**json.loads(e["data"]), "payload": serialized(Marker(m))}).encode()
+            ),
+            "unexpected serialized objects \\['payload'\\]",
+        ),
+        (
+            lambda e, m: e.__setitem__("policy.pth", pickle.dumps(Marker(m))),
+            "refused by torch.load\\(weights_only=True\\)",
+        ),
+        (
+            lambda e, m: e.__setitem__("policy.pth", torch_bytes(wrong_shape(e))),
+            "tensor action_net.weight has shape \\(3, 32\\)",
+        ),
+        (lambda e, m: e.pop("policy.pth"), "no policy.pth"),
+    ],
+)
 def test_a_tampered_policy_is_refused_with_a_reason_and_nothing_runs(copied, tmp_path, tamper, message):
     marker = tmp_path / "pwned"
     rezip(copied, lambda entries: tamper(entries, marker))
@@ -168,7 +187,7 @@ def test_new_runs_store_tensors_and_json_only(smoke):
     runs, _ = smoke
     run = runs / "mujoco/default-none/seed0"
     data = (run / POLICY_FILE).read_bytes()
-    header = json.loads(data[8:8 + struct.unpack("<Q", data[:8])[0]])
+    header = json.loads(data[8 : 8 + struct.unpack("<Q", data[:8])[0]])
     assert header["__metadata__"]["format"] == "stairbench-policy/1"
     assert "action_net.weight" in header and not (run / "policy.zip").exists()
     assert load_policy(run).predict(observations(4), deterministic=True)[0].shape == (4, 2)
@@ -198,13 +217,24 @@ def unsafe_calls(source: str) -> list[str]:
 
 
 def test_the_scan_catches_each_unsafe_call():
-    for line in ("import pickle", "import cloudpickle", "torch.load(f)", "torch.load(f, weights_only=False)",
-                 "PPO.load(f)", "yaml.load(t)", "eval(t)", "np.load(f, allow_pickle=True)"):
+    for line in (
+        "import pickle",
+        "import cloudpickle",
+        "torch.load(f)",
+        "torch.load(f, weights_only=False)",
+        "PPO.load(f)",
+        "yaml.load(t)",
+        "eval(t)",
+        "np.load(f, allow_pickle=True)",
+    ):
         assert unsafe_calls(line), line
     assert not unsafe_calls("torch.load(f, weights_only=True); PPO.load(f, custom_objects={}); yaml.safe_load(t)")
 
 
 def test_no_package_code_unpickles_or_evaluates_a_file():
-    found = {str(p.relative_to(ROOT)): unsafe_calls(p.read_text())
-             for folder in SOURCE_FOLDERS.values() for p in (ROOT / folder).rglob("*.py")}
+    found = {
+        str(p.relative_to(ROOT)): unsafe_calls(p.read_text())
+        for folder in SOURCE_FOLDERS.values()
+        for p in (ROOT / folder).rglob("*.py")
+    }
     assert {k: v for k, v in found.items() if v} == {}

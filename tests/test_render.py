@@ -4,7 +4,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import stairbench
 
 BASELINES = Path(__file__).parents[1] / "results" / "baselines"

@@ -47,8 +47,22 @@ def synthetic_tree(difference: float, spread: float, runs: int) -> pd.DataFrame:
         for seed, value in enumerate(centre + spread * z):
             for stair in ("small", "medium", "big"):
                 rows.append(("mujoco", "default", noise, seed, "test", stair, 0, 1, 128, "progress", value))
-    return pd.DataFrame(rows, columns=["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update",
-                                       "timestep", "metric", "value"])
+    return pd.DataFrame(
+        rows,
+        columns=[
+            "backend",
+            "reward",
+            "noise",
+            "seed",
+            "phase",
+            "stair",
+            "episode",
+            "update",
+            "timestep",
+            "metric",
+            "value",
+        ],
+    )
 
 
 def test_the_runs_needed_on_a_synthetic_tree_match_welchs_answer():
@@ -159,5 +173,5 @@ def test_a_missing_run_of_another_learner_is_named(with_sac, tmp_path):
     runs = tmp_path / "runs"
     shutil.copytree(with_sac[0], runs)
     shutil.rmtree(runs / "mujoco" / "nesm-none" / "sac" / "seed0")
-    with pytest.raises(IncompleteResults, match="missing: .*mujoco/nesm-none/sac/seed0"):
+    with pytest.raises(IncompleteResults, match=r"missing: .*mujoco/nesm-none/sac/seed0"):
         analyze(runs, tmp_path / "out")

@@ -3,18 +3,22 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import run_episode, scripted
 
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.noise import NOISE_LEVELS, noise_xi, register_noise
 from stairbench.core.spec import TABLE_I, held_out_stairs
-from helpers import run_episode, scripted
 from stairbench.rewards import REWARDS, StepMeasures, register_reward
 
 
 def test_paper_rewards_and_noise_levels_are_registered():
     assert {"default", "nesm", "sp"} <= set(REWARDS)
     assert {k: NOISE_LEVELS[k] for k in ("none", "low", "medium", "high")} == {
-        "none": 0.0, "low": 0.1, "medium": 0.3, "high": 1.0}
+        "none": 0.0,
+        "low": 0.1,
+        "medium": 0.3,
+        "high": 1.0,
+    }
 
 
 def test_reward_formulas():
@@ -33,8 +37,7 @@ def test_penalised_rewards_sum_their_terms_over_a_climb(backend_name, reward):
     steps = infos[1:]
     progress = sum(i["reward_progress"] for i in steps)
     penalty = sum(i[f"reward_{reward}"] for i in steps)
-    measured = (sum(i["instability"] for i in steps) if reward == "nesm"
-                else sum(1.0 - i["projection"] for i in steps))
+    measured = sum(i["instability"] for i in steps) if reward == "nesm" else sum(1.0 - i["projection"] for i in steps)
     assert progress == pytest.approx(1.0)
     assert penalty == pytest.approx(-measured) and measured > 0
     assert rewards.sum() == pytest.approx(progress + penalty)
@@ -54,7 +57,9 @@ def test_a_new_reward_is_one_decorated_function():
 
 
 def test_registering_a_name_twice_for_another_function_is_refused():
-    with pytest.raises(ValueError, match="reward 'default' is registered twice: by stairbench.rewards.paper .* and by test_rewards"):
+    with pytest.raises(
+        ValueError, match=r"reward 'default' is registered twice: by stairbench\.rewards\.paper .* and by test_rewards"
+    ):
         register_reward("default")(lambda m: {"progress": 0.0})
 
 
@@ -102,17 +107,38 @@ def test_the_nesm_reward_reads_the_centroids_instability_not_the_chassis_origins
     origin = np.array([stair.nosings[0][0], 0, stair.nosings[0][1]]) + 0.6 * tangent + r.wheel_radius * normal
 
     class Posed(Backend):
-        def build(self, stair): pass
-        def reset(self, x, flipper_angles): pass
-        def set_flippers(self, front, rear): pass
-        def set_track_drive(self, on): pass
-        def step(self): pass
-        def launch(self, height, pitch_rate): pass
-        def motion(self): return Motion(0.0, 0.0, 0.0, 0.0)
-        def chassis_pose(self): return Pose(origin.copy(), rot(beta))
-        def centre_of_mass(self): return origin + rot(beta) @ np.array(centre_of_mass(r, raised, raised))
-        def flipper_angles(self): return raised, raised
-        def contacts(self): return Contacts(np.zeros((0, 3)), np.zeros(0))
+        def build(self, stair):
+            pass
+
+        def reset(self, x, flipper_angles):
+            pass
+
+        def set_flippers(self, front, rear):
+            pass
+
+        def set_track_drive(self, on):
+            pass
+
+        def step(self):
+            pass
+
+        def launch(self, height, pitch_rate):
+            pass
+
+        def motion(self):
+            return Motion(0.0, 0.0, 0.0, 0.0)
+
+        def chassis_pose(self):
+            return Pose(origin.copy(), rot(beta))
+
+        def centre_of_mass(self):
+            return origin + rot(beta) @ np.array(centre_of_mass(r, raised, raised))
+
+        def flipper_angles(self):
+            return raised, raised
+
+        def contacts(self):
+            return Contacts(np.zeros((0, 3)), np.zeros(0))
 
         def flipper_poses(self):
             front = Pose(origin + r.track_length / 2 * tangent, rot(beta + raised))
@@ -123,7 +149,7 @@ def test_the_nesm_reward_reads_the_centroids_instability_not_the_chassis_origins
     try:
         env = TraversalEnv(backend="test-posed", reward="nesm", stair=stair)
         env.reset(seed=0)
-        _, reward, _, _, info = env.step(np.zeros(2))
+        _, _reward, _, _, info = env.step(np.zeros(2))
         lay = Layout(r, stair)
         expected = instability(lay, env.backend.centre_of_mass())
         assert expected > 0.02

@@ -4,16 +4,17 @@ import json
 import os
 import shutil
 from pathlib import Path
+from typing import ClassVar
 
 import pandas as pd
 import pytest
 
 from stairbench import backends
-from stairbench.cli import main
 from stairbench.benchmark.conditions import PAPER_CONDITIONS, Condition, RunSpec, grid, parse_condition
 from stairbench.benchmark.runner import LocalExecutor, RayExecutor, execute, is_complete, load_config, sweep
 from stairbench.benchmark.store import atomic_write, load_results, read_manifest, verify_run, write_manifest
 from stairbench.benchmark.training import COLUMNS
+from stairbench.cli import main
 
 STEPS = 300
 GOOD = [RunSpec("mujoco", Condition("default", "none"), seed, STEPS) for seed in (0, 1)]
@@ -33,7 +34,7 @@ def config():
 @pytest.fixture(scope="module")
 def swept(tmp_path_factory, config):
     out = tmp_path_factory.mktemp("runs")
-    summary = sweep(GOOD + [BROKEN], out, config, LocalExecutor(2), progress=False)
+    summary = sweep([*GOOD, BROKEN], out, config, LocalExecutor(2), progress=False)
     return out, summary
 
 
@@ -65,14 +66,29 @@ def test_a_run_writes_a_tidy_file_a_manifest_and_a_policy(swept):
     assert df["update"].max() >= 2 and df.timestep.max() >= STEPS
     manifest = json.loads((run_dir / "manifest.json").read_text())
     assert manifest["status"] == "completed" and manifest["env_id"] == "StairClimb-v1"
-    for key in ("config", "config_hash", "versions", "platform", "command", "wall_seconds", "physics_seconds",
-                "git_commit", "git_dirty", "evaluation", "files"):
+    for key in (
+        "config",
+        "config_hash",
+        "versions",
+        "platform",
+        "command",
+        "wall_seconds",
+        "physics_seconds",
+        "git_commit",
+        "git_dirty",
+        "evaluation",
+        "files",
+    ):
         assert key in manifest
     assert len(manifest["git_commit"]) == 40
     assert manifest["platform"]["cpu"] and manifest["platform"]["cpu_capability"]
     assert set(manifest["files"]) == {"metrics.csv", "policy.safetensors", "evaluation.csv"}
     assert manifest["files"]["policy.safetensors"]["bytes"] == (run_dir / "policy.safetensors").stat().st_size
-    assert manifest["config"]["ppo"]["n_steps"] == 128 and manifest["config_name"] == "ppo2" and manifest["versions"]["torch"] == "2.13.0+cpu"
+    assert (
+        manifest["config"]["ppo"]["n_steps"] == 128
+        and manifest["config_name"] == "ppo2"
+        and manifest["versions"]["torch"] == "2.13.0+cpu"
+    )
     # the engines evaluated in are recorded, and are not part of the config that decides the numbers
     assert manifest["evaluation"]["test_backends"] == ["mujoco"]
     assert "backends" not in manifest["config"]["evaluation"]
@@ -104,7 +120,7 @@ def test_a_failing_run_is_recorded_and_the_others_complete(swept):
 def test_a_second_sweep_skips_completed_runs_and_reruns_failed_ones(swept, config):
     out, _ = swept
     stamp = (out / GOOD[0].relpath / "manifest.json").stat().st_mtime_ns
-    summary = sweep(GOOD + [BROKEN], out, config, LocalExecutor(1), progress=False)
+    summary = sweep([*GOOD, BROKEN], out, config, LocalExecutor(1), progress=False)
     assert sorted(summary["skipped"]) == sorted(s.relpath for s in GOOD)
     assert summary["failed"] == [BROKEN.relpath]
     assert (out / GOOD[0].relpath / "manifest.json").stat().st_mtime_ns == stamp
@@ -128,7 +144,7 @@ def test_a_changed_config_is_not_skipped(swept, config, tmp_path):
     changed = {**config, "ppo": {**config["ppo"], "learning_rate": 1e-4}}
 
     class Recorder:
-        seen = []
+        seen: ClassVar[list] = []
 
         def run(self, task, specs, cfg):
             self.seen.extend(specs)
@@ -185,7 +201,7 @@ def test_interrupted_writes_leave_no_partial_file(tmp_path, monkeypatch):
 
 
 def test_ctrl_c_during_a_sweep_keeps_finished_runs_whole(swept, config, tmp_path):
-    out, _ = swept
+    _out, _ = swept
     finished = execute(GOOD[0], config)
 
     class InterruptedAfterOne:
@@ -196,8 +212,9 @@ def test_ctrl_c_during_a_sweep_keeps_finished_runs_whole(swept, config, tmp_path
     with pytest.raises(KeyboardInterrupt):
         sweep(GOOD, tmp_path, config, InterruptedAfterOne(), progress=False)
     files = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file())
-    assert files == [f"{GOOD[0].relpath}/{name}"
-                     for name in ("evaluation.csv", "manifest.json", "metrics.csv", "policy.safetensors")]
+    assert files == [
+        f"{GOOD[0].relpath}/{name}" for name in ("evaluation.csv", "manifest.json", "metrics.csv", "policy.safetensors")
+    ]
 
 
 def test_run_evaluates_in_the_engines_it_trains_unless_told():
@@ -213,8 +230,23 @@ def test_run_evaluates_in_the_engines_it_trains_unless_told():
 def test_cli_list_and_dry_run(capsys, tmp_path):
     assert main(["list"]) == 0
     assert f"{6 * 3 * len(backends.BACKENDS)} runs" in capsys.readouterr().out
-    assert main(["run", "--backend", "mujoco", "--conditions", "sp-low", "--seeds", "2", "--out", str(tmp_path),
-                 "--dry-run"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--backend",
+                "mujoco",
+                "--conditions",
+                "sp-low",
+                "--seeds",
+                "2",
+                "--out",
+                str(tmp_path),
+                "--dry-run",
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "would run mujoco/sp-low/seed0" in text and "seed1" in text
     assert main(["run", "--conditions", "speed", "--dry-run"]) == 2

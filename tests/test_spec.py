@@ -3,8 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from stairbench.core.spec import (BETA_RANGE, DEFAULT_ROBOT, TABLE_I, Layout, RobotSpec, StairSpec,
-                            sample_staircase)
+from stairbench.core.spec import BETA_RANGE, DEFAULT_ROBOT, TABLE_I, Layout, RobotSpec, StairSpec, sample_staircase
 
 
 @pytest.mark.parametrize("rise", [0.0, -0.1, float("nan"), float("inf")])
@@ -31,13 +30,13 @@ def test_robot_rejects_non_overlapping_wheels():
 
 def test_derived_quantities_follow_the_paper():
     r = DEFAULT_ROBOT
-    d, l = r.flipper_length, r.track_length
+    d, track = r.flipper_length, r.track_length
     assert r.h_critical == pytest.approx(r.height + d * math.sin(math.pi / 4))
     assert r.py_bounds == pytest.approx((-d * math.sin(math.pi / 4), r.h_critical))
     assert r.px_bounds == (0.0, 1.0)
-    assert r.d2 == r.d4 == pytest.approx(d + l / 2)
+    assert r.d2 == r.d4 == pytest.approx(d + track / 2)
     assert r.rise_range == pytest.approx((0.5 * r.h_critical, 0.8 * r.h_critical))
-    assert r.p_max == pytest.approx((l + 2 * d) * r.width)
+    assert r.p_max == pytest.approx((track + 2 * d) * r.width)
     assert 0 < r.h_max(BETA_RANGE[1]) < r.h_max(BETA_RANGE[0])
 
 

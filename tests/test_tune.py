@@ -2,15 +2,30 @@
 
 import pytest
 import yaml
-
 from helpers import stairbench
+
 from stairbench.core.spec import TABLE_I, held_out_stairs
 
 
 def test_tune_writes_its_study_and_a_configuration_run_can_read(tmp_path):
     out = tmp_path / "td3"
-    text = " ".join(stairbench("tune", "--learner", "td3", "--trials", "2", "--steps", "300", "--seeds", "1",
-                               "--staircases", "4", "--out", str(out)).stdout.split())
+    text = " ".join(
+        stairbench(
+            "tune",
+            "--learner",
+            "td3",
+            "--trials",
+            "2",
+            "--steps",
+            "300",
+            "--seeds",
+            "1",
+            "--staircases",
+            "4",
+            "--out",
+            str(out),
+        ).stdout.split()
+    )
     assert "best trial" in text
     assert (out / "study.db").stat().st_size > 0
     trials = (out / "trials.csv").read_text().splitlines()
@@ -19,8 +34,22 @@ def test_tune_writes_its_study_and_a_configuration_run_can_read(tmp_path):
     config = yaml.safe_load(config_text)
     assert config["learner"] == "td3" and config["policy"]["net_arch"] == [32, 32]  # the paper's actor
     assert "# trial " in config_text
-    dry = stairbench("run", "--config", str(out / "td3-tuned.yaml"), "--learner", "td3", "--backend", "mujoco",
-                     "--conditions", "default", "--seeds", "1", "--out", str(tmp_path / "runs"), "--dry-run")
+    dry = stairbench(
+        "run",
+        "--config",
+        str(out / "td3-tuned.yaml"),
+        "--learner",
+        "td3",
+        "--backend",
+        "mujoco",
+        "--conditions",
+        "default",
+        "--seeds",
+        "1",
+        "--out",
+        str(tmp_path / "runs"),
+        "--dry-run",
+    )
     assert "would run mujoco/default-none/td3/seed0" in dry.stdout
 
 

@@ -59,10 +59,13 @@ def _add_shape(body, shape, offset: dart.math.Isometry3, part: str, friction: fl
         node.createDynamicsAspect().setFrictionCoeff(friction)
 
 
-def _set_inertia(body, shape, offset: np.ndarray, mass: float, rotation: np.ndarray = np.eye(3),
-                 extra: np.ndarray = np.zeros((3, 3))) -> None:
-    """``body``'s mass and inertia: those of a solid ``shape`` turned by ``rotation``, centred at
-    ``offset``, plus the moment ``extra`` (which may be negative)."""
+def _set_inertia(
+    body, shape, offset: np.ndarray, mass: float, rotation: np.ndarray | None = None, extra: np.ndarray | None = None
+) -> None:
+    """``body``'s mass and inertia: those of a solid ``shape`` turned by ``rotation`` (default none),
+    centred at ``offset``, plus the moment ``extra`` (which may be negative; default none)."""
+    rotation = np.eye(3) if rotation is None else rotation
+    extra = np.zeros((3, 3)) if extra is None else extra
     inertia = dart.dynamics.Inertia()
     inertia.setMass(mass)
     inertia.setLocalCOM(offset)
@@ -74,15 +77,15 @@ def _set_inertia(body, shape, offset: np.ndarray, mass: float, rotation: np.ndar
 class DartBackend(Backend):
     """DART implementation of :class:`stairbench.backends.base.Backend`."""
 
+    world: dart.simulation.World  # made by build()
+
     def __init__(self, robot: RobotSpec, control_period: float, params: DartParams = DART):
         super().__init__(robot, control_period)
         self.params = params
         self.n_substeps = self.substeps(params.timestep)
         self._trace = MotionTrace(params.timestep)
-        self._stair: StairSpec | None = None
         self._wheels = geometry.wheels(robot)
         self._flippers = geometry.flippers(robot)
-        self.world: dart.simulation.World | None = None
 
     # ---- world construction ---------------------------------------------------------------
     def build(self, stair: StairSpec) -> None:
@@ -98,7 +101,7 @@ class DartBackend(Backend):
         options = dart.constraint.NsgsFrictionSolver.Options()
         options.maxSweeps, options.tolerance = prm.contact_sweeps, prm.contact_tolerance
         solver.setBoxedLcpSolver(dart.constraint.NsgsFrictionSolver(options))
-        world.addSkeleton(self._terrain_skeleton(self._stair))
+        world.addSkeleton(self._terrain_skeleton(self.stair))
         self._robot = self._robot_skeleton(x, flipper_angles)
         world.addSkeleton(self._robot)
         self.world = world
@@ -118,7 +121,7 @@ class DartBackend(Backend):
         return skel
 
     def _robot_skeleton(self, x: float, flipper_angles: tuple[float, float]):
-        robot, friction = self.robot, self._stair.friction
+        robot, friction = self.robot, self.stair.friction
         skel = dart.dynamics.Skeleton("robot")
         hull = geometry.chassis(robot)
         root, chassis = skel.createPlanarJointAndBodyNodePair()
@@ -128,8 +131,9 @@ class DartBackend(Backend):
         # the axles' rotors (below) carry pitch inertia that the hull gives up, as if the hull's mass
         # sat nearer its centre along x, so that the rigid robot's inertia stays the spec's
         rotors = len(self._wheels) * self.params.wheel_rotor_inertia
-        _set_inertia(chassis, box, np.array([0.0, 0.0, hull.offset_z]), hull.mass,
-                     extra=-np.diag([0.0, rotors, rotors]))
+        _set_inertia(
+            chassis, box, np.array([0.0, 0.0, hull.offset_z]), hull.mass, extra=-np.diag([0.0, rotors, rotors])
+        )
         bodies = {"chassis": chassis}
         self._flipper_joints = []
         for f, phi in zip(self._flippers, flipper_angles):
@@ -146,8 +150,12 @@ class DartBackend(Backend):
             plate = dart.dynamics.BoxShape([f.length, 2 * f.plate_half_width, 0.04])
             for y in (f.plate_y, -f.plate_y):
                 _add_shape(body, plate, _isometry((f.length / 2, y, 0)), "flipper", None)
-            _set_inertia(body, dart.dynamics.BoxShape([f.length, 2 * f.plate_y, 0.04]),
-                         np.array([f.length / 2, 0.0, 0.0]), f.mass)
+            _set_inertia(
+                body,
+                dart.dynamics.BoxShape([f.length, 2 * f.plate_y, 0.04]),
+                np.array([f.length / 2, 0.0, 0.0]),
+                f.mass,
+            )
             bodies[f.name] = body
             self._flipper_joints.append(joint)
         self._wheel_joints = []
@@ -160,10 +168,11 @@ class DartBackend(Backend):
             for y in (w.track_y, -w.track_y):
                 _add_shape(body, capsule, _isometry((0, y, 0), ALONG_Y), "wheel", friction)
             rotor = self.params.wheel_rotor_inertia * np.diag([0.5, 1.0, 0.5])  # a thin disc spinning about y
-            _set_inertia(body, dart.dynamics.CylinderShape(w.radius, 2 * w.track_y), np.zeros(3), w.mass, ALONG_Y,
-                         extra=rotor)
+            _set_inertia(
+                body, dart.dynamics.CylinderShape(w.radius, 2 * w.track_y), np.zeros(3), w.mass, ALONG_Y, extra=rotor
+            )
             self._wheel_joints.append(joint)
-        root.setPositions([self.start_height(self._stair, x), x, 0.0])  # the ZX plane's coordinates: z, x, pitch
+        root.setPositions([self.start_height(self.stair, x), x, 0.0])  # the ZX plane's coordinates: z, x, pitch
         return skel
 
     # ---- Backend API ----------------------------------------------------------------------------
@@ -191,13 +200,13 @@ class DartBackend(Backend):
         last substep: ``belt speed / r - torque / kv``."""
         prm, skel = self.params, self._robot
         commands = np.asarray(skel.getCommands(), dtype=float)
-        targets = np.asarray(targets, dtype=float)
+        goal = np.asarray(targets, dtype=float)
         limit = self.robot.flipper_speed_max
         chassis, trace = skel.getBodyNode(0), self._trace
         trace.begin()
         for _ in range(self.n_substeps):
             angles = np.asarray(skel.getPositions())[self._flipper_dofs]
-            commands[self._flipper_dofs] = np.clip(prm.flipper_gain * (targets - angles), -limit, limit)
+            commands[self._flipper_dofs] = np.clip(prm.flipper_gain * (goal - angles), -limit, limit)
             if prm.wheel_kv is not None:
                 torque = np.asarray(skel.getJointConstraintImpulses())[self._wheel_dofs] / prm.timestep
                 commands[self._wheel_dofs] = self._wheel_speeds - torque / prm.wheel_kv
@@ -238,7 +247,8 @@ class DartBackend(Backend):
         return np.array(self._robot.getCOM())
 
     def flipper_poses(self) -> tuple[Pose, Pose]:
-        return tuple(self._pose(j.getChildBodyNode()) for j in self._flipper_joints)
+        front, rear = (self._pose(j.getChildBodyNode()) for j in self._flipper_joints)
+        return front, rear
 
     def flipper_angles(self) -> tuple[float, float]:
         return float(self._flipper_joints[0].getPosition(0)), float(self._flipper_joints[1].getPosition(0))

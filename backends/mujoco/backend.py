@@ -14,13 +14,13 @@ from functools import lru_cache
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless CPU rendering (Mesa); must precede the import
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
-from stairbench.backends import geometry, look  # noqa: E402
-from stairbench.backends.base import Backend, Contacts, Motion, MotionTrace, Pose, register_backend  # noqa: E402
-from stairbench.backends.params import MUJOCO, MujocoParams  # noqa: E402
-from stairbench.core.spec import RobotSpec, StairSpec  # noqa: E402
+from stairbench.backends import geometry, look
+from stairbench.backends.base import Backend, Contacts, Motion, MotionTrace, Pose, register_backend
+from stairbench.backends.params import MUJOCO, MujocoParams
+from stairbench.core.spec import RobotSpec, StairSpec
 
 TERRAIN = 'contype="1" conaffinity="2"'
 ROBOT = 'contype="2" conaffinity="1"'
@@ -40,8 +40,7 @@ def _wheel_body(w: geometry.Wheel, p: MujocoParams) -> str:
     )
 
 
-def _flipper_body(f: geometry.Flipper, robot: RobotSpec, wheels: list[geometry.Wheel],
-                  p: MujocoParams) -> str:
+def _flipper_body(f: geometry.Flipper, robot: RobotSpec, wheels: list[geometry.Wheel], p: MujocoParams) -> str:
     plates = "".join(
         f'<geom type="box" {NO_COLLISION} size="{f.length / 2} {f.plate_half_width} 0.02" '
         f'pos="{f.length / 2} {y} 0" mass="{f.mass / 2}" rgba="{look.rgba("flipper")}"/>'
@@ -97,7 +96,10 @@ def world_mjcf(robot: RobotSpec, stair: StairSpec, p: MujocoParams = MUJOCO) -> 
   <option timestep="{p.timestep}" integrator="implicitfast" iterations="{p.iterations}">
     <flag autoreset="disable"/>
   </option>
-  <visual><global offwidth="640" offheight="480" fovy="{look.CAMERA_FOV}"/><headlight ambient=".5 .5 .5" diffuse=".6 .6 .6"/></visual>
+  <visual>
+    <global offwidth="640" offheight="480" fovy="{look.CAMERA_FOV}"/>
+    <headlight ambient=".5 .5 .5" diffuse=".6 .6 .6"/>
+  </visual>
   <!-- MuJoCo combines friction by taking the larger coefficient, so every geom gets the pair's mu -->
   <default><geom friction="{stair.friction} 0.005 0.0001"/></default>
   <worldbody>
@@ -110,9 +112,16 @@ def world_mjcf(robot: RobotSpec, stair: StairSpec, p: MujocoParams = MUJOCO) -> 
 </mujoco>"""
 
 
-def ramped_steps(model: mujoco.MjModel, data: mujoco.MjData, flipper_act: tuple[int, int],
-                 target: tuple[float, float], n_substeps: int, chunk: int, max_move_per_substep: float,
-                 trace: MotionTrace) -> None:
+def ramped_steps(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    flipper_act: tuple[int, int],
+    target: tuple[float, float],
+    n_substeps: int,
+    chunk: int,
+    max_move_per_substep: float,
+    trace: MotionTrace,
+) -> None:
     """Step ``n_substeps``, moving the flipper setpoints towards ``target`` by at most
     ``max_move_per_substep`` per substep: MuJoCo's position actuator has no speed limit of its own.
     The chassis's velocities go to ``trace`` after each chunk; reading them changes no state."""
@@ -141,19 +150,19 @@ def _pitch_rate_and_vertical_speed(qpos: np.ndarray, qvel: np.ndarray) -> tuple[
 class MujocoBackend(Backend):
     """MuJoCo implementation of :class:`stairbench.backends.base.Backend`."""
 
+    model: mujoco.MjModel  # both made by build()
+    data: mujoco.MjData
+
     def __init__(self, robot: RobotSpec, control_period: float, params: MujocoParams = MUJOCO):
         super().__init__(robot, control_period)
         self.params = params
-        self.model: mujoco.MjModel | None = None
-        self.data: mujoco.MjData | None = None
         self.n_substeps = self.substeps(params.timestep)
         self._trace = MotionTrace(params.timestep * params.ramp_substeps)
-        self._stair: StairSpec | None = None
-        self._renderer = None
+        self._renderer: mujoco.Renderer | None = None
         self._wheels = geometry.wheels(robot)
 
     def build(self, stair: StairSpec) -> None:
-        if self.model is not None and stair == self._stair:
+        if stair == self._stair:
             return
         self.close()
         self.model = m = mujoco.MjModel.from_xml_string(world_mjcf(self.robot, stair, self.params))
@@ -175,7 +184,7 @@ class MujocoBackend(Backend):
     def reset(self, x: float, flipper_angles: tuple[float, float]) -> None:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[0:3] = (x, 0.0, self.start_height(self._stair, x))
+        d.qpos[0:3] = (x, 0.0, self.start_height(self.stair, x))
         d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
         for adr, phi, act in zip(self._flipper_qpos, flipper_angles, self._flipper_act):
             d.qpos[adr] = phi
@@ -195,8 +204,16 @@ class MujocoBackend(Backend):
         self.data.ctrl[self._wheel_act] = self._wheel_speed if on else 0.0
 
     def step(self) -> None:
-        ramped_steps(self.model, self.data, self._flipper_act, self._flipper_target, self.n_substeps,
-                     self.params.ramp_substeps, self.robot.flipper_speed_max * self.params.timestep, self._trace)
+        ramped_steps(
+            self.model,
+            self.data,
+            self._flipper_act,
+            self._flipper_target,
+            self.n_substeps,
+            self.params.ramp_substeps,
+            self.robot.flipper_speed_max * self.params.timestep,
+            self._trace,
+        )
 
     def launch(self, height: float, pitch_rate: float) -> None:
         # the root's angular velocity is in the chassis frame, level after a reset; +y lowers the nose

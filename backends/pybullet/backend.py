@@ -33,7 +33,6 @@ class PybulletBackend(Backend):
         self.n_substeps = self.substeps(params.timestep)
         self._trace = MotionTrace(params.timestep)
         self.client = p.connect(p.DIRECT)
-        self._stair: StairSpec | None = None
         self._wheels = geometry.wheels(robot)
         self._flippers = geometry.flippers(robot)
         self._drive_on = True
@@ -43,11 +42,15 @@ class PybulletBackend(Backend):
         self._stair = stair
 
     def _build_world(self, x: float, flipper_angles: tuple[float, float]) -> None:
-        c, prm, stair = self.client, self.params, self._stair
+        c, prm, stair = self.client, self.params, self.stair
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=prm.timestep, numSolverIterations=prm.iterations,
-                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=prm.timestep,
+            numSolverIterations=prm.iterations,
+            deterministicOverlappingPairs=1,
+            physicsClientId=c,
+        )
         ground = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
         self._terrain = [p.createMultiBody(0, ground, physicsClientId=c)]
         for centre, half in stair.boxes():
@@ -64,33 +67,60 @@ class PybulletBackend(Backend):
 
     def _wheel_shape(self, w: geometry.Wheel) -> int:
         return p.createCollisionShapeArray(
-            [p.GEOM_CAPSULE, p.GEOM_CAPSULE], radii=[w.radius] * 2, lengths=[2 * w.half_width] * 2,
+            [p.GEOM_CAPSULE, p.GEOM_CAPSULE],
+            radii=[w.radius] * 2,
+            lengths=[2 * w.half_width] * 2,
             collisionFramePositions=[[0, w.track_y, 0], [0, -w.track_y, 0]],
-            collisionFrameOrientations=[ALONG_Y, ALONG_Y], physicsClientId=self.client)
+            collisionFrameOrientations=[ALONG_Y, ALONG_Y],
+            physicsClientId=self.client,
+        )
 
     def _create_robot(self, x: float) -> int:
         c, robot = self.client, self.robot
         hull = geometry.chassis(robot)
-        base = p.createCollisionShape(p.GEOM_BOX, halfExtents=hull.half_extents,
-                                      collisionFramePosition=[0, 0, hull.offset_z], physicsClientId=c)
+        base = p.createCollisionShape(
+            p.GEOM_BOX, halfExtents=hull.half_extents, collisionFramePosition=[0, 0, hull.offset_z], physicsClientId=c
+        )
         # Bullet stores links depth-first whatever order they are given in, so list them that way:
         # the chassis' own axles, then each flipper followed by its axles.
         link_index = {"chassis": 0}
-        links = []  # (mass, shape, pos, orn, parent, axis, centre of mass in the link frame)
+        links: list[tuple] = []  # (mass, shape, pos, orn, parent, axis, centre of mass in the link frame)
 
         def add_wheels(parent: str) -> None:
             for w in self._wheels:
                 if w.parent == parent:
-                    links.append((w.mass, self._wheel_shape(w), [w.x, 0, 0], [0, 0, 0, 1],
-                                  link_index[parent], [0, w.axis_y, 0], [0, 0, 0]))
+                    links.append(
+                        (
+                            w.mass,
+                            self._wheel_shape(w),
+                            [w.x, 0, 0],
+                            [0, 0, 0, 1],
+                            link_index[parent],
+                            [0, w.axis_y, 0],
+                            [0, 0, 0],
+                        )
+                    )
                     link_index[w.name] = len(links)
 
         add_wheels("chassis")
         for f in self._flippers:
-            plate = p.createCollisionShape(p.GEOM_BOX, halfExtents=[f.length / 2, f.plate_y, 0.02],
-                                           collisionFramePosition=[f.length / 2, 0, 0], physicsClientId=c)
-            links.append((f.mass, plate, [f.pivot_x, 0, 0], p.getQuaternionFromEuler((0, 0, f.yaw)),
-                          0, [0, -1, 0], [f.length / 2, 0, 0]))
+            plate = p.createCollisionShape(
+                p.GEOM_BOX,
+                halfExtents=[f.length / 2, f.plate_y, 0.02],
+                collisionFramePosition=[f.length / 2, 0, 0],
+                physicsClientId=c,
+            )
+            links.append(
+                (
+                    f.mass,
+                    plate,
+                    [f.pivot_x, 0, 0],
+                    p.getQuaternionFromEuler((0, 0, f.yaw)),
+                    0,
+                    [0, -1, 0],
+                    [f.length / 2, 0, 0],
+                )
+            )
             link_index[f.name] = len(links)
             add_wheels(f.name)
         mass, shapes, pos, orn, parents, axes, centres = (list(col) for col in zip(*links))
@@ -100,22 +130,30 @@ class PybulletBackend(Backend):
         # engines (geometry.centre_of_mass)
         self._hull_centre = np.array([0.0, 0.0, hull.offset_z])
         body = p.createMultiBody(
-            baseMass=hull.mass, baseCollisionShapeIndex=base,
-            basePosition=[x, 0, self.start_height(self._stair, x)], baseInertialFramePosition=self._hull_centre.tolist(),
-            linkMasses=mass, linkCollisionShapeIndices=shapes, linkVisualShapeIndices=[-1] * n,
-            linkPositions=pos, linkOrientations=orn,
-            linkInertialFramePositions=centres, linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
-            linkParentIndices=parents, linkJointTypes=[p.JOINT_REVOLUTE] * n, linkJointAxis=axes,
-            physicsClientId=c)
+            baseMass=hull.mass,
+            baseCollisionShapeIndex=base,
+            basePosition=[x, 0, self.start_height(self.stair, x)],
+            baseInertialFramePosition=self._hull_centre.tolist(),
+            linkMasses=mass,
+            linkCollisionShapeIndices=shapes,
+            linkVisualShapeIndices=[-1] * n,
+            linkPositions=pos,
+            linkOrientations=orn,
+            linkInertialFramePositions=centres,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
+            linkParentIndices=parents,
+            linkJointTypes=[p.JOINT_REVOLUTE] * n,
+            linkJointAxis=axes,
+            physicsClientId=c,
+        )
         self._flipper_joint = [link_index[f.name] - 1 for f in self._flippers]
         self._links = list(range(n))
         self._masses = np.array([hull.mass, *mass])
         self._wheel_joint = [link_index[w.name] - 1 for w in self._wheels]
         for j in self._flipper_joint:
             p.setCollisionFilterGroupMask(body, j, 0, 0, physicsClientId=c)
-            p.changeDynamics(body, j, jointLowerLimit=robot.phi_min, jointUpperLimit=robot.phi_max,
-                             physicsClientId=c)
-        for link in [-1] + self._wheel_joint:
+            p.changeDynamics(body, j, jointLowerLimit=robot.phi_min, jointUpperLimit=robot.phi_max, physicsClientId=c)
+        for link in [-1, *self._wheel_joint]:
             p.changeDynamics(body, link, lateralFriction=self.params.robot_friction, physicsClientId=c)
         return body
 
@@ -136,17 +174,29 @@ class PybulletBackend(Backend):
     def set_flippers(self, front: float, rear: float) -> None:
         prm = self.params
         for j, target in zip(self._flipper_joint, (front, rear)):
-            p.setJointMotorControl2(self._robot, j, p.POSITION_CONTROL, targetPosition=target,
-                                    force=self.robot.flipper_torque_max, positionGain=prm.flipper_position_gain,
-                                    velocityGain=prm.flipper_velocity_gain, maxVelocity=self.robot.flipper_speed_max,
-                                    physicsClientId=self.client)
+            p.setJointMotorControl2(
+                self._robot,
+                j,
+                p.POSITION_CONTROL,
+                targetPosition=target,
+                force=self.robot.flipper_torque_max,
+                positionGain=prm.flipper_position_gain,
+                velocityGain=prm.flipper_velocity_gain,
+                maxVelocity=self.robot.flipper_speed_max,
+                physicsClientId=self.client,
+            )
 
     def set_track_drive(self, on: bool) -> None:
         speeds = [self.robot.track_speed / w.radius for w in self._wheels]
         force = self.robot.wheel_torque_max if on else 0.0
-        p.setJointMotorControlArray(self._robot, self._wheel_joint, p.VELOCITY_CONTROL,
-                                    targetVelocities=speeds, forces=[force] * len(speeds),
-                                    physicsClientId=self.client)
+        p.setJointMotorControlArray(
+            self._robot,
+            self._wheel_joint,
+            p.VELOCITY_CONTROL,
+            targetVelocities=speeds,
+            forces=[force] * len(speeds),
+            physicsClientId=self.client,
+        )
 
     def step(self) -> None:
         trace, c = self._trace, self.client
@@ -160,7 +210,9 @@ class PybulletBackend(Backend):
     def launch(self, height: float, pitch_rate: float) -> None:
         c = self.client
         centre, orn = p.getBasePositionAndOrientation(self._robot, physicsClientId=c)
-        p.resetBasePositionAndOrientation(self._robot, [centre[0], centre[1], centre[2] + height], orn, physicsClientId=c)
+        p.resetBasePositionAndOrientation(
+            self._robot, [centre[0], centre[1], centre[2] + height], orn, physicsClientId=c
+        )
         p.resetBaseVelocity(self._robot, [0.0, 0.0, 0.0], [0.0, -pitch_rate, 0.0], physicsClientId=c)
 
     def motion(self) -> Motion:
@@ -202,11 +254,11 @@ class PybulletBackend(Backend):
         """An RGB frame from the shared camera (:mod:`stairbench.backends.look`), CPU tiny renderer; Bullet's
         yaw 0 puts the camera on the -y side looking along +y."""
         target = self.chassis_pose().pos.tolist()
-        view = p.computeViewMatrixFromYawPitchRoll(target, look.CAMERA_DISTANCE, 0.0, -look.CAMERA_ELEVATION, 0.0, 2,
-                                                   physicsClientId=self.client)
+        view = p.computeViewMatrixFromYawPitchRoll(
+            target, look.CAMERA_DISTANCE, 0.0, -look.CAMERA_ELEVATION, 0.0, 2, physicsClientId=self.client
+        )
         proj = p.computeProjectionMatrixFOV(look.CAMERA_FOV, width / height, 0.05, 20.0, physicsClientId=self.client)
-        img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER,
-                               physicsClientId=self.client)
+        img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=self.client)
         return np.reshape(img[2], (height, width, 4))[:, :, :3].astype(np.uint8)
 
     def close(self) -> None:

@@ -11,7 +11,7 @@ policy:
   activation: tanh       # ... with tanh activation (also PPO2's MlpPolicy activation); the same shape for the value network
   ortho_init: true       # PPO2 initialises its layers orthogonally too (gain sqrt(2), 0.01 for the policy head)
   scale_observations: true  # not a library default: each input mapped from its bounds to [-1, 1] inside the policy
-                            # (policies.BoundsScaler); kept from the sb3 configuration, whose raw-input runs missed the
+                            # (networks.BoundsScaler); kept from the sb3 configuration, whose raw-input runs missed the
                             # headline (REPRODUCE.md)
   log_std_init: 0.0      # PPO2's DiagGaussian starts its log std at 0: std 1 in the normalised action space
 ppo:

@@ -7,7 +7,7 @@ policy:
   net_arch: [32, 32]        # paper IV: two layers of 32 neurons, for the actor and for each critic
   activation: tanh          # paper IV: tanh activation (SB3's SAC default is ReLU)
   scale_observations: true  # each input mapped from its bounds to [-1, 1] inside the policy, as every PPO
-                            # configuration here does (policies.BoundsScaler)
+                            # configuration here does (networks.BoundsScaler)
 sac:
   learning_rate: 0.0003     # SB3 default (Adam, for actor, critics and the entropy coefficient)
   buffer_size: 1000000      # SB3 default; a run's 10,000 steps never fill it

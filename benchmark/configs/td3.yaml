@@ -9,7 +9,7 @@ policy:
   net_arch: [32, 32]        # paper IV: two layers of 32 neurons, for the actor and for each critic
   activation: tanh          # paper IV: tanh activation (SB3's TD3 default is ReLU)
   scale_observations: true  # each input mapped from its bounds to [-1, 1] inside the policy, as every PPO
-                            # configuration here does (policies.BoundsScaler)
+                            # configuration here does (networks.BoundsScaler)
 td3:
   learning_rate: 0.001      # SB3 default (Adam, actor and critics)
   buffer_size: 1000000      # SB3 default; a run's 10,000 steps never fill it

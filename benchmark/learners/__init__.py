@@ -23,8 +23,8 @@ The built-in learners are ``ppo`` (configurations ``ppo2``, the default, and ``s
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -47,7 +47,7 @@ class Learner:
     train: Callable
     build_policy: Callable
     configs: dict[str, dict] = field(default_factory=dict)
-    default_config: str | None = None
+    default_config: str = ""  # register_learner makes it the first configuration's name when none is given
     explore: Callable[[np.random.Generator], np.ndarray] = uniform_actions
     # steps past the budget its last rollout may take, (config, budget) -> int: PPO collects whole rollouts
     overshoot: Callable[[dict, int], int] = lambda config, budget: 0
@@ -62,8 +62,9 @@ class Learner:
         fill in its own ``evaluation`` section without touching the registered one."""
         name = name or self.default_config
         if name not in self.configs:
-            raise ValueError(f"learner {self.name!r} has no configuration {name!r}; its configurations: "
-                             f"{sorted(self.configs)}")
+            raise ValueError(
+                f"learner {self.name!r} has no configuration {name!r}; its configurations: {sorted(self.configs)}"
+            )
         return copy.deepcopy(self.configs[name])
 
 
@@ -71,8 +72,15 @@ class Learner:
 LEARNERS: Registry[Learner] = Registry("learner", identity=lambda learner: learner.train)
 
 
-def register_learner(name: str, *, configs: dict[str, dict], build_policy: Callable, default_config: str | None = None,
-                     explore: Callable = uniform_actions, overshoot: Callable[[dict, int], int] | None = None):
+def register_learner(
+    name: str,
+    *,
+    configs: dict[str, dict],
+    build_policy: Callable,
+    default_config: str | None = None,
+    explore: Callable = uniform_actions,
+    overshoot: Callable[[dict, int], int] | None = None,
+):
     """Function decorator: make ``train`` available to the runner under ``name``.
 
     ``configs`` maps configuration names to config mappings (the sections are checked, see
@@ -86,8 +94,15 @@ def register_learner(name: str, *, configs: dict[str, dict], build_policy: Calla
         check_config(name, config_name, config)
 
     def decorate(train: Callable) -> Callable:
-        learner = Learner(name, train, build_policy, dict(configs), default_config or next(iter(configs)), explore,
-                          overshoot or (lambda config, budget: 0))
+        learner = Learner(
+            name,
+            train,
+            build_policy,
+            dict(configs),
+            default_config or next(iter(configs)),
+            explore,
+            overshoot or (lambda config, budget: 0),
+        )
         LEARNERS.add(name, learner, learner.module)
         return train
 
@@ -120,11 +135,15 @@ def check_config(learner: str, name: str, config: dict) -> None:
     missing = [s for s in (learner, *REQUIRED_SECTIONS) if s not in sections]
     unknown = sorted(sections - allowed)
     if missing or unknown:
-        raise ValueError(f"{where}: " + "; ".join(
-            ([f"missing section(s) {', '.join(missing)}"] if missing else [])
-            + ([f"unknown section(s) {', '.join(unknown)}"] if unknown else []))
+        raise ValueError(
+            f"{where}: "
+            + "; ".join(
+                ([f"missing section(s) {', '.join(missing)}"] if missing else [])
+                + ([f"unknown section(s) {', '.join(unknown)}"] if unknown else [])
+            )
             + f"; the sections are {learner} (its hyperparameters), {', '.join(REQUIRED_SECTIONS)} and optionally "
-            + ", ".join(OPTIONAL_SECTIONS))
+            + ", ".join(OPTIONAL_SECTIONS)
+        )
     for section in (learner, *REQUIRED_SECTIONS, *OPTIONAL_SECTIONS):
         if section in config and not isinstance(config[section], dict):
             raise ValueError(f"{where}: its section {section} must be a mapping, got {type(config[section]).__name__}")
@@ -136,22 +155,30 @@ def check_config(learner: str, name: str, config: dict) -> None:
 def check_env_section(env: dict, where: str) -> None:
     unknown = sorted(set(env) - set(ENV_KEYS))
     if unknown:
-        raise ValueError(f"{where}: its env section has unknown key(s) {', '.join(unknown)}; valid: "
-                         f"{', '.join(ENV_KEYS)}")
+        raise ValueError(
+            f"{where}: its env section has unknown key(s) {', '.join(unknown)}; valid: {', '.join(ENV_KEYS)}"
+        )
     for key, kind in ENV_KEYS.items():
         value = env.get(key)
-        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
-                                  or (kind is int and not float(value).is_integer()) or not value > 0):
-            raise ValueError(f"{where}: env.{key} must be a number > 0{' and whole' if kind is int else ''}, "
-                             f"got {value!r}")
+        if value is not None and (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or (kind is int and not float(value).is_integer())
+            or not value > 0
+        ):
+            raise ValueError(
+                f"{where}: env.{key} must be a number > 0{' and whole' if kind is int else ''}, got {value!r}"
+            )
 
 
 def check_evaluation(evaluation: dict, where: str) -> None:
     unknown = sorted(set(evaluation) - {"grid", "backends"})
     grid = evaluation.get("grid")
     if unknown or not (isinstance(grid, int) and not isinstance(grid, bool) and grid >= 2 and grid % 2 == 0):
-        raise ValueError(f"{where}: its evaluation section must be {{grid: an even whole number >= 2, and "
-                         f"optionally backends: [engines]}}, got {evaluation!r}")
+        raise ValueError(
+            f"{where}: its evaluation section must be {{grid: an even whole number >= 2, and "
+            f"optionally backends: [engines]}}, got {evaluation!r}"
+        )
 
 
 SCHEDULES = ({"first_timestep", "every_timesteps"}, {"first_update", "every_updates"})
@@ -160,10 +187,13 @@ SCHEDULES = ({"first_timestep", "every_timesteps"}, {"first_update", "every_upda
 def check_schedule(test: dict, where: str) -> None:
     """A ``test`` section names exactly one schedule, of positive whole numbers."""
     keys = set(test) if isinstance(test, dict) else set()
-    if keys not in SCHEDULES or not all(isinstance(test[k], int) and not isinstance(test[k], bool) and test[k] >= 1
-                                        for k in keys):
-        raise ValueError(f"{where}: its test section must be {{first_timestep, every_timesteps}} or "
-                         f"{{first_update, every_updates}}, whole numbers >= 1; got {test!r}")
+    if keys not in SCHEDULES or not all(
+        isinstance(test[k], int) and not isinstance(test[k], bool) and test[k] >= 1 for k in keys
+    ):
+        raise ValueError(
+            f"{where}: its test section must be {{first_timestep, every_timesteps}} or "
+            f"{{first_update, every_updates}}, whole numbers >= 1; got {test!r}"
+        )
 
 
 def get_learner(name: str) -> Learner:

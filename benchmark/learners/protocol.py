@@ -34,16 +34,24 @@ from __future__ import annotations
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.learners import check_schedule, get_learner
-from stairbench.core.spec import TABLE_I
 from stairbench.benchmark.tasks import get_task
+from stairbench.core.spec import TABLE_I
+
 
 class ProtocolError(RuntimeError):
     """A learner that did not keep to the protocol: it is named, and its run fails."""
 
 
 def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = None) -> TraversalEnv:
-    return TraversalEnv(backend=spec.backend, reward=spec.condition.reward, noise=spec.condition.noise,
-                         stair=stair, render_mode=render_mode, task=spec.task, **config["env"])
+    return TraversalEnv(
+        backend=spec.backend,
+        reward=spec.condition.reward,
+        noise=spec.condition.noise,
+        stair=stair,
+        render_mode=render_mode,
+        task=spec.task,
+        **config["env"],
+    )
 
 
 def run_test_episode(policy, env: TraversalEnv, seed: int, on_state=None, stair=None) -> dict:
@@ -101,16 +109,36 @@ class Protocol:
 
     def _row(self, phase, stair, episode, metric, value):
         c = self.spec.condition
-        self.rows.append((self.spec.backend, c.reward, c.noise, self.spec.seed, phase, stair, episode,
-                          self.updates, self.timesteps, metric, float(value)))
+        self.rows.append(
+            (
+                self.spec.backend,
+                c.reward,
+                c.noise,
+                self.spec.seed,
+                phase,
+                stair,
+                episode,
+                self.updates,
+                self.timesteps,
+                metric,
+                float(value),
+            )
+        )
 
     def after_step(self, info: dict, updates: int) -> None:
-        if self.tests and "first_timestep" in self.test and self.scheduled(self.timesteps) and not self.tested_at_step(self.timesteps):
+        if (
+            self.tests
+            and "first_timestep" in self.test
+            and self.scheduled(self.timesteps)
+            and not self.tested_at_step(self.timesteps)
+        ):
             self._test_offered()  # the learner stepped on past a scheduled step without offering its policy
         if self.timesteps >= self.limit:
-            raise ProtocolError(f"learner {self.spec.learner!r} reported step {self.timesteps + 1} of a budget of "
-                                f"{self.budget} (its declared overshoot allows {self.limit - self.budget} more): "
-                                "a learner stops at its budget")
+            raise ProtocolError(
+                f"learner {self.spec.learner!r} reported step {self.timesteps + 1} of a budget of "
+                f"{self.budget} (its declared overshoot allows {self.limit - self.budget} more): "
+                "a learner stops at its budget"
+            )
         self.timesteps += 1
         self.updates = updates
         stats = info.get("episode_stats")
@@ -145,8 +173,10 @@ class Protocol:
 
     def _test_offered(self) -> None:
         if self.policy is None:
-            raise ProtocolError(f"learner {self.spec.learner!r} reached time step {self.timesteps}, where a test round "
-                                "is scheduled, without offering a policy (Protocol.between_updates)")
+            raise ProtocolError(
+                f"learner {self.spec.learner!r} reached time step {self.timesteps}, where a test round "
+                "is scheduled, without offering a policy (Protocol.between_updates)"
+            )
         self._test(self.policy)
 
     def finish(self, policy, updates: int) -> None:

@@ -69,8 +69,9 @@ def learn(algorithm, env, protocol, config: dict, seed: int, section: str, polic
     hyperparameters = dict(config[section])
     if "action_noise" in hyperparameters:
         hyperparameters["action_noise"] = action_noise(hyperparameters["action_noise"])
-    model = algorithm("MlpPolicy", env, seed=seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs,
-                      **hyperparameters)
+    model = algorithm(
+        "MlpPolicy", env, seed=seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs, **hyperparameters
+    )
     model.set_logger(Logger(folder=None, output_formats=[]))
     model.learn(total_timesteps=protocol.budget, callback=protocol_callback(protocol, updates))
     return model.policy
@@ -90,8 +91,13 @@ def ppo_kwargs(config: dict) -> dict:
     policy = config["policy"]
     arch = checked_arch(policy)
     value = checked_arch(policy, "value_net_arch") if "value_net_arch" in policy else arch
-    return dict(net_arch=dict(pi=arch, vf=value), activation_fn=activation(policy), ortho_init=policy["ortho_init"],
-                log_std_init=policy["log_std_init"], features_extractor_class=observation_extractor(policy))
+    return dict(
+        net_arch=dict(pi=arch, vf=value),
+        activation_fn=activation(policy),
+        ortho_init=policy["ortho_init"],
+        log_std_init=policy["log_std_init"],
+        features_extractor_class=observation_extractor(policy),
+    )
 
 
 def off_policy_kwargs(config: dict) -> dict:
@@ -102,8 +108,11 @@ def off_policy_kwargs(config: dict) -> dict:
     policy = config["policy"]
     arch = checked_arch(policy)
     critic = checked_arch(policy, "critic_net_arch") if "critic_net_arch" in policy else arch
-    return dict(net_arch=dict(pi=arch, qf=critic), activation_fn=activation(policy),
-                features_extractor_class=observation_extractor(policy))
+    return dict(
+        net_arch=dict(pi=arch, qf=critic),
+        activation_fn=activation(policy),
+        features_extractor_class=observation_extractor(policy),
+    )
 
 
 def build_ppo(config, observation_space, action_space):
@@ -130,39 +139,57 @@ def ppo_overshoot(config: dict, budget: int) -> int:
     return -budget % n_steps
 
 
-@register_learner("ppo", configs={"ppo2": packaged("ppo2"), "sb3": packaged("sb3")}, build_policy=build_ppo,
-                  explore=ppo_explore, overshoot=ppo_overshoot)
+@register_learner(
+    "ppo",
+    configs={"ppo2": packaged("ppo2"), "sb3": packaged("sb3")},
+    build_policy=build_ppo,
+    explore=ppo_explore,
+    overshoot=ppo_overshoot,
+)
 def train_ppo(env, protocol, config: dict, seed: int):
     """PPO: a policy update after every ``n_steps`` of data, each of ``n_epochs`` passes."""
     from stable_baselines3 import PPO
 
-    return learn(PPO, env, protocol, config, seed, "ppo", ppo_kwargs(config),
-                 updates=lambda model: model._n_updates // model.n_epochs)
+    return learn(
+        PPO,
+        env,
+        protocol,
+        config,
+        seed,
+        "ppo",
+        ppo_kwargs(config),
+        updates=lambda model: model._n_updates // model.n_epochs,
+    )
 
 
 def off_policy_overshoot(section: str):
     """SB3's off-policy learners collect ``train_freq`` steps between updates, the last batch whole."""
+
     def overshoot(config: dict, budget: int) -> int:
         return -budget % int(config[section].get("train_freq", 1))
 
     return overshoot
 
 
-@register_learner("sac", configs={"sac": packaged("sac")}, build_policy=build_sac,
-                  overshoot=off_policy_overshoot("sac"))
+@register_learner(
+    "sac", configs={"sac": packaged("sac")}, build_policy=build_sac, overshoot=off_policy_overshoot("sac")
+)
 def train_sac(env, protocol, config: dict, seed: int):
     """SAC: one gradient step per environment step after ``learning_starts``; an update is one step."""
     from stable_baselines3 import SAC
 
-    return learn(SAC, env, protocol, config, seed, "sac", off_policy_kwargs(config),
-                 updates=lambda model: model._n_updates)
+    return learn(
+        SAC, env, protocol, config, seed, "sac", off_policy_kwargs(config), updates=lambda model: model._n_updates
+    )
 
 
-@register_learner("td3", configs={"td3": packaged("td3")}, build_policy=build_td3,
-                  overshoot=off_policy_overshoot("td3"))
+@register_learner(
+    "td3", configs={"td3": packaged("td3")}, build_policy=build_td3, overshoot=off_policy_overshoot("td3")
+)
 def train_td3(env, protocol, config: dict, seed: int):
     """TD3: as SAC, with the actor updated every ``policy_delay`` critic steps; an update is a critic step."""
     from stable_baselines3 import TD3
 
-    return learn(TD3, env, protocol, config, seed, "td3", off_policy_kwargs(config),
-                 updates=lambda model: model._n_updates)
+    return learn(
+        TD3, env, protocol, config, seed, "td3", off_policy_kwargs(config), updates=lambda model: model._n_updates
+    )

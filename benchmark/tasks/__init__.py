@@ -7,8 +7,8 @@ or ``--plugin``, as it adds a reward.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Callable
 
 import numpy as np
 
@@ -19,8 +19,16 @@ DEFAULT_TASK = "ascent"
 # the paper's six conditions: its three rewards without noise, the default reward under its three noise levels
 PAPER_CONDITIONS = ("default-none", "nesm-none", "sp-none", "default-low", "default-medium", "default-high")
 # what a run of every task records of each episode (``TraversalEnv``'s ``episode_stats``)
-EPISODE_METRICS = ("return", "instability", "instability_chassis", "projection", "projection_incline", "success",
-                   "length", "progress")
+EPISODE_METRICS = (
+    "return",
+    "instability",
+    "instability_chassis",
+    "projection",
+    "projection_incline",
+    "success",
+    "length",
+    "progress",
+)
 
 
 @dataclass(frozen=True)

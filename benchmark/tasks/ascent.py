@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from stairbench.benchmark.controller import AscentController
-from stairbench.core.spec import Layout, RobotSpec
 from stairbench.benchmark.tasks import DEFAULT_TASK, Task, register_task
+from stairbench.core.spec import Layout, RobotSpec
 
 
 def observation_bounds(robot: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -20,6 +20,13 @@ def on_the_landing(layout: Layout, chassis, footprint, backend, motion) -> bool:
     return float(chassis.pos[0]) >= layout.goal_x and float(chassis.pos[2]) > layout.stair.top_height
 
 
-ASCENT = register_task(Task(name=DEFAULT_TASK, env_id="StairClimb-v1", descending=False,
-                            observation_bounds=observation_bounds, succeeded=on_the_landing,
-                            scripted=AscentController))
+ASCENT = register_task(
+    Task(
+        name=DEFAULT_TASK,
+        env_id="StairClimb-v1",
+        descending=False,
+        observation_bounds=observation_bounds,
+        succeeded=on_the_landing,
+        scripted=AscentController,
+    )
+)

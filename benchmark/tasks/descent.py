@@ -23,8 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from stairbench.benchmark.controller import DescentController
-from stairbench.core.spec import Layout, RobotSpec
 from stairbench.benchmark.tasks import PAPER_CONDITIONS, Task, register_task
+from stairbench.core.spec import Layout, RobotSpec
 
 # Declared before the v1 runs (docs/descent-preregistration.md).  Resting: the IMU's largest
 # |pitch rate| over the control period below a quarter of the smallest drop's peak (about 2 rad/s in
@@ -58,9 +58,18 @@ def off_the_staircase(layout: Layout, chassis, footprint: np.ndarray, backend, m
     return len(contacts) > 0 and bool((contacts[:, 2] < GROUND_CONTACT_Z).all() and (contacts[:, 0] > riser_x).all())
 
 
-DESCENT = register_task(Task(name="descent", env_id="StairDescent-v1", descending=True,
-                             observation_bounds=observation_bounds, succeeded=off_the_staircase,
-                             scripted=DescentController, rewards=("pitch-rate", "shock"), metrics=METRICS,
-                             conditions=PAPER_CONDITIONS + ("pitch-rate-none", "shock-none"),
-                             calibration="stairbench.benchmark.tasks.descent_calibration",
-                             analysis="stairbench.analysis.descent"))
+DESCENT = register_task(
+    Task(
+        name="descent",
+        env_id="StairDescent-v1",
+        descending=True,
+        observation_bounds=observation_bounds,
+        succeeded=off_the_staircase,
+        scripted=DescentController,
+        rewards=("pitch-rate", "shock"),
+        metrics=METRICS,
+        conditions=(*PAPER_CONDITIONS, "pitch-rate-none", "shock-none"),
+        calibration="stairbench.benchmark.tasks.descent_calibration",
+        analysis="stairbench.analysis.descent",
+    )
+)

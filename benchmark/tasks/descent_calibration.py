@@ -33,8 +33,8 @@ import pandas as pd
 from scipy.stats import spearmanr
 
 from stairbench.benchmark.calibrate import POSTURES, Episode, fixed_posture, posture_angles, posture_episodes
-from stairbench.core.spec import TABLE_I, RobotSpec, held_out_stairs
 from stairbench.benchmark.stats import mean_ci
+from stairbench.core.spec import TABLE_I, RobotSpec, held_out_stairs
 from stairbench.rewards.descent import K_OMEGA, K_SHOCK, OMEGA_0, shock_excess
 
 PEAK = "peak_pitch_rate"
@@ -55,7 +55,8 @@ def threshold_tally(omega_0: float) -> str:
 
 
 def tallies() -> dict:
-    """Per-step quantities summed over each episode: ``pitch-rate``'s and each candidate ``shock``'s penalty before K."""
+    """Per-step quantities summed over each episode: ``pitch-rate``'s and each candidate ``shock``'s
+    penalty before K."""
     out = {"pitch_rate_incline": lambda m: m.pitch_rate if m.on_incline else 0.0}
     out.update({threshold_tally(t): (lambda m, t=t: shock_excess(m.peak_pitch, t)) for t in THRESHOLDS})
     return out
@@ -82,8 +83,9 @@ def _posture_grid(robot: RobotSpec, name: str, stairs: list) -> list[Episode]:
 
 
 def wide(rows: pd.DataFrame) -> pd.DataFrame:
-    return rows.pivot_table(index=["backend", "probe", "stair", "episode"], columns="metric",
-                            values="value").reset_index()
+    return rows.pivot_table(
+        index=["backend", "probe", "stair", "episode"], columns="metric", values="value"
+    ).reset_index()
 
 
 def posture_table(rows: pd.DataFrame, robot: RobotSpec) -> pd.DataFrame:
@@ -93,7 +95,10 @@ def posture_table(rows: pd.DataFrame, robot: RobotSpec) -> pd.DataFrame:
     grid = w[w.probe == "postures"]
     out = []
     for k in range(POSTURES * POSTURES):
-        row = {"front": round(float(angles[k // POSTURES]), 3), "rear": round(float(angles[k % POSTURES]), 3)}
+        row: dict[str, object] = {
+            "front": round(float(angles[k // POSTURES]), 3),
+            "rear": round(float(angles[k % POSTURES]), 3),
+        }
         for group, size in (("tuning", len(RANK_SEEDS)), ("table1", 3), ("held-out", None)):
             if group == "table1":
                 own = grid[grid.stair.isin(list(TABLE_I)) & (grid.episode == k)]
@@ -104,11 +109,19 @@ def posture_table(rows: pd.DataFrame, robot: RobotSpec) -> pd.DataFrame:
             if not len(own):
                 continue
             mean, lo, hi = mean_ci(own[PEAK].values)
-            row.update({f"{group} peak": mean, f"{group} peak_lo": lo, f"{group} peak_hi": hi,
-                        f"{group} successes": int(own.success.sum()), f"{group} episodes": len(own)})
+            row.update(
+                {
+                    f"{group} peak": mean,
+                    f"{group} peak_lo": lo,
+                    f"{group} peak_hi": hi,
+                    f"{group} successes": int(own.success.sum()),
+                    f"{group} episodes": len(own),
+                }
+            )
             if group == "table1":
-                row["table1 peaks at"] = ", ".join(f"{s}: {peak_phase(TABLE_I[s], x)}"
-                                                   for s, x in zip(own.stair, own.peak_pitch_rate_x))
+                row["table1 peaks at"] = ", ".join(
+                    f"{s}: {peak_phase(TABLE_I[s], x)}" for s, x in zip(own.stair, own.peak_pitch_rate_x)
+                )
         out.append(row)
     return pd.DataFrame(out)
 
@@ -155,11 +168,18 @@ def reward_rules(rows: pd.DataFrame) -> pd.DataFrame:
     out = []
     for reward, tally, omega_0, registered in candidates:
         k_rule = one_significant_figure(quarter_rule(flat[tally].values, flat["return"].values))
-        line = {"reward": reward, "omega_0": omega_0, "flat mean penalty sum": float(flat[tally].mean()),
-                "flat mean progress": float(flat["return"].mean()), "K by the rule": k_rule,
-                "rho at the rule's K": ranking(grid, tally, k_rule), "registered K": registered,
-                "rho at the registered K": ranking(grid, tally, registered) if math.isfinite(registered) else math.nan}
-        line["ranks as peaks"] = (line["rho at the registered K"] <= MAX_RHO) if math.isfinite(registered) else ""
+        rho = ranking(grid, tally, registered) if math.isfinite(registered) else math.nan
+        line = {
+            "reward": reward,
+            "omega_0": omega_0,
+            "flat mean penalty sum": float(flat[tally].mean()),
+            "flat mean progress": float(flat["return"].mean()),
+            "K by the rule": k_rule,
+            "rho at the rule's K": ranking(grid, tally, k_rule),
+            "registered K": registered,
+            "rho at the registered K": rho,
+            "ranks as peaks": (rho <= MAX_RHO) if math.isfinite(registered) else "",
+        }
         out.append(line)
     table = pd.DataFrame(out)
     shocks = table[table.reward == "shock"]
@@ -199,15 +219,24 @@ def difficulty(rows: pd.DataFrame, postures: pd.DataFrame) -> pd.DataFrame:
     if "tuning peak" in postures:
         best = best_posture(postures)
         line["best posture"] = f"({best.front:+.2f}, {best.rear:+.2f}) rad"
-        line["best on tuning"] = f"{best['tuning peak']:.2f} [{best['tuning peak_lo']:.2f}, {best['tuning peak_hi']:.2f}]"
+        line["best on tuning"] = (
+            f"{best['tuning peak']:.2f} [{best['tuning peak_lo']:.2f}, {best['tuning peak_hi']:.2f}]"
+        )
         for group in ("table1", "held-out"):
-            line[f"best {group}"] = (f"{best[f'{group} peak']:.2f} [{best[f'{group} peak_lo']:.2f}, "
-                                     f"{best[f'{group} peak_hi']:.2f}] (n={int(best[f'{group} episodes'])})")
-    line.update({"tip-overs": int(w.tipped_over.sum()),
-                 "stalls": int(((w.success == 0) & (w.tipped_over == 0)).sum()), "episodes": len(w),
-                 "worth learning": ("yes" if spread >= MIN_SPREAD and gain >= MIN_GAIN else "no")
-                                   + f" (spread >= {MIN_SPREAD:g} rad/s: {spread >= MIN_SPREAD}; "
-                                   f"lowest >= {MIN_GAIN:.0%} below flat: {gain >= MIN_GAIN})"})
+            line[f"best {group}"] = (
+                f"{best[f'{group} peak']:.2f} [{best[f'{group} peak_lo']:.2f}, "
+                f"{best[f'{group} peak_hi']:.2f}] (n={int(best[f'{group} episodes'])})"
+            )
+    line.update(
+        {
+            "tip-overs": int(w.tipped_over.sum()),
+            "stalls": int(((w.success == 0) & (w.tipped_over == 0)).sum()),
+            "episodes": len(w),
+            "worth learning": ("yes" if spread >= MIN_SPREAD and gain >= MIN_GAIN else "no")
+            + f" (spread >= {MIN_SPREAD:g} rad/s: {spread >= MIN_SPREAD}; "
+            f"lowest >= {MIN_GAIN:.0%} below flat: {gain >= MIN_GAIN})",
+        }
+    )
     return pd.DataFrame([line])
 
 

@@ -16,7 +16,7 @@ from stairbench.benchmark.learners import register_learner
 
 CONFIG = {
     "cem": {"population": 8, "elite": 2, "initial_std": 0.5, "minimum_std": 0.05},
-    "env": {"control_period": 0.3, "max_steps": 100},   # the paper's episode, as every learner's
+    "env": {"control_period": 0.3, "max_steps": 100},  # the paper's episode, as every learner's
     "test": {"first_timestep": 128, "every_timesteps": 1024},  # the protocol's test rounds
     "evaluation": {"grid": 4},
 }
@@ -31,8 +31,9 @@ def linear_policy_class():
 
         def __init__(self, observation_space, action_space):
             super().__init__()
-            low, high = (torch.as_tensor(bound, dtype=torch.float32)
-                         for bound in (observation_space.low, observation_space.high))
+            low, high = (
+                torch.as_tensor(bound, dtype=torch.float32) for bound in (observation_space.low, observation_space.high)
+            )
             self.register_buffer("centre", (high + low) / 2)
             self.register_buffer("half_range", (high - low) / 2)
             self.linear = torch.nn.Linear(observation_space.shape[0], action_space.shape[0])
@@ -85,7 +86,7 @@ def train(env, protocol, config, seed):
             scores.append(episode(env, candidate, mean_policy, protocol, updates))
         if len(scores) < len(samples):  # the budget ended inside this generation
             break
-        elite = samples[np.argsort(scores)[-settings["elite"]:]]
+        elite = samples[np.argsort(scores)[-settings["elite"] :]]
         mean, std = elite.mean(axis=0), np.maximum(elite.std(axis=0), settings["minimum_std"])
         torch.nn.utils.vector_to_parameters(torch.as_tensor(mean, dtype=torch.float32), mean_policy.parameters())
         updates += 1

@@ -39,8 +39,10 @@ def main(root: Path) -> None:
                 for metric, tol in TOLERANCE.items():
                     new = [finals[(*group, s)][metric] for s in new_seeds]
                     _, lo, hi = mean_ci([finals[(*group, s)][metric] for s in others])
-                    outcomes = (not in_range(new, [finals[(*group, s)][metric] for s in rest], tol),
-                                not lo - tol <= np.mean(new) <= hi + tol)
+                    outcomes = (
+                        not in_range(new, [finals[(*group, s)][metric] for s in rest], tol),
+                        not lo - tol <= np.mean(new) <= hi + tol,
+                    )
                     for rule, out in zip(cells, outcomes):
                         cells[rule] += out
                         failed[rule] |= out
@@ -49,8 +51,10 @@ def main(root: Path) -> None:
             for rule in cells:
                 comparisons[rule] += failed[rule]
     for rule in cells:
-        print(f"{rule}: {cells[rule]} of {n_cells} cells, {comparisons[rule]} of {n_comparisons} "
-              f"engine-level comparisons fail")
+        print(
+            f"{rule}: {cells[rule]} of {n_cells} cells, {comparisons[rule]} of {n_comparisons} "
+            f"engine-level comparisons fail"
+        )
 
 
 if __name__ == "__main__":

@@ -35,12 +35,13 @@ from pathlib import Path
 
 sys.path[:0] = [str(Path(__file__).resolve().parents[2]), str(Path(__file__).resolve().parents[1])]
 
+from helpers import run_episode, scripted  # noqa: E402
+
 from stairbench.backends import geometry  # noqa: E402
 from stairbench.backends.params import MUJOCO  # noqa: E402
 from stairbench.benchmark.env import TraversalEnv  # noqa: E402
 from stairbench.benchmark.runner import load_config  # noqa: E402
 from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs  # noqa: E402
-from helpers import run_episode, scripted  # noqa: E402
 
 CONTROL_PERIOD = load_config()["env"]["control_period"]
 
@@ -72,8 +73,11 @@ def report(label: str, backend: str, robot: RobotSpec, params=None) -> None:
     table, rate = scripted_climbs(backend, TABLE_I.values(), robot, params)
     held_out, held_rate = scripted_climbs(backend, held_out_stairs(robot=robot), robot, params)
     steps = "/".join(str(n) if ok else f"{n} (failed)" for n, ok in table)
-    print(f"{backend:9s} {label:28s} Table I {steps:18s} {rate:6.0f} /s   "
-          f"held-out {sum(ok for _, ok in held_out):2d} of {len(held_out)} {held_rate:6.0f} /s", flush=True)
+    print(
+        f"{backend:9s} {label:28s} Table I {steps:18s} {rate:6.0f} /s   "
+        f"held-out {sum(ok for _, ok in held_out):2d} of {len(held_out)} {held_rate:6.0f} /s",
+        flush=True,
+    )
 
 
 def probe_track(backend: str, spacings: list[float]) -> None:
@@ -124,10 +128,13 @@ def probe_run(backend: str, _values: list[float]) -> None:
     training.configure_torch()
     started = time.perf_counter()
     import torch._dynamo  # noqa: F401  # Adam imports it once per process; a pool worker pays it once
+
     totals["torch._dynamo import (once per process)"] = time.perf_counter() - started
     out = training.train(spec, load_config())
-    print(f"{spec.relpath}: train() {out['wall_seconds']:.2f} s, physics {out['physics_seconds']:.2f} s "
-          f"(learning and test episodes)")
+    print(
+        f"{spec.relpath}: train() {out['wall_seconds']:.2f} s, physics {out['physics_seconds']:.2f} s "
+        f"(learning and test episodes)"
+    )
     for part, seconds in totals.items():
         print(f"  {part:40s} {seconds:6.2f} s")
 
@@ -137,7 +144,7 @@ PROBES = {"track": probe_track, "timestep": probe_timestep, "run": probe_run}
 
 def main(argv: list[str]) -> None:
     if len(argv) < 2 or argv[0] not in PROBES or (argv[0] != "run" and len(argv) < 3):
-        raise SystemExit(f"usage: cost_probes.py {{track,timestep}} BACKEND VALUE [VALUE ...] | run BACKEND")
+        raise SystemExit("usage: cost_probes.py {track,timestep} BACKEND VALUE [VALUE ...] | run BACKEND")
     PROBES[argv[0]](argv[1], [float(v) for v in argv[2:]])
 
 

@@ -7,6 +7,8 @@ scripted   the scripted controller's climb of the medium staircase, recorded onc
 random     PPO's initial policy (actions ~ N(0, 1), clipped) on 8 generator staircases, resets
            included: flippers striking the stairs, the expensive case early training is made of
 descent    the scripted descent of the medium staircase (env only), beside ascent's scripted rate
+learner    PPO's initial policy as SB3 steps the env: inside ``Monitor`` and ``DummyVecEnv``, which
+           deep-copies every step's ``info``, auto-resetting on generator staircases (env only)
 =========  ==========================================================================================
 
 The env benchmark replays the recorded actions through ``env.reset``/``env.step``; the raw benchmark
@@ -22,14 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from helpers import ALL_BACKENDS, run_episode, scripted
 
 from stairbench.backends.mujoco.backend import ramped_steps
 from stairbench.backends.pybullet.quiet import pybullet as p
 from stairbench.benchmark.controller import DescentController
-from stairbench.benchmark.learners.sb3 import ppo_explore
 from stairbench.benchmark.env import TraversalEnv
+from stairbench.benchmark.learners.sb3 import ppo_explore
 from stairbench.core.spec import TABLE_I, Layout, sample_staircase
-from helpers import ALL_BACKENDS, run_episode, scripted
 
 ROUNDS = 600
 WARMUP = 50
@@ -96,11 +98,11 @@ def raw_stepper(env: TraversalEnv):
 
         def step(action):
             psi = flipper_targets(env, action)
-            ramped_steps(b.model, b.data, b._flipper_act, psi, b.n_substeps, b.params.ramp_substeps, max_move,
-                         b._trace)
+            ramped_steps(b.model, b.data, b._flipper_act, psi, b.n_substeps, b.params.ramp_substeps, max_move, b._trace)
 
         return step
     if b.name == "pybullet":
+
         def step(action):
             b.set_flippers(*flipper_targets(env, action))  # the motor command itself
             for _ in range(b.n_substeps):
@@ -108,6 +110,7 @@ def raw_stepper(env: TraversalEnv):
 
         return step
     if b.name == "dart":
+
         def step(action):
             b.servo_steps(flipper_targets(env, action))
 
@@ -136,8 +139,7 @@ def raw_reset(env: TraversalEnv):
 def test_env_control_steps(benchmark, record_rate, backend, workload):
     env = TraversalEnv(backend=backend)
     recording = record(env, workload)
-    benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1,
-                       warmup_rounds=WARMUP)
+    benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1, warmup_rounds=WARMUP)
     record_rate(backend, workload, "env", benchmark)
 
 
@@ -146,8 +148,9 @@ def test_env_control_steps(benchmark, record_rate, backend, workload):
 def test_raw_engine_control_steps(benchmark, record_rate, backend, workload):
     env = TraversalEnv(backend=backend)
     recording = record(env, workload)
-    benchmark.pedantic(cycling(recording, raw_reset(env), raw_stepper(env)), rounds=ROUNDS, iterations=1,
-                       warmup_rounds=WARMUP)
+    benchmark.pedantic(
+        cycling(recording, raw_reset(env), raw_stepper(env)), rounds=ROUNDS, iterations=1, warmup_rounds=WARMUP
+    )
     record_rate(backend, workload, "raw", benchmark)
 
 
@@ -159,8 +162,10 @@ def test_env_overhead_paired(benchmark, record_overhead, backend, workload):
     The two tests above run minutes apart, and on this VM their rates drift by 10-20 %."""
     env, bare = TraversalEnv(backend=backend), TraversalEnv(backend=backend)
     recording = record(env, workload)
-    steps = {"env": cycling(recording, env_reset(env), env.step),
-             "raw": cycling(recording, raw_reset(bare), raw_stepper(bare))}
+    steps = {
+        "env": cycling(recording, env_reset(env), env.step),
+        "raw": cycling(recording, raw_reset(bare), raw_stepper(bare)),
+    }
     seconds = {"env": [], "raw": []}
 
     def one_round():
@@ -179,6 +184,18 @@ def test_descent_env_control_steps(benchmark, record_rate, backend):
     controller = DescentController()
     observations, _, _ = run_episode(env, lambda obs: controller(obs, env))
     recording = Recording([(TABLE_I["medium"], 0, [controller(o, env) for o in observations[:-1]])])
-    benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1,
-                       warmup_rounds=WARMUP)
+    benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1, warmup_rounds=WARMUP)
     record_rate(backend, "descent", "env", benchmark)
+
+
+@pytest.mark.parametrize("backend", ALL_BACKENDS)
+def test_learner_view_control_steps(benchmark, record_rate, backend):
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    vec = DummyVecEnv([lambda: Monitor(TraversalEnv(backend=backend))])
+    vec.seed(0)
+    vec.reset()
+    rng = np.random.default_rng(0)
+    benchmark.pedantic(lambda: vec.step(ppo_explore(rng)[None]), rounds=ROUNDS, iterations=1, warmup_rounds=WARMUP)
+    record_rate(backend, "learner", "env", benchmark)
