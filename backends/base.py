@@ -138,7 +138,9 @@ class Backend(ABC):
     launch(h, rate)     after a reset: lift the robot h straight up and turn its chassis at
                         ``rate`` (pitch, nose up > 0), nothing else moving: a known motion for
                         the IMU's test
-    motion()            the chassis's pitch rate and vertical acceleration over that period
+    motion()            the chassis's pitch rate and vertical acceleration over that period,
+                        read after every engine step while ``read_motion`` is true (the env sets
+                        it from its task; reading changes no state, it only costs time)
     chassis_pose()      Pose of the chassis frame (origin mid-way along the main axle line, x
                         forward along the robot, z up)
     centre_of_mass()    world position (3,) of the whole robot's centre of mass, the centroid G
@@ -150,6 +152,7 @@ class Backend(ABC):
     """
 
     name: str = ""
+    read_motion: bool = True
 
     def __init__(self, robot: RobotSpec, control_period: float):
         self.robot = robot

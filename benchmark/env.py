@@ -32,11 +32,14 @@ last nosing, on the upper landing); stuck (terminated) when the std of the last 
 below 0.01 m; a tip-over (the chassis's z axis pointing down, forwards or backwards) or a
 non-finite state terminates with a flag in ``info``; truncation at ``max_steps``.
 
-Every step's ``info`` reports each reward term (``reward_<term>``), I and P / P_max, and the
-chassis's motion over the control period as the IMU reads it
-(:class:`~stairbench.backends.base.Motion`): ``pitch_rate`` at the step, ``pitch_rate_mean`` and
-``pitch_rate_peak`` of its magnitude, and ``vertical_accel_peak``.  ``episode_stats`` adds the
-episode's peaks of both, G's x at the pitch rate's peak, and whether it tipped over.
+Every step's ``info`` reports each term of the env's reward (``reward_<term>``), the chassis's
+pose, I and P / P_max, and the episode's flags.  Where the task or the reward reads the chassis's
+motion (descent, ``pitch-rate``, ``shock``), it adds the motion over the control period as the IMU
+reads it (:class:`~stairbench.backends.base.Motion`): ``pitch_rate`` at the step,
+``pitch_rate_mean`` and ``pitch_rate_peak`` of its magnitude, and ``vertical_accel_peak``; elsewhere
+the engine does not read it at all.  The reset's and the last step's ``info`` name the staircase
+(``stair_rise``, ``stair_angle``); the last step's adds ``episode_stats``, the quantities the paper
+aggregates (with the motion: the episode's peaks, and G's x at the pitch rate's peak).
 
 Registered by ``import stairbench`` under each task's id: ``StairClimb-v1`` (ascent) and
 ``StairDescent-v1`` (descent, whose history is in :mod:`stairbench.benchmark.tasks.descent`).
@@ -68,12 +71,14 @@ from stairbench.benchmark.metrics import chassis_instability, footprint_points, 
 from stairbench.benchmark.noise import noise_xi
 from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
 from stairbench.core.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
-from stairbench.rewards import StepMeasures, make_reward
+from stairbench.rewards import StepMeasures, make_reward, reads_motion
 
 STUCK_WINDOW = 25
 STUCK_STD = 0.01
 TIPPED_UP_COMPONENT = 0.0
 AT_REST = Motion(0.0, 0.0, 0.0, 0.0)
+UNREAD = Motion(math.nan, math.nan, math.nan, math.nan)  # the motion of a task and reward that do not read it
+MOTION_INFO = ("pitch_rate", "pitch_rate_mean", "pitch_rate_peak", "vertical_accel_peak")
 NOTHING_MEASURED = StepMeasures(0.0, 0.0, 1.0, False)
 
 
@@ -114,6 +119,9 @@ class TraversalEnv(gym.Env):
         self.robot, self.fixed_stair = robot, stair
         self.max_steps, self.render_mode = max_steps, render_mode
         self.backend = make_backend(backend, robot, control_period)
+        self.reads_motion = self.task.reads_motion or reads_motion(reward)
+        self.backend.read_motion = self.reads_motion
+        self._zero_terms = {f"reward_{term}": 0.0 for term in self.reward_fn(NOTHING_MEASURED)}
         self.physics_seconds = 0.0  # wall time spent inside the engine, for the runner's report
 
         self._obs_lo, self._obs_hi = self.task.observation_bounds(robot)
@@ -163,9 +171,9 @@ class TraversalEnv(gym.Env):
         self._peak_pitch_rate = self._peak_vertical_accel = 0.0
         self._peak_at = math.nan
         chassis = self.backend.chassis_pose()
-        return self._observe(chassis), self._info(
-            chassis, {}, instab=0.0, instab_chassis=0.0, proj=1.0, flags={}, motion=AT_REST
-        )
+        info = self._info(chassis, {}, instab=0.0, instab_chassis=0.0, proj=1.0, flags={}, motion=AT_REST)
+        info.update(self._stair_info())
+        return self._observe(chassis), info
 
     def step(self, action):
         front_action, rear_action = self._validated(action)
@@ -174,7 +182,7 @@ class TraversalEnv(gym.Env):
         self.backend.step()
         self.physics_seconds += time.perf_counter() - started
         self._t += 1
-        motion = self.backend.motion()
+        motion = self.backend.motion() if self.reads_motion else UNREAD
 
         chassis = self.backend.chassis_pose()
         front, rear = self.backend.flipper_poses()
@@ -201,6 +209,11 @@ class TraversalEnv(gym.Env):
         )
         terms = self.reward_fn(self.measures)
         reward = float(sum(terms.values()))
+        if not math.isfinite(reward):
+            raise ValueError(
+                f"reward {self.reward_name!r} gave {reward} ({terms}); a reward that reads the motion "
+                "(pitch_rate, peak_pitch) is registered with reads_motion=True"
+            )
         if motion.peak_pitch_rate > self._peak_pitch_rate:
             self._peak_pitch_rate, self._peak_at = motion.peak_pitch_rate, g_x
         self._peak_vertical_accel = max(self._peak_vertical_accel, motion.peak_vertical_accel)
@@ -277,25 +290,25 @@ class TraversalEnv(gym.Env):
             "instability": instab,
             "instability_chassis": instab_chassis,
             "projection": proj,
-            "pitch_rate": motion.pitch_rate,
-            "pitch_rate_mean": motion.mean_pitch_rate,
-            "pitch_rate_peak": motion.peak_pitch_rate,
-            "vertical_accel_peak": motion.peak_vertical_accel,
             "success": False,
             "tipped_over": False,
             "stuck": False,
             "physics_blowup": False,
-            "stair_rise": lay.stair.rise,
-            "stair_angle": lay.stair.angle,
         }
+        if self.reads_motion:
+            info.update(zip(MOTION_INFO, (motion.pitch_rate, motion.mean_pitch_rate, motion.peak_pitch_rate,
+                                          motion.peak_vertical_accel)))  # fmt: skip
         info.update(flags)
-        for name in ("progress", "nesm", "sp", "pitch_rate", "shock", "tip_over"):
-            info[f"reward_{name}"] = 0.0
+        info.update(self._zero_terms)
         info.update({f"reward_{k}": v for k, v in terms.items()})
         return info
 
+    def _stair_info(self) -> dict:
+        return {"stair_rise": self.layout.stair.rise, "stair_angle": self.layout.stair.angle}
+
     def _finish(self, info: dict) -> dict:
-        """Add the episode's summary, the quantities the paper aggregates."""
+        """Add the staircase and the episode's summary, the quantities the paper aggregates."""
+        info.update(self._stair_info())
         info["episode_stats"] = {
             "return": self._return,
             "length": self._t,
@@ -307,11 +320,16 @@ class TraversalEnv(gym.Env):
             # over I's window only; an episode that never brings G over the incline has no such mean
             "projection_incline": self._sum_p_incline / self._n_i if self._n_i else math.nan,
             "tipped_over": bool(info["tipped_over"]),
-            "peak_pitch_rate": self._peak_pitch_rate,
-            # G's x at the control step whose period held the peak: where in the traversal it fell
-            "peak_pitch_rate_x": self._peak_at,
-            "peak_vertical_accel": self._peak_vertical_accel,
         }
+        if self.reads_motion:
+            info["episode_stats"].update(
+                {
+                    "peak_pitch_rate": self._peak_pitch_rate,
+                    # G's x at the control step whose period held the peak: where in the traversal it fell
+                    "peak_pitch_rate_x": self._peak_at,
+                    "peak_vertical_accel": self._peak_vertical_accel,
+                }
+            )
         return info
 
     def render(self):

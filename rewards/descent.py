@@ -25,7 +25,7 @@ K_SHOCK = 0.04  # s^2/rad^2
 TIP_OVER = -1.0
 
 
-@register_reward("pitch-rate")
+@register_reward("pitch-rate", reads_motion=True)
 def pitch_rate(m: StepMeasures) -> dict[str, float]:
     """r_t = Delta x_t / ||D_max|| - K_Omega |Omega_t| (G over the incline), -1 on a tip-over."""
     return {
@@ -40,7 +40,7 @@ def shock_excess(peak_pitch: float, omega_0: float = OMEGA_0) -> float:
     return max(0.0, peak_pitch - omega_0) ** 2
 
 
-@register_reward("shock")
+@register_reward("shock", reads_motion=True)
 def shock(m: StepMeasures) -> dict[str, float]:
     """r_t = Delta x_t / ||D_max|| - K_S max(0, peak |Omega_t| - Omega_0)^2, -1 on a tip-over."""
     return {

@@ -23,7 +23,8 @@ class StepMeasures:
     projection  P / P_max, the projected support-polygon ratio                   -
     on_incline  whether G's projection lies between the first and last nosing    -
     pitch_rate  |d(pitch)/dt| of the chassis, the mean of the IMU's samples      rad/s
-                over the control period (``stairbench.backends.base.Motion``)
+                over the control period (``stairbench.backends.base.Motion``);
+                NaN unless the task or the reward reads the motion
     tipped_over whether the robot tipped over in this step                       -
     peak_pitch  the largest |d(pitch)/dt| of the IMU's samples over the period    rad/s
     ==========  ===============================================================  =====
@@ -42,15 +43,29 @@ RewardFn = Callable[[StepMeasures], dict[str, float]]
 REWARDS: Registry[RewardFn] = Registry("reward")
 
 
-def register_reward(name: str):
-    """Function decorator: make a reward available to the env and the runner under ``name``."""
+MOTION_READERS: set[str] = set()  # the rewards registered with reads_motion=True
+
+
+def register_reward(name: str, *, reads_motion: bool = False):
+    """Function decorator: make a reward available to the env and the runner under ``name``.
+
+    A reward that reads ``pitch_rate`` or ``peak_pitch`` says so with ``reads_motion=True``: the
+    engine feeds the IMU only when the task or the reward reads it, and the env stops an episode
+    whose reward is not finite (an unread motion is NaN), naming the reward."""
     check_name("reward", name)
 
     def decorate(fn: RewardFn) -> RewardFn:
-        return REWARDS.add(name, fn, fn.__module__)
+        REWARDS.add(name, fn, fn.__module__)
+        if reads_motion:
+            MOTION_READERS.add(name)
+        return fn
 
     return decorate
 
 
 def make_reward(name: str) -> RewardFn:
     return REWARDS[name]
+
+
+def reads_motion(name: str) -> bool:
+    return name in MOTION_READERS

@@ -62,18 +62,8 @@ def cmd_play(args) -> int:
     controller = env.task.scripted()
     obs, info = env.reset(seed=args.seed)
     table = Table(title=f"scripted controller, {args.task}, {args.backend}, {args.stair} staircase")
-    for col in (
-        "step",
-        "p_x",
-        "p_y",
-        "psi_front",
-        "psi_rear",
-        "progress",
-        "I [m]",
-        "P/P_max",
-        "peak pitch rate",
-        "reward",
-    ):
+    motion = ["peak pitch rate"] if env.reads_motion else []
+    for col in ("step", "p_x", "p_y", "psi_front", "psi_rear", "progress", "I [m]", "P/P_max", *motion, "reward"):
         table.add_column(col, justify="right")
     done = False
     while not done:
@@ -90,7 +80,7 @@ def cmd_play(args) -> int:
             f"{info['progress']:.3f}",
             f"{info['instability']:.3f}",
             f"{info['projection']:.3f}",
-            f"{info['pitch_rate_peak']:.2f}",
+            *([f"{info['pitch_rate_peak']:.2f}"] if env.reads_motion else []),
             f"{reward:.4f}",
         )
     console.print(table)
@@ -100,10 +90,10 @@ def cmd_play(args) -> int:
         if stats["success"]
         else next((k for k in ("tipped_over", "physics_blowup", "stuck") if info[k]), "truncated")
     )
+    peak = f"  peak pitch rate {stats['peak_pitch_rate']:.2f} rad/s" if env.reads_motion else ""
     console.print(
         f"outcome: [bold]{outcome}[/bold]  return {stats['return']:.3f}  steps {stats['length']}  "
-        f"mean I {stats['instability']:.4f} m  mean P/P_max {stats['projection']:.3f}  "
-        f"peak pitch rate {stats['peak_pitch_rate']:.2f} rad/s"
+        f"mean I {stats['instability']:.4f} m  mean P/P_max {stats['projection']:.3f}{peak}"
     )
     env.close()
     return 0 if stats["success"] else 1

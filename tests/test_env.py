@@ -61,20 +61,30 @@ def test_info_reports_each_reward_term_and_the_measures(backend_name):
     env = TraversalEnv(backend=backend_name, reward="sp")
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(2, dtype=np.float32))
-    for key in (
-        "progress",
-        "success",
-        "instability",
-        "projection",
-        "reward_progress",
-        "reward_nesm",
-        "reward_sp",
-        "tipped_over",
-        "physics_blowup",
-        "stuck",
-    ):
+    for key in ("progress", "success", "instability", "projection", "tipped_over", "physics_blowup", "stuck"):
         assert key in info
+    # the reward's own terms, and nothing of the motion, which ascent and its rewards do not read
+    assert {k for k in info if k.startswith("reward_")} == {"reward_progress", "reward_sp"}
+    assert not {"pitch_rate", "pitch_rate_peak", "stair_rise"} & set(info)
     assert reward == pytest.approx(info["reward_progress"] + info["reward_sp"])
+
+
+def test_the_motion_is_read_where_the_task_or_the_reward_reads_it():
+    """Ascent with a paper reward leaves the IMU unfed; descent, or a motion reward in ascent,
+    feeds it, and then every step's info has the pitch rate."""
+    readers = {
+        ("ascent", "default"): False,
+        ("ascent", "shock"): True,
+        ("descent", "default"): True,
+    }
+    for (task, reward), reads in readers.items():
+        env = TraversalEnv(backend="mujoco", task=task, reward=reward, stair=TABLE_I["small"])
+        env.reset(seed=0)
+        _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+        assert env.backend.read_motion is reads and ("pitch_rate_peak" in info) is reads, (task, reward)
+        if reads:
+            assert info["pitch_rate_peak"] > 0  # the robot moves off: the IMU saw it
+        env.close()
 
 
 def test_the_episode_truncates_at_the_horizon(backend_name):

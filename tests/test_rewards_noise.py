@@ -1,5 +1,7 @@
 """Reward and noise registries: the paper's variants, and extension by one decorator."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -54,6 +56,25 @@ def test_a_new_reward_is_one_decorated_function():
     _, reward, _, _, info = env.step(np.zeros(2, dtype=np.float32))
     assert "reward_low" in info
     assert reward == pytest.approx(info["reward_progress"] + info["reward_low"])
+
+
+def test_a_reward_that_reads_the_motion_unannounced_is_stopped_by_name():
+    @register_reward("test-calm")
+    def calm(m: StepMeasures) -> dict[str, float]:
+        return {"progress": m.progress, "calm": -m.pitch_rate}
+
+    @register_reward("test-calm-declared", reads_motion=True)
+    def calm_declared(m: StepMeasures) -> dict[str, float]:
+        return calm(m)
+
+    env = gym.make("StairClimb-v1", reward="test-calm", stair=TABLE_I["small"])
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"reward 'test-calm' gave nan .*reads_motion=True"):
+        env.step(np.zeros(2, dtype=np.float32))
+    env = gym.make("StairClimb-v1", reward="test-calm-declared", stair=TABLE_I["small"])
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["reward_calm"] == pytest.approx(-info["pitch_rate_mean"]) and math.isfinite(reward)
 
 
 def test_registering_a_name_twice_for_another_function_is_refused():

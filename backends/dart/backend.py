@@ -202,7 +202,7 @@ class DartBackend(Backend):
         commands = np.asarray(skel.getCommands(), dtype=float)
         goal = np.asarray(targets, dtype=float)
         limit = self.robot.flipper_speed_max
-        chassis, trace = skel.getBodyNode(0), self._trace
+        chassis, trace, reading = skel.getBodyNode(0), self._trace, self.read_motion
         trace.begin()
         for _ in range(self.n_substeps):
             angles = np.asarray(skel.getPositions())[self._flipper_dofs]
@@ -213,8 +213,9 @@ class DartBackend(Backend):
             skel.setCommands(commands)
             # step(False): a plain step() would clear the servo commands before they are used
             self.world.step(False)
-            # world-frame rates; a rotation about +y lowers the nose
-            trace.add(-float(chassis.getAngularVelocity()[1]), float(chassis.getLinearVelocity()[2]))
+            if reading:
+                # world-frame rates; a rotation about +y lowers the nose
+                trace.add(-float(chassis.getAngularVelocity()[1]), float(chassis.getLinearVelocity()[2]))
 
     def launch(self, height: float, pitch_rate: float) -> None:
         # the planar root's coordinates are (z, x, pitch about +y), and +y lowers the nose

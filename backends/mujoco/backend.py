@@ -120,20 +120,22 @@ def ramped_steps(
     n_substeps: int,
     chunk: int,
     max_move_per_substep: float,
-    trace: MotionTrace,
+    trace: MotionTrace | None,
 ) -> None:
     """Step ``n_substeps``, moving the flipper setpoints towards ``target`` by at most
     ``max_move_per_substep`` per substep: MuJoCo's position actuator has no speed limit of its own.
-    The chassis's velocities go to ``trace`` after each chunk; reading them changes no state."""
+    The chassis's velocities go to ``trace`` (if any) after each chunk; reading them changes no state."""
     ctrl, (front, rear) = data.ctrl, flipper_act
     max_move = max_move_per_substep * chunk
-    trace.begin()
+    if trace is not None:
+        trace.begin()
     for done in range(0, n_substeps, chunk):
         # plain floats: this runs 15 times per control step, numpy's per-call cost would show
         ctrl[front] += max(-max_move, min(max_move, target[0] - ctrl[front]))
         ctrl[rear] += max(-max_move, min(max_move, target[1] - ctrl[rear]))
         mujoco.mj_step(model, data, nstep=min(chunk, n_substeps - done))
-        trace.add(*_pitch_rate_and_vertical_speed(data.qpos, data.qvel))
+        if trace is not None:
+            trace.add(*_pitch_rate_and_vertical_speed(data.qpos, data.qvel))
 
 
 def _pitch_rate_and_vertical_speed(qpos: np.ndarray, qvel: np.ndarray) -> tuple[float, float]:
@@ -212,7 +214,7 @@ class MujocoBackend(Backend):
             self.n_substeps,
             self.params.ramp_substeps,
             self.robot.flipper_speed_max * self.params.timestep,
-            self._trace,
+            self._trace if self.read_motion else None,
         )
 
     def launch(self, height: float, pitch_rate: float) -> None:

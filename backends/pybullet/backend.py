@@ -199,13 +199,14 @@ class PybulletBackend(Backend):
         )
 
     def step(self) -> None:
-        trace, c = self._trace, self.client
+        trace, c, reading = self._trace, self.client, self.read_motion
         trace.begin()
         for _ in range(self.n_substeps):
             p.stepSimulation(physicsClientId=c)
-            linear, angular = p.getBaseVelocity(self._robot, physicsClientId=c)
-            # world-frame rates; a rotation about +y lowers the nose
-            trace.add(-angular[1], linear[2])
+            if reading:
+                linear, angular = p.getBaseVelocity(self._robot, physicsClientId=c)
+                # world-frame rates; a rotation about +y lowers the nose
+                trace.add(-angular[1], linear[2])
 
     def launch(self, height: float, pitch_rate: float) -> None:
         c = self.client

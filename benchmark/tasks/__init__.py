@@ -49,6 +49,9 @@ class Task:
     conditions          the task's ``paper`` grid, as condition names (``default-none``)
     rewards             the rewards a learner other than PPO trains on, beyond the paper's three
     metrics             episode statistics its runs record beyond ``EPISODE_METRICS``
+    reads_motion        whether anything of the task reads the chassis's motion (its success
+                        rule, rewards or metrics); only then does the engine feed the IMU, and
+                        ``info`` carry the pitch rate
     calibration         the module of the task's part of ``stairbench calibrate``, or None; it
                         imports the calibration, so it is named here and imported there (as
                         Gymnasium names an env's entry point).  It defines ``probes(robot, grid,
@@ -72,6 +75,7 @@ class Task:
     conditions: tuple[str, ...] = PAPER_CONDITIONS
     rewards: tuple[str, ...] = ()
     metrics: tuple[str, ...] = ()
+    reads_motion: bool = False
     calibration: str | None = None
     analysis: str | None = None
 

@@ -68,6 +68,7 @@ DESCENT = register_task(
         scripted=DescentController,
         rewards=("pitch-rate", "shock"),
         metrics=METRICS,
+        reads_motion=True,
         conditions=(*PAPER_CONDITIONS, "pitch-rate-none", "shock-none"),
         calibration="stairbench.benchmark.tasks.descent_calibration",
         analysis="stairbench.analysis.descent",
