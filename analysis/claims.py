@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from stairbench.analysis.curves import EMA_LEARN, ema, per_seed
+from stairbench.analysis.curves import EMA_LEARN, ema, per_seed, selection
 from stairbench.benchmark.stats import stratified_diff_ci, stratified_mean_ci, stratified_statistic_ci
 
 WINDOW = 20
@@ -98,7 +98,7 @@ PAPER_CONVERGENCE = 175  # episodes, "around 175 episodes"
 
 
 def rows_of(df: pd.DataFrame, reward: str, noise: str) -> pd.DataFrame:
-    return df[(df.reward == reward) & (df.noise == noise)]
+    return selection(df, ("rows", reward, noise), lambda: df[(df.reward == reward) & (df.noise == noise)])
 
 
 def runs_of(df, reward, noise, metric) -> list[pd.Series]:

@@ -7,10 +7,39 @@ paper.  Seeds are aligned on the index and cut to the shortest seed.
 
 from __future__ import annotations
 
+import weakref
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
 EMA_LEARN, EMA_TEST = 0.95, 0.8
+
+_SELECTIONS: dict[int, tuple[weakref.ref, int, dict]] = {}
+
+
+def _forget(gone: weakref.ref) -> None:
+    """A frame's selections go with it."""
+    for key, entry in list(_SELECTIONS.items()):
+        if entry[0] is gone:
+            del _SELECTIONS[key]
+
+
+def selection(df: pd.DataFrame, key: tuple, select: Callable[[], Any]) -> Any:
+    """``select()``, made once per frame and ``key``: the claims and figures ask for the same
+    condition's rows hundreds of times, and each boolean selection copies every column.  A frame
+    is known by its identity, checked through a weak reference and its length, so a frame that is
+    gone, or a new one at its address, is never served another's rows.  The frames of an analysis
+    are read once and never changed, and what is selected is only read."""
+    entry = _SELECTIONS.get(id(df))
+    if entry is None or entry[1] != len(df) or entry[0]() is not df:
+        entry = (weakref.ref(df, _forget), len(df), {})
+        _SELECTIONS[id(df)] = entry
+    made = entry[2]
+    if key not in made:
+        made[key] = select()
+    return made[key]
 
 
 def ema(values: np.ndarray, coefficient: float) -> np.ndarray:
@@ -25,10 +54,14 @@ def ema(values: np.ndarray, coefficient: float) -> np.ndarray:
 
 def per_seed(df: pd.DataFrame, phase: str, metric: str) -> dict[int, pd.Series]:
     """Raw per-seed series (index: episode or test round) for one condition's rows."""
-    rows = df[(df.phase == phase) & (df.metric == metric)]
-    if phase == "test":
-        rows = rows.groupby(["seed", "episode", "update"], as_index=False).value.mean()
-    return {seed: g.set_index("episode").value.sort_index() for seed, g in rows.groupby("seed")}
+
+    def select() -> dict[int, pd.Series]:
+        rows = df[(df.phase == phase) & (df.metric == metric)]
+        if phase == "test":
+            rows = rows.groupby(["seed", "episode", "update"], as_index=False).value.mean()
+        return {seed: g.set_index("episode").value.sort_index() for seed, g in rows.groupby("seed")}
+
+    return dict(selection(df, ("per_seed", phase, metric), select))
 
 
 def band(df: pd.DataFrame, phase: str, metric: str) -> pd.DataFrame:
@@ -47,4 +80,8 @@ def band(df: pd.DataFrame, phase: str, metric: str) -> pd.DataFrame:
 
 
 def condition_rows(df: pd.DataFrame, backend: str, reward: str, noise: str) -> pd.DataFrame:
-    return df[(df.backend == backend) & (df.reward == reward) & (df.noise == noise)]
+    return selection(
+        df,
+        ("condition", backend, reward, noise),
+        lambda: df[(df.backend == backend) & (df.reward == reward) & (df.noise == noise)],
+    )

@@ -300,6 +300,14 @@ def write_descent_figures(df: pd.DataFrame, out_dir: Path) -> None:
         plt.close(fig)
 
 
+def write_every_figure(df: pd.DataFrame, out_dir: Path) -> None:
+    """The paper's figures of the descent runs, and descent's own."""
+    from stairbench.analysis.figures import write_figures
+
+    write_figures(df, out_dir)
+    write_descent_figures(df, out_dir)
+
+
 def difficulty_lines(calibration: Path, backends: list[str]) -> list[str]:
     """The declared worth-learning check per engine, from the stored calibrations."""
     lines = []
@@ -373,7 +381,7 @@ def analyze(
     """Descent's tables, figures, claims, headline, generalisation and transfer under
     ``out/descent/`` and its own REPORT.md there; returns the short section of the main REPORT.md
     (``stairbench analyze`` calls it through ``Task.analysis``).  The main learner's runs (PPO's) only."""
-    from stairbench.analysis.figures import write_figures
+    from stairbench.analysis.figures import FigureWorker, use_theme
     from stairbench.analysis.generalisation import generalisation, summarise
     from stairbench.analysis.report import (
         claims_at_every_level,
@@ -396,10 +404,11 @@ def analyze(
     _main, runs, ms, df, _ = split_learners(runs, ms, everything)
     name, where = configuration_of(ms), out / TASK
     drawn = where / "figures" if figures else None
+    worker = FigureWorker() if drawn else None
+    if worker:
+        worker.draw(write_every_figure, df, drawn)
+        use_theme()
     tables = write_tables(df, where / "tables", beside_paper=False)
-    if drawn:
-        write_figures(df, drawn)
-        write_descent_figures(df, drawn)
     claims = descent_claims(df, name, claims_at_every_level)
     claims.to_csv(where / "claims.csv", index=False)
     grid = verdict_grid(claims)
@@ -414,6 +423,8 @@ def analyze(
     beats.to_csv(where / "tables" / "headline_claims.csv", index=False)
     untrained = untrained_return(df)
     backends = sorted(df.backend.unique())
+    if worker:
+        worker.wait()  # the report links the figures it finds
     seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
     commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
     intro = [

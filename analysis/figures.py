@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 import matplotlib
@@ -28,6 +31,32 @@ FIGURES = {
 }
 
 
+def use_theme() -> None:
+    """The style of every figure here; the figures that do not set it read it from the process."""
+    sns.set_theme(style="whitegrid", context="paper")
+
+
+class FigureWorker:
+    """A process of its own that draws figures, in the order they are given, while this one
+    computes the claims on the other core: drawing is most of an analysis' time.  ``wait()``
+    returns once every figure is written, and raises a drawing's error.  The process is spawned,
+    not forked: pyarrow's and BLAS's threads make a forked copy of this process unsafe."""
+
+    def __init__(self) -> None:
+        self._pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"))
+        self._drawings: list[Future] = []
+
+    def draw(self, figure: Callable[..., object], *args) -> None:
+        self._drawings.append(self._pool.submit(figure, *args))
+
+    def wait(self) -> None:
+        try:
+            for drawing in self._drawings:
+                drawing.result()
+        finally:
+            self._pool.shutdown()
+
+
 def with_other_conditions(df: pd.DataFrame, lines):
     """The paper's lines of a figure, then any other reward (no noise) or noise level (default
     reward) the rows hold, so that a plugin's condition is drawn beside the paper's."""
@@ -43,7 +72,7 @@ def with_other_conditions(df: pd.DataFrame, lines):
 def draw(df: pd.DataFrame, metric: str, lines, ylabel: str, title: str):
     backends = sorted(df.backend.unique())
     lines = with_other_conditions(df, lines)
-    sns.set_theme(style="whitegrid", context="paper")
+    use_theme()
     fig, axes = plt.subplots(len(backends), 2, figsize=(10, 3.2 * len(backends)), squeeze=False)
     palette = sns.color_palette("deep", len(lines))
     for row, backend in enumerate(backends):
@@ -89,7 +118,7 @@ def configuration_overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
     """Fig. 5a under every PPO configuration: one row per engine, one panel per reward, one mean
     line and min-max band per configuration (EMA 0.95, R(tau) of Eq. 4)."""
     backends = sorted(set().union(*(df.backend.unique() for df in frames.values())))
-    sns.set_theme(style="whitegrid", context="paper")
+    use_theme()
     fig, axes = plt.subplots(
         len(backends), len(REWARD_LINES), figsize=(4 * len(REWARD_LINES), 3 * len(backends)), squeeze=False, sharey=True
     )

@@ -21,7 +21,7 @@ import seaborn as sns
 
 from stairbench.analysis.claims import RETURN, final_test
 from stairbench.analysis.curves import EMA_LEARN, EMA_TEST, band, condition_rows, ema
-from stairbench.analysis.figures import REWARD_LINES
+from stairbench.analysis.figures import REWARD_LINES, use_theme
 from stairbench.benchmark.stats import iqm_ci, mean_ci, probability_of_improvement
 
 HEADLINE = 0.9  # the paper's target for the final test return
@@ -150,7 +150,7 @@ def overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
     """Fig. 5 with a line per learner: learning R(tau) by episode (EMA 0.95) and test R(tau) by
     time step (EMA 0.8), one row per engine and reward pair of panels."""
     backends = engines(frames)
-    sns.set_theme(style="whitegrid", context="paper")
+    use_theme()
     fig, axes = plt.subplots(
         len(backends),
         2 * len(REWARD_LINES),

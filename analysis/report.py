@@ -19,7 +19,7 @@ from stairbench.analysis.claims import (
     convergence,
     evaluate_claims,
 )
-from stairbench.analysis.figures import claims_figure, configuration_overlay, write_figures
+from stairbench.analysis.figures import FigureWorker, claims_figure, configuration_overlay, use_theme, write_figures
 from stairbench.analysis.generalisation import generalisation, summarise
 from stairbench.analysis.learners import compare_learners
 from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table, write_tables
@@ -468,6 +468,11 @@ def analyze(
     tree = scanned(root)
     all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete, tree=tree)
     main, runs, ms, df, others = split_learners(all_runs, all_ms, everything)
+    drawn = out / "figures" if figures else None
+    worker = FigureWorker() if drawn else None
+    if worker:  # the paper's figures, on the other core while the claims are computed
+        worker.draw(write_figures, df, drawn)
+        use_theme()
     name = configuration_of(ms)
     frames, learners = {name: df}, {name: main}
     for variant, path in (variants or {}).items():
@@ -490,10 +495,7 @@ def analyze(
         (all_claims.configuration == name) & (all_claims.seeds == all_claims.backend.map(per_engine))
     ]
     out.mkdir(parents=True, exist_ok=True)
-    drawn = out / "figures" if figures else None
     tables = write_tables(df, out / "tables")
-    if drawn:
-        write_figures(df, drawn)
     all_claims.to_csv(out / "claims.csv", index=False)
     if int(df.seed.max()) + 1 > PAPER_SEEDS:  # the paper's protocol: every engine at its first 3 seeds
         paper_protocol = all_claims[all_claims.seeds == PAPER_SEEDS].drop(columns="seeds")
@@ -502,10 +504,12 @@ def analyze(
             ["configuration", "backend"], kind="stable", key=lambda c: c.map(order) if c.name == "configuration" else c
         )
         paper_protocol.to_csv(out / f"claims_{PAPER_SEEDS}seeds.csv", index=False)
-    if drawn:
-        claims_figure(main_claims, drawn / "claims.png")
-        configuration_overlay(
-            {c: f for c, f in frames.items() if learners[c] == main}, drawn / "fig5a_configurations.png"
+    if worker and drawn:
+        worker.draw(claims_figure, main_claims, drawn / "claims.png")
+        worker.draw(
+            configuration_overlay,
+            {c: f for c, f in frames.items() if learners[c] == main},
+            drawn / "fig5a_configurations.png",
         )
     aggregate, improvement = write_aggregates(df, out / "tables", drawn)
     compared = {c: f for c, f in frames.items() if c == name or c in others}
@@ -526,6 +530,8 @@ def analyze(
     if len(check):
         check.to_csv(out / "tables" / "projection_check.csv", index=False)
     backends = sorted(df.backend.unique())
+    if worker:
+        worker.wait()  # the report links the figures it finds
     lines = report_lines(
         root,
         drawn,
