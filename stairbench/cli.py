@@ -470,7 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="tune a learner's hyperparameters with Optuna, the same budget for every learner",
     )
     tun.add_argument("--learner", required=True, help="ppo, sac or td3")
-    tun.add_argument("--trials", type=int, default=40)
+    tun.add_argument("--trials", type=int, default=20, help="the declared budget (docs/tuning-declaration.md)")
     tun.add_argument("--steps", type=int, default=10_000, help="environment steps per training run (paper: 10,000)")
     tun.add_argument("--seeds", type=int, default=2, help="training seeds per trial (90000, 90001, ...)")
     tun.add_argument("--backend", default="mujoco")
