@@ -405,7 +405,8 @@ def analyze(
     name, where = configuration_of(ms), out / TASK
     drawn = where / "figures" if figures else None
     worker = FigureWorker() if drawn else None
-    if worker:
+    if worker and drawn:
+        drawn.mkdir(parents=True, exist_ok=True)  # this process draws into it too, before the worker may
         worker.draw(write_every_figure, df, drawn)
         use_theme()
     tables = write_tables(df, where / "tables", beside_paper=False)

@@ -470,7 +470,8 @@ def analyze(
     main, runs, ms, df, others = split_learners(all_runs, all_ms, everything)
     drawn = out / "figures" if figures else None
     worker = FigureWorker() if drawn else None
-    if worker:  # the paper's figures, on the other core while the claims are computed
+    if worker and drawn:  # the paper's figures, on the other core while the claims are computed
+        drawn.mkdir(parents=True, exist_ok=True)  # this process draws into it too, before the worker may
         worker.draw(write_figures, df, drawn)
         use_theme()
     name = configuration_of(ms)

@@ -1,3 +1,5 @@
 from stairbench.cli import main
 
-raise SystemExit(main())
+# guarded: a spawned worker (the analysis draws its figures in one) imports this module again
+if __name__ == "__main__":
+    raise SystemExit(main())
