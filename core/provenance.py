@@ -6,9 +6,11 @@ later evaluation records them for the rows it adds (``stairbench.benchmark.evalu
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import subprocess
+from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
 
@@ -89,6 +91,14 @@ def platform_record() -> dict:
     }
 
 
+@functools.cache
+def installed_packages() -> Mapping[str, list[str]]:
+    """Top-level import name -> the distributions that install it.  Read once per process: it
+    walks every installed distribution's file list (most of a second here), and what is installed
+    does not change under a running process."""
+    return metadata.packages_distributions()
+
+
 def module_record(module: str) -> dict:
     """Where a registered reward, noise level or backend comes from: its module, the distribution
     that installed it (if any) and the sha256 of its source file."""
@@ -100,7 +110,7 @@ def module_record(module: str) -> dict:
     if path:
         record["sha256"] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     top = module.split(".")[0]
-    dists = metadata.packages_distributions().get(top, [])
+    dists = installed_packages().get(top, [])
     if dists:
         record["distribution"], record["version"] = dists[0], metadata.version(dists[0])
     return record

@@ -25,27 +25,14 @@ def backend_name(request):
 
 @pytest.fixture(scope="session")
 def smoke(tmp_path_factory):
-    """The pipeline of `make smoke`: the paper's six conditions in MuJoCo and PyBullet, one seed,
-    one PPO update (128 steps), each policy evaluated on Table I and a 2 x 2 held-out grid in both."""
+    """A tree of `make smoke`'s shape, written without physics (tests/synthetic.py): the paper's six
+    conditions in MuJoCo and PyBullet, one seed, each policy evaluated on Table I and a 2 x 2
+    held-out grid in both; analysed by the CLI.  The real pipeline's tree is `with_descent`'s."""
     from helpers import stairbench
+    from synthetic import build_tree
 
     root = tmp_path_factory.mktemp("smoke")
-    runs, report = root / "runs", root / "report"
-    stairbench(
-        "run",
-        "--backend",
-        *SMOKE_BACKENDS,
-        "--seeds",
-        "1",
-        "--steps",
-        "128",
-        "--workers",
-        "2",
-        "--eval-grid",
-        "2",
-        "--out",
-        str(runs),
-    )
+    runs, report = build_tree(root / "runs", SMOKE_BACKENDS), root / "report"
     out = stairbench("analyze", str(runs), "--out", str(report))
     assert str(report / "REPORT.md") in out.stdout.replace("\n", "")
     return runs, report
@@ -53,36 +40,15 @@ def smoke(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def with_sac(smoke, tmp_path_factory):
-    """MuJoCo's six PPO runs of the smoke tree and SAC's three rewards beside them (128 steps
-    each, evaluated in MuJoCo), analysed: a tree of two learners."""
+    """MuJoCo's six PPO runs of the smoke tree and SAC's three rewards beside them (synthetic,
+    evaluated in MuJoCo), analysed: a tree of two learners."""
     from helpers import stairbench
+    from synthetic import build_tree
 
     root = tmp_path_factory.mktemp("learners")
     runs, report = root / "runs", root / "report"
     shutil.copytree(smoke[0] / "mujoco", runs / "mujoco")
-    stairbench(
-        "run",
-        "--learner",
-        "sac",
-        "--backend",
-        "mujoco",
-        "--conditions",
-        "default",
-        "nesm",
-        "sp",
-        "--seeds",
-        "1",
-        "--steps",
-        "128",
-        "--workers",
-        "2",
-        "--eval-grid",
-        "2",
-        "--eval-backends",
-        "mujoco",
-        "--out",
-        str(runs),
-    )
+    build_tree(runs, ["mujoco"], ["default", "nesm", "sp"], learner="sac")
     stairbench("analyze", str(runs), "--out", str(report))
     return runs, report
 
@@ -99,17 +65,18 @@ def mujoco_copy(smoke, tmp_path):
 
 @pytest.fixture(scope="session")
 def with_descent(tmp_path_factory):
-    """The paper's six ascent conditions in MuJoCo (one seed) and descent's eight beside them (two
-    seeds), 128 steps each, evaluated in MuJoCo, analysed with MuJoCo's descent calibration (a
-    small one: 5 generator staircases, a 2 x 2 held-out grid and no tuning staircases, so no best
-    fixed posture); and the ascent runs analysed alone, for comparison.  Its own runs, not the
-    smoke tree's, so that its tests need not wait for the smoke pipeline."""
+    """The paper's six ascent conditions in MuJoCo (one seed, synthetic) and descent's eight beside
+    them (two seeds, trained by the CLI for 128 steps each: the real pipeline, end to end),
+    evaluated in MuJoCo, analysed with MuJoCo's descent calibration (a small one: 5 generator
+    staircases, a 2 x 2 held-out grid and no tuning staircases, so no best fixed posture); and the
+    ascent runs analysed alone, for comparison."""
     from helpers import stairbench
+    from synthetic import build_tree
 
     root = tmp_path_factory.mktemp("descent")
     runs, report, alone = root / "runs", root / "report", root / "ascent-alone"
     quick = ["--backend", "mujoco", "--steps", "128", "--workers", "2", "--eval-grid", "2", "--eval-backends", "mujoco"]
-    stairbench("run", *quick, "--seeds", "1", "--out", str(root / "ascent-runs"))
+    build_tree(root / "ascent-runs", ["mujoco"])
     shutil.copytree(root / "ascent-runs", runs)
     stairbench("run", "--task", "descent", *quick, "--seeds", "2", "--out", str(runs))
     stairbench(

@@ -43,7 +43,7 @@ def test_the_descent_claims_are_marked_and_carry_the_follow_ups(with_descent):
 
 def test_the_report_has_a_descent_section_and_descent_its_own_report(with_descent):
     _, report, _ = with_descent
-    check_report(report / "REPORT.md")
+    check_report(report / "REPORT.md", descent=True)
     text = (report / "REPORT.md").read_text()
     section = text.split("## Descent: the follow-up's task", 1)[1].split("\n## ", 1)[0]
     # the learned policies' held-out peaks, then the fixed ones' (the fixture's calibration has no

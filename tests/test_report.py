@@ -80,9 +80,16 @@ def test_the_runs_needed_on_a_synthetic_tree_match_welchs_answer():
     assert more[more.claim == "high-noise-hurts-tests"].iloc[0].verdict == "holds"
 
 
-def test_the_grid_cells_are_the_verdicts_of_claims_csv(smoke):
-    _, report = smoke
-    claims = pd.read_csv(report / "claims.csv")
+def test_the_grid_cells_are_the_verdicts_of_claims_csv(tmp_path):
+    """On a synthetic tree of three seeds, whose claims are decided both ways: at one seed every
+    verdict is inconclusive, and a cell could not show the wrong one."""
+    from synthetic import build_tree
+
+    from stairbench.analysis.report import analyze
+
+    analyze(build_tree(tmp_path / "runs", ["mujoco"], seeds=3), tmp_path / "report", figures=False)
+    claims = pd.read_csv(tmp_path / "report" / "claims.csv")
+    assert {"holds", "contradicted", "inconclusive"} <= set(claims.verdict)
     grid = verdict_grid(claims)
     assert len(grid) == len(CLAIMS)
     for config, backend, seeds in columns(claims):
@@ -105,8 +112,12 @@ def reading_part(text: str) -> list[str]:
     return out
 
 
-def check_report(report: Path) -> None:
+def check_report(report: Path, descent: bool = False) -> None:
+    """REPORT.md reads in one screen: its verdicts first, no long line, every figure shown, and
+    the ascent part, descent's section (which the report has if and only if ``descent``) and the
+    rest within their line budgets."""
     text = report.read_text()
+    assert ("\n## Descent" in text) is descent
     sections = [line for line in text.splitlines() if line.startswith("## ")]
     assert sections[0] == "## The verdicts"
     verdicts = text.split("## The verdicts", 1)[1]
@@ -127,7 +138,7 @@ def test_the_smoke_report_reads_in_one_screen(smoke):
 
 
 def test_the_stored_report_reads_in_one_screen():
-    check_report(STORED / "REPORT.md")
+    check_report(STORED / "REPORT.md", descent=True)
     claims = pd.read_csv(STORED / "claims.csv")
     assert {"seeds", "runs_needed", "would_be"} <= set(claims.columns)
     undecided = claims[(claims.verdict == "inconclusive") & claims.evaluable & (claims.runs > 1)]
