@@ -398,7 +398,7 @@ def analyze(
     from stairbench.analysis.tables import write_tables
     from stairbench.analysis.transfer import write_transfer
     from stairbench.analysis.verdicts import LEGEND, verdict_grid
-    from stairbench.benchmark.evaluation import load_evaluations
+    from stairbench.benchmark.store import load_evaluations
 
     runs, ms, problems, everything = load_tree(root, allow_incomplete, TASK, tree)
     _main, runs, ms, df, _ = split_learners(runs, ms, everything)

@@ -36,10 +36,9 @@ from stairbench.analysis.verdicts import (
     verdict_grid,
 )
 from stairbench.benchmark.conditions import PAPER_CONDITIONS, grid
-from stairbench.benchmark.evaluation import load_evaluations
 from stairbench.benchmark.learners import DEFAULT_LEARNER
 from stairbench.benchmark.stats import mean_ci, stratified_mean_ci
-from stairbench.benchmark.store import scan_tree
+from stairbench.benchmark.store import load_evaluations, scan_tree
 from stairbench.benchmark.tasks import DEFAULT_TASK, TASKS, get_task
 
 PAPER_SEEDS = 3  # the paper's protocol: three training repetitions per condition

@@ -82,13 +82,6 @@ def to_csv(rows: list[tuple]) -> str:
     return pd.DataFrame(rows, columns=COLUMNS).to_csv(index=False, float_format="%.17g")
 
 
-def evaluated_in(manifest: dict) -> list[str]:
-    """The backends a run's ``evaluation.csv`` holds, as its manifest records them."""
-    if "evaluation.csv" not in manifest.get("files", {}):
-        return []
-    return list(manifest.get("evaluation", {}).get("test_backends", []))
-
-
 def evaluate_run(run_dir: Path, test_backends: list[str]) -> list[tuple]:
     """Rows of a stored policy in ``test_backends``, with the config it was trained with."""
     from stairbench.benchmark.store import load_policy, load_run
@@ -111,17 +104,15 @@ def fill_in(
     backend came from the committed code of now already counts as replaced, so an interrupted
     replacement resumes too.
 
-    Files are verified first, and each run's new rows are appended and recorded in its manifest
-    before the next run starts, so an interrupted ``evaluate`` resumes where it stopped.  The
-    manifest's ``evaluation.added`` names the backends each later evaluation added (and, under
-    ``replaced``, those whose rows it replaced), with the commit and package versions that produced
-    their rows (the run's own ``git_commit`` is its training's).  A run whose policy is refused
+    Files are verified first, and each run's new rows are stored with its manifest before the next
+    run starts (:func:`stairbench.benchmark.store.add_evaluation`), so an interrupted ``evaluate``
+    resumes where it stopped.  A run whose policy is refused
     (:class:`stairbench.benchmark.policies.UnsafePolicy`) is listed under ``refused`` with the reason, and the
     other runs go on.
     """
     from stairbench import backends
     from stairbench.benchmark.policies import UnsafePolicy
-    from stairbench.benchmark.store import read_run_file, scan_tree, write_files
+    from stairbench.benchmark.store import add_evaluation, evaluated_by, evaluated_in, scan_tree
     from stairbench.core.provenance import git_state, platform_record, versions
 
     if replace and not test_backends:
@@ -146,59 +137,11 @@ def fill_in(
         if not todo:
             summary["up to date"].append(run)
             continue
-        text = (
-            without_rows_of(
-                read_run_file(run_dir, "evaluation.csv", manifest["files"]["evaluation.csv"]).decode(), todo
-            )
-            if done
-            else ""
-        )
         try:
-            new = to_csv(evaluate_run(run_dir, todo))
+            rows = to_csv(evaluate_run(run_dir, todo))
         except UnsafePolicy as err:
             summary["refused"].append(str(err))
             continue
-        text = text + new.split("\n", 1)[1] if text else new
-        previous = manifest.get("evaluation", {})
-        # rows added after training come from the code of now, which the manifest records beside them
-        record = {"test_backends": todo}
-        if replace:
-            record["replaced"] = [b for b in todo if b in done]
-        added = [*previous.get("added", []), {**record, **state}]
-        manifest["evaluation"] = {
-            **previous,
-            "test_backends": done + [b for b in todo if b not in done],
-            "added": added,
-        }
-        write_files(run_dir, manifest, {"evaluation.csv": text.encode()})
+        add_evaluation(run_dir, manifest, rows, todo, replace, state)
         summary["evaluated"].append(run)
     return summary
-
-
-def evaluated_by(manifest: dict, backend: str, state: dict) -> bool:
-    """Whether the run's latest rows of ``backend`` came from the committed code ``state`` names:
-    those of the last evaluation that added them, or else the training's own."""
-    if backend not in evaluated_in(manifest):
-        return False
-    later = [a for a in manifest["evaluation"].get("added", []) if backend in a["test_backends"]]
-    source = later[-1] if later else manifest
-    return source["git_commit"] == state["git_commit"] and source["git_dirty"] is False
-
-
-def without_rows_of(text: str, test_backends: list[str]) -> str:
-    """``evaluation.csv``'s text without the rows tested in ``test_backends``; the other rows are
-    kept byte for byte."""
-    header, *lines = text.splitlines(keepends=True)
-    column = header.rstrip("\n").split(",").index("test_backend")
-    return header + "".join(line for line in lines if line.split(",")[column] not in test_backends)
-
-
-def load_evaluations(root: Path, runs: dict[str, Path]) -> pd.DataFrame:
-    """Every run's evaluation rows; a run without them is an error that says how to fill them in."""
-    lacking = [run for run, d in runs.items() if not (d / "evaluation.csv").exists()]
-    if lacking:
-        raise FileNotFoundError(
-            f"{len(lacking)} runs under {root} have no evaluation.csv (first: {lacking[0]}); "
-            f"run `stairbench evaluate {root}` to fill them in"
-        )
-    return pd.concat([pd.read_csv(d / "evaluation.csv") for d in runs.values()], ignore_index=True)

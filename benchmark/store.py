@@ -434,3 +434,62 @@ def load_policy(run_dir: str | os.PathLike):
         if name in records:
             return rebuild(read_run_file(run_dir, name, records[name]), manifest["config"], str(run_dir / name))
     raise FileNotFoundError(f"{run_dir}: its manifest records no {POLICY_FILE} or {SB3_FILE}")
+
+
+# ---- a run's evaluation, rewritten by ``stairbench evaluate`` ----------------------------------
+def evaluated_in(manifest: dict) -> list[str]:
+    """The backends a run's ``evaluation.csv`` holds, as its manifest records them."""
+    if "evaluation.csv" not in manifest.get("files", {}):
+        return []
+    return list(manifest.get("evaluation", {}).get("test_backends", []))
+
+
+def evaluated_by(manifest: dict, backend: str, state: dict) -> bool:
+    """Whether the run's latest rows of ``backend`` came from the committed code ``state`` names:
+    those of the last evaluation that added them, or else the training's own."""
+    if backend not in evaluated_in(manifest):
+        return False
+    later = [a for a in manifest["evaluation"].get("added", []) if backend in a["test_backends"]]
+    source = later[-1] if later else manifest
+    return source["git_commit"] == state["git_commit"] and source["git_dirty"] is False
+
+
+def without_rows_of(text: str, test_backends: list[str]) -> str:
+    """``evaluation.csv``'s text without the rows tested in ``test_backends``; the other rows are
+    kept byte for byte."""
+    header, *lines = text.splitlines(keepends=True)
+    column = header.rstrip("\n").split(",").index("test_backend")
+    return header + "".join(line for line in lines if line.split(",")[column] not in test_backends)
+
+
+def add_evaluation(run_dir: Path, manifest: dict, rows: str, test_backends: list[str], replace: bool, state: dict):
+    """Store a run's new ``evaluation.csv`` rows (CSV text with its header) of ``test_backends``:
+    beside the rows it holds, or in place of theirs with ``replace``.  The manifest's
+    ``evaluation.added`` names the backends each later evaluation added (and, under ``replaced``,
+    those whose rows it replaced), with ``state``: the commit and package versions that produced
+    their rows (the run's own ``git_commit`` is its training's)."""
+    done = evaluated_in(manifest)
+    text = without_rows_of(read_run_file(run_dir, "evaluation.csv", manifest["files"]["evaluation.csv"]).decode(),
+                           test_backends) if done else ""  # fmt: skip
+    text = text + rows.split("\n", 1)[1] if text else rows
+    previous = manifest.get("evaluation", {})
+    record: dict = {"test_backends": test_backends}
+    if replace:
+        record["replaced"] = [b for b in test_backends if b in done]
+    manifest["evaluation"] = {
+        **previous,
+        "test_backends": done + [b for b in test_backends if b not in done],
+        "added": [*previous.get("added", []), {**record, **state}],
+    }
+    write_files(run_dir, manifest, {"evaluation.csv": text.encode()})
+
+
+def load_evaluations(root: Path, runs: dict[str, Path]) -> pd.DataFrame:
+    """Every run's evaluation rows; a run without them is an error that says how to fill them in."""
+    lacking = [run for run, d in runs.items() if not (d / "evaluation.csv").exists()]
+    if lacking:
+        raise FileNotFoundError(
+            f"{len(lacking)} runs under {root} have no evaluation.csv (first: {lacking[0]}); "
+            f"run `stairbench evaluate {root}` to fill them in"
+        )
+    return pd.concat([pd.read_csv(d / "evaluation.csv") for d in runs.values()], ignore_index=True)

@@ -1,7 +1,7 @@
 """Where a run came from: the code's commit, the package versions and the machine.
 
 Every manifest records these beside the config (``stairbench.benchmark.runner.manifest_header``), and every
-later evaluation records them for the rows it adds (``stairbench.benchmark.evaluation.fill_in``).
+later evaluation records them for the rows it adds (``stairbench.benchmark.store.add_evaluation``).
 """
 
 from __future__ import annotations
