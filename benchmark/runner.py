@@ -20,7 +20,6 @@ import traceback
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import asdict
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -30,11 +29,11 @@ from tqdm import tqdm
 
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.learners import DEFAULT_LEARNER, LEARNERS, check_config, get_learner
+from stairbench.benchmark.run_config import RunConfig
 from stairbench.benchmark.store import DamagedRun, run_directory, verify_run, write_result
 from stairbench.benchmark.tasks import TASKS, get_task
 from stairbench.core.provenance import git_state, module_record, platform_record, versions
 from stairbench.core.registry import Registry
-from stairbench.core.spec import DEFAULT_ROBOT
 
 
 def learner_of_config(name: str) -> str | None:
@@ -49,10 +48,10 @@ def config_name(name_or_path: str | os.PathLike | None = None, learner: str | No
     return str(name_or_path) if learner_of_config(str(name_or_path)) else Path(name_or_path).stem
 
 
-def load_config(name_or_path: str | os.PathLike | None = None, learner: str | None = None) -> dict:
+def load_config(name_or_path: str | os.PathLike | None = None, learner: str | None = None) -> RunConfig:
     """A run's configuration: one a learner registered, by name (default: ``learner``'s default,
     ``ppo2`` for ``ppo``), or a YAML file.  A file names its learner under ``learner:`` (``ppo``
-    when it names none).  Returned with its ``name``, and its ``learner`` unless that is ``ppo``."""
+    when it names none)."""
     name = None if name_or_path is None else str(name_or_path)
     owner: str | None
     if name is None:
@@ -74,38 +73,7 @@ def load_config(name_or_path: str | os.PathLike | None = None, learner: str | No
             f"config {name!r} is learner {owner!r}'s, not {learner!r}'s; {learner}'s configurations: "
             f"{', '.join(get_learner(learner).configs)}"
         )
-    config = {**config, "name": config_name(name_or_path, owner)}
-    if owner != DEFAULT_LEARNER:
-        config["learner"] = owner
-    return config
-
-
-def run_config(spec: RunSpec, config: dict) -> dict:
-    """Everything that decides a run's numbers.  The configuration's name and the plugins to load
-    are not among them (the manifest records them apart, and the code of each reward, noise level,
-    backend and learner by its hash), nor are the engines its final policy is evaluated in
-    (``evaluation.backends``): they decide which rows ``evaluation.csv`` holds, the manifest records
-    them, and ``stairbench evaluate`` adds more later.  The learner is named unless it is ``ppo``,
-    so that a PPO run's hash is what it was before learners were a choice; likewise the task unless
-    it is ``ascent``."""
-    if spec.learner != config.get("learner", DEFAULT_LEARNER):
-        raise ValueError(
-            f"run {spec.relpath} is learner {spec.learner!r}'s, but its configuration "
-            f"{config.get('name')!r} is {config.get('learner', DEFAULT_LEARNER)!r}'s"
-        )
-    cfg = {
-        "backend": spec.backend,
-        "reward": spec.condition.reward,
-        "noise": spec.condition.noise,
-        "seed": spec.seed,
-        "steps": spec.steps,
-        "robot": asdict(DEFAULT_ROBOT),
-        **{k: v for k, v in config.items() if k not in ("name", "plugins")},
-    }
-    cfg.update(get_task(spec.task).hash_payload())
-    if "evaluation" in config:
-        cfg["evaluation"] = {k: v for k, v in config["evaluation"].items() if k != "backends"}
-    return cfg
+    return RunConfig.parse({**config, "name": config_name(name_or_path, owner), "learner": owner}, name)
 
 
 def config_hash(cfg: dict) -> str:
@@ -132,16 +100,16 @@ def code_record(spec: RunSpec) -> dict:
     }
 
 
-def manifest_header(spec: RunSpec, config: dict) -> dict:
-    cfg = run_config(spec, config)
+def manifest_header(spec: RunSpec, config: RunConfig) -> dict:
+    cfg = config.payload(spec)
     return {
         "run": spec.relpath,
         "env_id": get_task(spec.task).env_id,
         "task": spec.task,
         "config": cfg,
         "config_hash": config_hash(cfg),
-        "config_name": config.get("name"),
-        "plugins": config.get("plugins", []),
+        "config_name": config.name,
+        "plugins": list(config.plugins),
         "code": code_record(spec),
         "versions": versions(),
         "platform": platform_record(),
@@ -150,7 +118,7 @@ def manifest_header(spec: RunSpec, config: dict) -> dict:
     }
 
 
-def execute(spec: RunSpec, config: dict) -> dict:
+def execute(spec: RunSpec, config: RunConfig) -> dict:
     """Train one run, evaluate its final policy in the config's ``evaluation.backends`` (default:
     every registered backend), and return the products; any exception becomes a ``failed`` result."""
     from stairbench import backends
@@ -160,14 +128,14 @@ def execute(spec: RunSpec, config: dict) -> dict:
     from stairbench.benchmark.policies import POLICY_FILE, policy_from_tensors
     from stairbench.benchmark.training import COLUMNS, train  # torch and SB3 load in the worker only
 
-    load_plugins(config.get("plugins"))  # a spawned or Ray worker starts with the package's registries only
+    load_plugins(list(config.plugins))  # a spawned or Ray worker starts with the package's registries only
     manifest = {**manifest_header(spec, config), "started": time.time()}
     try:
-        out = train(spec, config)
+        out = train(spec, config.mapping())
         started = time.perf_counter()
-        test_backends = config["evaluation"].get("backends") or sorted(backends.BACKENDS)
+        test_backends = list(config.evaluation.backends or sorted(backends.BACKENDS))
         policy = policy_from_tensors(out["policy"], manifest["config"], f"{spec.relpath}/{POLICY_FILE}")
-        rows = evaluate_policy(policy, spec, config, test_backends)
+        rows = evaluate_policy(policy, spec, config.mapping(), test_backends)
         evaluation = {"test_backends": test_backends, "seconds": time.perf_counter() - started}
     except Exception:
         manifest.update(status="failed", traceback=traceback.format_exc(), finished=time.time())
@@ -191,7 +159,7 @@ def execute(spec: RunSpec, config: dict) -> dict:
     return {"spec": spec, "manifest": manifest, "files": files}
 
 
-def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
+def is_complete(out_root: Path, spec: RunSpec, config: RunConfig) -> bool:
     """Completed with this config, on this version of the env, and its files intact: a damaged run
     is run again, not skipped.  Manifests made before they recorded the env's id are taken at their
     config hash alone."""
@@ -203,15 +171,15 @@ def is_complete(out_root: Path, spec: RunSpec, config: dict) -> bool:
     return (
         manifest.get("status") == "completed"
         and manifest.get("env_id", env_id) == env_id
-        and manifest.get("config_hash") == config_hash(run_config(spec, config))
+        and manifest.get("config_hash") == config_hash(config.payload(spec))
     )
 
 
 # ---- executors ----------------------------------------------------------------------------------------
-Task = Callable[[RunSpec, dict], dict]
+Task = Callable[[RunSpec, RunConfig], dict]
 
 
-def crashed(spec: RunSpec, config: dict, why: str) -> dict:
+def crashed(spec: RunSpec, config: RunConfig, why: str) -> dict:
     """The result of a run whose worker died: no exception of its own to record."""
     return {
         "spec": spec,
@@ -225,7 +193,7 @@ class LocalExecutor:
     def __init__(self, workers: int | None = None):
         self.workers = workers or os.cpu_count() or 1
 
-    def run(self, task: Task, specs: list[RunSpec], config: dict) -> Iterator[dict]:
+    def run(self, task: Task, specs: list[RunSpec], config: RunConfig) -> Iterator[dict]:
         pending, retried = list(specs), set()
         while pending:
             with ProcessPoolExecutor(self.workers, mp_context=get_context("spawn")) as pool:
@@ -267,7 +235,7 @@ class RayExecutor:
             ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
         self.max_retries = max_retries
 
-    def run(self, task: Task, specs: list[RunSpec], config: dict) -> Iterator[dict]:
+    def run(self, task: Task, specs: list[RunSpec], config: RunConfig) -> Iterator[dict]:
         remote = self.ray.remote(num_cpus=1, max_retries=self.max_retries)(task)
         futures: dict[Future, RunSpec] = {remote.remote(s, config).future(): s for s in specs}
         for fut in as_completed(futures):
@@ -339,7 +307,7 @@ def release(paths: Iterable[Path]) -> None:
 def sweep(
     specs: Iterable[RunSpec],
     out_root: str | os.PathLike,
-    config: dict | None = None,
+    config: RunConfig | None = None,
     executor=None,
     task: Task = execute,
     progress: bool = True,

@@ -162,7 +162,7 @@ def tune(
         raise ValueError(f"tune needs trials >= 1, steps >= 1 and seeds >= 1, got {trials}, {steps}, {seeds}")
     if not 1 <= staircases <= 100:
         raise ValueError(f"a trial is scored on 1 to 100 tuning staircases (seeds 0-99), got {staircases}")
-    base = load_config(learner=learner)
+    base = load_config(learner=learner).mapping()
     out.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = f"sqlite:///{(out / 'study.db').resolve()}"

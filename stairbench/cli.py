@@ -135,13 +135,10 @@ def eval_backends(names: list[str] | None, specs) -> list[str]:
 
 
 def cmd_run(args) -> int:
-    config = load_config(args.config, args.learner)
-    config["plugins"] = args.plugin
-    if args.eval_grid is not None:
-        config["evaluation"]["grid"] = args.eval_grid
-    check_held_out_grid(config["evaluation"]["grid"])  # before any training, not in every worker
-    specs = grid(args.backend, args.conditions, args.seeds, args.steps, config.get("learner", "ppo"), args.task)
-    config["evaluation"]["backends"] = eval_backends(args.eval_backends, specs)
+    config = load_config(args.config, args.learner).with_plugins(args.plugin).with_evaluation(grid=args.eval_grid)
+    check_held_out_grid(config.evaluation.grid)  # before any training, not in every worker
+    specs = grid(args.backend, args.conditions, args.seeds, args.steps, config.learner, args.task)
+    config = config.with_evaluation(backends=eval_backends(args.eval_backends, specs))
     out = Path(args.out)
     todo = [s for s in specs if not is_complete(out, s, config)]
     console.print(

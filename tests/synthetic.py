@@ -19,6 +19,7 @@ from stairbench.benchmark.conditions import RunSpec, grid
 from stairbench.benchmark.evaluation import METRICS, staircases
 from stairbench.benchmark.evaluation import to_csv as evaluation_csv
 from stairbench.benchmark.policies import POLICY_FILE, build_policy, policy_to_bytes
+from stairbench.benchmark.run_config import RunConfig
 from stairbench.benchmark.runner import load_config, manifest_header
 from stairbench.benchmark.store import write_result
 from stairbench.benchmark.tasks import get_task
@@ -85,12 +86,12 @@ def evaluation_rows(rng: np.random.Generator, spec: RunSpec, grid_side: int, tes
     return rows
 
 
-def synthetic_result(spec: RunSpec, config: dict, test_backends: list[str]) -> dict:
+def synthetic_result(spec: RunSpec, config: RunConfig, test_backends: list[str]) -> dict:
     """What the runner would return for ``spec``, with made-up numbers (see the module docstring)."""
     rng = np.random.default_rng(run_seed(spec))
     manifest = manifest_header(spec, config)
     rows = learning_rows(rng, spec)
-    evaluation = evaluation_rows(rng, spec, config["evaluation"]["grid"], test_backends)
+    evaluation = evaluation_rows(rng, spec, config.evaluation.grid, test_backends)
     final = [v for *_, phase, stair, k, _u, _t, m, v in rows if phase == "test" and m == "progress"][-len(TABLE_I) :]
     manifest.update(
         status="completed",
@@ -125,9 +126,7 @@ def build_tree(
     """A tree of synthetic runs: ``conditions`` (default: the task's paper grid) x ``backends`` x
     ``seeds``, each evaluated on Table I and a ``grid_side`` x ``grid_side`` held-out grid in every
     engine of ``backends``."""
-    config = load_config(learner=learner)
-    config["evaluation"]["grid"] = grid_side
-    config["evaluation"]["backends"] = list(backends)
+    config = load_config(learner=learner).with_evaluation(grid=grid_side, backends=list(backends))
     for spec in grid(backends, conditions or ["paper"], seeds, steps, learner, task):
         write_result(root, synthetic_result(spec, config, list(backends)))
     return root

@@ -19,6 +19,7 @@ import pytest
 from helpers import FAST_RUN, stairbench
 
 from stairbench.benchmark.policies import UnsafePolicy
+from stairbench.benchmark.run_config import RunConfig
 from stairbench.benchmark.runner import is_complete, load_config
 from stairbench.benchmark.store import (
     MAX_BYTES,
@@ -256,7 +257,7 @@ def test_a_safetensors_header_claiming_more_than_its_bound_is_refused(tree, tmp_
 
 def test_resume_reruns_a_directory_that_claims_another_run(tree):
     spec, cfg = load_run(tree / RUN)
-    config = {k: cfg[k] for k in load_config() if k != "name"}
+    config = RunConfig.parse({k: cfg[k] for k in load_config().mapping() if k != "name"})
     assert is_complete(tree, spec, config)
     shutil.move(tree / RUN, tree / "mujoco/default-none/seed1")
     impostor = type(spec)(spec.backend, spec.condition, 1, spec.steps)

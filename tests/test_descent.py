@@ -13,7 +13,7 @@ from stairbench.benchmark.conditions import Condition, RunSpec, grid
 from stairbench.benchmark.controller import DescentController
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.metrics import footprint_points
-from stairbench.benchmark.runner import config_hash, load_config, run_config
+from stairbench.benchmark.runner import config_hash, load_config
 from stairbench.benchmark.tasks import get_task
 from stairbench.benchmark.tasks.descent import GROUND_CONTACT_Z
 from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, Layout, StairSpec
@@ -168,8 +168,8 @@ def test_a_descent_run_has_its_task_in_its_path_config_and_hash():
     up = RunSpec("mujoco", Condition("default"), 0, 10_000)
     down = RunSpec("mujoco", Condition("default"), 0, 10_000, task="descent")
     assert down.relpath == "descent/mujoco/default-none/seed0" and up.relpath == "mujoco/default-none/seed0"
-    assert "task" not in run_config(up, config) and run_config(down, config)["task"] == "descent"
-    assert config_hash(run_config(up, config)) != config_hash(run_config(down, config))
+    assert "task" not in config.payload(up) and config.payload(down)["task"] == "descent"
+    assert config_hash(config.payload(up)) != config_hash(config.payload(down))
     assert [s.condition.name for s in grid(["mujoco"], ["paper"], 1, task="descent")][-2:] == [
         "pitch-rate-none",
         "shock-none",
@@ -188,7 +188,7 @@ def test_the_ascent_config_hash_is_the_stored_baselines():
     )
     assert "task" not in manifest["config"]
     assert (
-        config_hash(run_config(RunSpec("mujoco", Condition("default"), 0, 10_000), load_config("ppo2")))
+        config_hash(load_config("ppo2").payload(RunSpec("mujoco", Condition("default"), 0, 10_000)))
         == manifest["config_hash"]
     )
 

@@ -170,11 +170,12 @@ def test_compare_output_is_whole_when_piped_and_json_parses(smoke):
 
 
 def test_a_damaged_run_is_not_taken_as_complete_by_the_next_sweep(copy):
+    from stairbench.benchmark.run_config import RunConfig
     from stairbench.benchmark.runner import is_complete, load_config
     from stairbench.benchmark.store import load_run
 
     spec, cfg = load_run(copy / RUN)
-    config = {k: cfg[k] for k in load_config() if k != "name"}
+    config = RunConfig.parse({k: cfg[k] for k in load_config().mapping() if k != "name"})
     assert is_complete(copy, spec, config)
     truncate(copy / RUN / "evaluation.csv")
     assert not is_complete(copy, spec, config)

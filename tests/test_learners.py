@@ -15,7 +15,7 @@ from stairbench.benchmark.conditions import Condition, RunSpec
 from stairbench.benchmark.learners import LEARNERS, get_learner
 from stairbench.benchmark.learners.protocol import Protocol, make_env
 from stairbench.benchmark.policies import policy_from_tensors, policy_to_bytes
-from stairbench.benchmark.runner import config_hash, load_config, run_config
+from stairbench.benchmark.runner import config_hash, load_config
 from stairbench.benchmark.store import load_run, scan_tree
 from stairbench.benchmark.training import configure_torch, train
 
@@ -66,7 +66,7 @@ def test_loading_the_learners_imports_no_deep_learning_library():
 def test_the_test_rounds_fall_on_the_same_time_steps_for_every_learner(learner):
     """The ppo2 schedule's time steps, 128 and then every 1,024, and a round after the last step
     (PPO's last update ends its last 128-step rollout, at 1,280)."""
-    out = train(spec(learner, 1_200), load_config(learner=learner))
+    out = train(spec(learner, 1_200), load_config(learner=learner).mapping())
     rows = [r for r in out["rows"] if r[4] == "test" and r[9] == "return"]
     rounds = sorted({(r[6], r[8]) for r in rows})
     assert [t for _, t in rounds] == [128, 1152, 1280 if learner == "ppo" else 1200]
@@ -81,12 +81,13 @@ def test_a_reloaded_off_policy_policy_gives_identical_actions(learner):
     rebuilt from the run's config alone: the same deterministic action for every observation."""
     configure_torch()
     run = spec(learner, 300)
-    config = load_config(learner=learner)
+    run_config = load_config(learner=learner)
+    config = run_config.mapping()
     env = make_env(run, config)
     protocol = Protocol(run, config)
     trained = get_learner(learner).train(env, protocol, config, run.seed)
     protocol.close()
-    rebuilt = policy_from_tensors(policy_to_bytes(trained), run_config(run, config))
+    rebuilt = policy_from_tensors(policy_to_bytes(trained), run_config.payload(run))
     observations = np.stack([env.observation_space.sample() for _ in range(64)])
     env.close()
     expected = trained.predict(observations, deterministic=True)[0]
@@ -94,13 +95,13 @@ def test_a_reloaded_off_policy_policy_gives_identical_actions(learner):
     assert np.array_equal(rebuilt.predict(observations, deterministic=True)[0], expected)
     fresh = policy_from_tensors(
         policy_to_bytes(get_learner(learner).build_policy(config, env.observation_space, env.action_space)),
-        run_config(run, config),
+        run_config.payload(run),
     )
     assert not np.array_equal(fresh.predict(observations, deterministic=True)[0], expected)
 
 
 def test_sac_with_the_same_seed_gives_the_same_run():
-    config = load_config(learner="sac")
+    config = load_config(learner="sac").mapping()
     first, second = (train(spec("sac", 300, seed=3), config) for _ in range(2))
     assert first["rows"] == second["rows"] and first["policy"] == second["policy"]
     other = train(spec("sac", 300, seed=4), config)
@@ -110,12 +111,12 @@ def test_sac_with_the_same_seed_gives_the_same_run():
 def test_a_learner_is_in_the_runs_path_config_and_hash():
     ppo, sac = spec("ppo", 10_000), spec("sac", 10_000)
     assert ppo.relpath == "mujoco/default-none/seed0" and sac.relpath == "mujoco/default-none/sac/seed0"
-    assert "learner" not in run_config(ppo, load_config())
-    cfg = run_config(sac, load_config(learner="sac"))
+    assert "learner" not in load_config().payload(ppo)
+    cfg = load_config(learner="sac").payload(sac)
     assert cfg["learner"] == "sac" and "sac" in cfg and "ppo" not in cfg
-    assert config_hash(cfg) != config_hash(run_config(spec("td3", 10_000), load_config(learner="td3")))
+    assert config_hash(cfg) != config_hash(load_config(learner="td3").payload(spec("td3", 10_000)))
     with pytest.raises(ValueError, match=r"learner 'sac'.*'ppo'"):
-        run_config(sac, load_config())
+        load_config().payload(sac)
 
 
 # the stored trees, with the configuration of the runs whose manifests predate ``config_name``
@@ -123,11 +124,12 @@ STORED = {"results/baselines": "ppo2", "results/variants/ppo-sb3": "sb3"}
 
 
 def test_a_run_filling_in_its_configuration_leaves_the_registered_one_as_it_was():
-    config = load_config(learner="sac")
+    config = load_config(learner="sac").mapping()
     config["evaluation"]["grid"] = 7
     config["sac"]["batch_size"] = 1
     again = load_config(learner="sac")
-    assert again["evaluation"]["grid"] == 4 and again["sac"]["batch_size"] == 256
+    assert again.with_evaluation(grid=6).evaluation.grid == 6 and again.evaluation.grid == 4
+    assert again.sections["sac"]["batch_size"] == 256 and again.mapping()["sac"]["batch_size"] == 256
 
 
 def stored_runs() -> list[tuple[Path, dict, str]]:
@@ -149,7 +151,7 @@ def test_every_stored_run_keeps_the_config_hash_it_was_made_with():
     for run_dir, manifest, config_name in runs:
         run, _ = load_run(run_dir)
         config = load_config(config_name, run.learner)
-        assert config_hash(run_config(run, config)) == manifest["config_hash"], run_dir
+        assert config_hash(config.payload(run)) == manifest["config_hash"], run_dir
 
 
 def test_the_example_plugin_learner_trains_through_the_cli(tmp_path):
@@ -288,7 +290,7 @@ def test_a_learner_that_offers_its_policy_rarely_is_tested_at_every_scheduled_st
     """Offered every 2,048 steps (where the honour system tested 4 rounds, at 2,048 ... 8,192),
     the protocol still tests at 128, 1,152, ..., 9,344 and after the last step: eleven rounds."""
     run = spec("sac", 10_000)
-    protocol = Protocol(run, load_config(learner="sac"))
+    protocol = Protocol(run, load_config(learner="sac").mapping())
     try:
         rehearse(protocol, 2048, 10_000)
     finally:
@@ -299,13 +301,13 @@ def test_a_learner_that_offers_its_policy_rarely_is_tested_at_every_scheduled_st
 def test_a_learner_that_steps_past_its_budget_is_stopped_naming_it():
     from stairbench.benchmark.learners.protocol import ProtocolError
 
-    protocol = Protocol(spec("sac", 300), load_config(learner="sac"))
+    protocol = Protocol(spec("sac", 300), load_config(learner="sac").mapping())
     try:
         with pytest.raises(ProtocolError, match="learner 'sac' reported step 301 of a budget of 300"):
             rehearse(protocol, 100, 301)
     finally:
         protocol.close()
     # PPO's last rollout is whole: 10,000 steps at 128 per rollout end at 10,112, and no later
-    ppo = Protocol(spec("ppo", 10_000), load_config())
+    ppo = Protocol(spec("ppo", 10_000), load_config().mapping())
     assert ppo.limit == 10_112
     ppo.close()

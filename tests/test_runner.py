@@ -25,10 +25,7 @@ BROKEN = RunSpec("mujoco", Condition("no-such-reward", "none"), 0, STEPS)
 def config():
     """The package config with a 2 x 2 held-out grid, evaluated in MuJoCo only, so each run's
     evaluation stays short."""
-    cfg = load_config()
-    cfg["evaluation"]["grid"] = 2
-    cfg["evaluation"]["backends"] = ["mujoco"]
-    return cfg
+    return load_config().with_evaluation(grid=2, backends=["mujoco"])
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +96,7 @@ def test_test_episodes_come_after_the_first_update_and_at_the_end(swept, config)
     out, _ = swept
     df = pd.read_csv(out / GOOD[0].relpath / "metrics.csv")
     updates = sorted(df[df.phase == "test"]["update"].unique())
-    assert updates[0] == config["test"]["first_update"] and updates[-1] == df["update"].max()
+    assert updates[0] == config.test.first and config.test.unit == "update" and updates[-1] == df["update"].max()
 
 
 def test_the_same_run_twice_gives_identical_metrics(swept, config):
@@ -141,7 +138,7 @@ def test_a_run_of_another_env_version_is_not_skipped(swept, config, tmp_path, mo
 
 def test_a_changed_config_is_not_skipped(swept, config, tmp_path):
     out, _ = swept
-    changed = {**config, "ppo": {**config["ppo"], "learning_rate": 1e-4}}
+    changed = config.with_sections(ppo={**config.sections["ppo"], "learning_rate": 1e-4})
 
     class Recorder:
         seen: ClassVar[list] = []
@@ -158,7 +155,7 @@ def test_every_backend_trains_tests_and_evaluates_a_run_that_the_store_accepts(b
     """One PPO update in each registered engine, written by the sweep: the smoke pipeline covers
     MuJoCo and PyBullet only, so this is where every other engine meets training, the test rounds,
     the evaluation and the run store."""
-    cfg = {**config, "evaluation": {**config["evaluation"], "backends": [backend_name]}}
+    cfg = config.with_evaluation(backends=[backend_name])
     spec = RunSpec(backend_name, Condition("default", "none"), 0, 128)
     summary = sweep([spec], tmp_path, cfg, LocalExecutor(1), progress=False)
     assert summary["completed"] == [spec.relpath], summary
@@ -256,15 +253,15 @@ def test_cli_list_and_dry_run(capsys, tmp_path):
 def test_the_sb3_configuration_is_the_one_its_stored_runs_were_made_with():
     """``--config sb3`` names the configuration of results/variants/ppo-sb3 exactly (the same config
     hash), and the default is the PPO2 mapping, a different one."""
-    from stairbench.benchmark.runner import config_hash, run_config
+    from stairbench.benchmark.runner import config_hash
     from stairbench.benchmark.store import load_run
 
     stored = Path(__file__).parents[1] / "results" / "variants" / "ppo-sb3" / "mujoco" / "default-none" / "seed0"
     spec, _ = load_run(stored)
     recorded = json.loads((stored / "manifest.json").read_text())["config_hash"]
-    assert config_hash(run_config(spec, load_config("sb3"))) == recorded
-    assert config_hash(run_config(spec, load_config())) != recorded
-    assert load_config()["name"] == "ppo2" and load_config("sb3")["ppo"]["n_epochs"] == 10
+    assert config_hash(load_config("sb3").payload(spec)) == recorded
+    assert config_hash(load_config().payload(spec)) != recorded
+    assert load_config().name == "ppo2" and load_config("sb3").sections["ppo"]["n_epochs"] == 10
 
 
 def test_an_unknown_configuration_is_named_with_the_valid_ones(tmp_path):
@@ -316,3 +313,24 @@ def subprocess_pid_that_has_ended() -> int:
     process = subprocess.Popen(["true"])
     process.wait()
     return process.pid
+
+
+def test_a_run_configuration_is_frozen_validated_and_leaves_the_registered_one_alone():
+    import dataclasses
+
+    from stairbench.benchmark.run_config import RunConfig
+
+    config = load_config()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.evaluation = None  # type: ignore[misc]
+    with pytest.raises(ValueError, match="evaluation section must be"):
+        config.with_evaluation(grid=3)
+    shorter = config.mapping()
+    del shorter["env"]["max_steps"]
+    with pytest.raises(ValueError, match=r"learner 'ppo'.*env section lacks max_steps"):
+        RunConfig.parse(shorter)
+    wider = config.with_evaluation(grid=6, backends=["dart"])
+    assert (wider.evaluation.grid, wider.evaluation.backends, config.evaluation.grid) == (6, ("dart",), 4)
+    spec = RunSpec("mujoco", Condition("default", "none"), 0, 10_000)
+    assert wider.payload(spec)["evaluation"] == {"grid": 6} and "backends" not in str(config.payload(spec))
+    assert RunConfig.parse(config.mapping()) == config

@@ -25,7 +25,7 @@ def make_model(spec, env, config) -> PPO:
 
 @pytest.fixture(scope="module")
 def config():
-    return load_config()
+    return load_config().mapping()
 
 
 def test_bounds_scaler_maps_the_observation_bounds_to_minus_one_and_one(config):

@@ -43,7 +43,7 @@ from stairbench.benchmark.env import TraversalEnv  # noqa: E402
 from stairbench.benchmark.runner import load_config  # noqa: E402
 from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs  # noqa: E402
 
-CONTROL_PERIOD = load_config()["env"]["control_period"]
+CONTROL_PERIOD = load_config().env.control_period
 
 
 def probe_env(backend: str, stair: StairSpec, robot: RobotSpec, params=None) -> TraversalEnv:
@@ -130,7 +130,7 @@ def probe_run(backend: str, _values: list[float]) -> None:
     import torch._dynamo  # noqa: F401  # Adam imports it once per process; a pool worker pays it once
 
     totals["torch._dynamo import (once per process)"] = time.perf_counter() - started
-    out = training.train(spec, load_config())
+    out = training.train(spec, load_config().mapping())
     print(
         f"{spec.relpath}: train() {out['wall_seconds']:.2f} s, physics {out['physics_seconds']:.2f} s "
         f"(learning and test episodes)"
