@@ -34,7 +34,7 @@ $(STAMP): pyproject.toml $(addsuffix /pyproject.toml,$(EXAMPLE_PLUGINS))
 
 venv: $(STAMP)
 
-# `make test` leaves out the tests marked slow (DART's calibration); `make test-all` runs them too.
+# `make test` leaves out the tests marked slow (DART's and PyBullet's calibrations); `make test-all` runs them too.
 # Both run on two pytest-xdist workers, a module's tests on one worker (tests/conftest.py says why).
 TEST_WORKERS ?= 2
 PYTEST := $(BIN)/python -m pytest -q --benchmark-skip -n $(TEST_WORKERS) --dist loadgroup

@@ -21,8 +21,10 @@ from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
 EPISODES = 30
 
 
-# DART's calibration takes about 1¾ minutes (it steps at about half of Bullet's rate): `make test-all`
-SLOW = {"dart"}
+# DART's calibration takes about 1¾ minutes and PyBullet's about one: `make test-all` runs them.
+# `make test` calibrates MuJoCo; the code is the same for every engine, and each engine's own
+# physics (its climbs, its agreement with MuJoCo, a whole run) is tested in `make test` elsewhere.
+SLOW = {"dart", "pybullet"}
 
 
 @pytest.fixture(

@@ -9,7 +9,8 @@ import shutil
 
 import pandas as pd
 import pytest
-from helpers import FAST_RUN, SMOKE_BACKENDS, stairbench
+from helpers import SMOKE_BACKENDS, stairbench
+from synthetic import build_tree
 
 from stairbench import backends
 from stairbench.analysis.report import analyze
@@ -88,7 +89,8 @@ def test_analyze_reads_files_and_constructs_no_backend(mujoco_copy, tmp_path, mo
 
     for name in list(backends.BACKENDS):
         monkeypatch.setitem(backends.BACKENDS, name, Unbuildable)
-    report = analyze(mujoco_copy, tmp_path / "report")
+    # without figures: they are drawn in a spawned process, which this monkeypatch does not reach
+    report = analyze(mujoco_copy, tmp_path / "report", figures=False)
     assert "Generalisation to unseen staircases" in report.read_text()
 
 
@@ -216,7 +218,7 @@ def test_compare_fails_on_a_damaged_tree_and_names_each_run(damaged):
 def test_a_plugin_condition_joins_the_tables_and_aggregates_but_not_the_claims(smoke, mujoco_copy, tmp_path):
     _, report = smoke
     tree = mujoco_copy
-    stairbench("run", "--conditions", "stay-low", "--workers", "1", *FAST_RUN, "--out", str(tree))
+    build_tree(tree, ["mujoco"], ["stay-low"])  # the plugin's reward, registered by its entry point
     out = tmp_path / "report"
     stairbench("analyze", str(tree), "--out", str(out), "--no-figures")
     aggregates = pd.read_csv(out / "tables/aggregates.csv")
