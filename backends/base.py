@@ -214,7 +214,7 @@ class Backend(ABC):
 
     def render(self, width: int = 640, height: int = 480) -> np.ndarray:
         """An RGB image of the scene from the shared camera (``stairbench.backends.look``)."""
-        raise NotImplementedError(f"backend {self.name!r} does not render")
+        raise RuntimeError(f"backend {self.name!r} draws no images: it has no render(width, height)")
 
     def close(self) -> None:  # noqa: B027  (a default, not a duty: an engine without resources keeps it)
         """Release engine resources; the default has none to release."""
