@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import platform
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
@@ -532,28 +533,11 @@ def analyze(
     backends = sorted(df.backend.unique())
     if worker:
         worker.wait()  # the report links the figures it finds
-    lines = report_lines(
-        root,
-        drawn,
-        ms,
-        problems,
-        df,
-        name,
-        frames,
-        variants,
-        all_claims,
-        grid,
-        check,
-        tables,
-        backends,
-        aggregate,
-        improvement,
-        general,
-        transfer,
-        lost,
-        all_ms,
-        by_learner,
-    )
+    context = Report(
+        root, drawn, ms, problems, df, name, frames, variants, all_claims, grid, check, tables, backends,
+        aggregate, improvement, general, transfer, lost, all_ms, by_learner,
+    )  # fmt: skip
+    lines = report_lines(context)
     for task in sorted({task_of(m) for m in tree.manifests.values()} - {DEFAULT_TASK}):
         own = get_task(task).analysis  # the task's own analysis module: its section and its report
         if own:
@@ -568,30 +552,40 @@ def problems_lines(problems: list[str]) -> list[str]:
     return [f"- {p}" for p in problems] + ([""] if problems else [])
 
 
-def report_lines(
-    root,
-    drawn,
-    ms,
-    problems,
-    df,
-    name,
-    frames,
-    variants,
-    all_claims,
-    grid,
-    check,
-    tables,
-    backends,
-    aggregate,
-    improvement,
-    general,
-    transfer,
-    lost,
-    all_ms,
-    by_learner,
-) -> list[str]:
+@dataclass(frozen=True)
+class Report:
+    """What the sections of REPORT.md read: the main tree's runs and the analysis' products."""
+
+    root: Path
+    drawn: Path | None  # the figures' folder, None without figures
+    ms: list[dict]  # the main configuration's manifests
+    problems: list[str]  # the runs of the grid that are missing, failed or damaged
+    df: pd.DataFrame  # the main configuration's rows
+    name: str  # the main configuration
+    frames: dict[str, pd.DataFrame]  # every configuration's rows, the main one's first
+    variants: dict[str, Path] | None
+    claims: pd.DataFrame  # every claim, configuration, engine and number of seeds
+    grid: pd.DataFrame
+    check: pd.DataFrame  # the projection from 10 seeds, checked at more
+    tables: dict[str, pd.DataFrame]
+    backends: list[str]
+    aggregate: pd.DataFrame
+    improvement: pd.DataFrame
+    general: pd.DataFrame
+    transfer: pd.DataFrame
+    lost: pd.DataFrame
+    all_ms: list[dict]  # every learner's manifests
+    by_learner: dict[str, pd.DataFrame] | None
+
+
+def report_lines(r: Report) -> list[str]:
     """REPORT.md: the verdicts first, then each part of the paper with its figure, the long tables folded."""
-    versions = ms[0].get("versions", {})
+    return [line for section in SECTIONS for line in section(r)]
+
+
+def intro_section(r: Report) -> list[str]:
+    """The title, what was analysed, and any run the grid lacks."""
+    root, ms, problems, df, name, variants, all_ms = r.root, r.ms, r.problems, r.df, r.name, r.variants, r.all_ms
     commits = sorted(
         {f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in all_ms}
     )
@@ -638,6 +632,13 @@ def report_lines(
             "they enter no claim, which are the paper's.",
             "",
         ]
+    return lines
+
+
+def verdicts_section(r: Report) -> list[str]:
+    """The verdict grid first, then what holds, is contradicted or open everywhere."""
+    drawn, name, all_claims, grid, check = r.drawn, r.name, r.claims, r.grid, r.check
+    lines: list[str] = []
     lines += ["## The verdicts", "", LEGEND + ".", "", md(grid, index=False), ""]
     main_learner = all_claims[all_claims.configuration == name].learner.iloc[0]
     lines += [f"Each engine and {main_learner} configuration at its most runs:", ""]
@@ -678,6 +679,13 @@ def report_lines(
             "",
         ]
         lines += details("Claim by claim", [md(check, index=False)])
+    return lines
+
+
+def headline_section(r: Report) -> list[str]:
+    """The headline: the default reward's final test return per seed against the paper's target."""
+    df, name, by_learner = r.df, r.name, r.by_learner
+    lines: list[str] = []
     head = headline(df)
     lines += [
         "## Headline: the final test return of the default reward without noise",
@@ -703,12 +711,26 @@ def report_lines(
                 for r in g.itertuples(index=False)
             ]
     lines += ["", *details("Per seed", [md(head, index=False)])]
+    return lines
+
+
+def table_one_section(r: Report) -> list[str]:
+    """The evaluation staircases, Table I, for this robot."""
+    tables = r.tables
+    lines: list[str] = []
     lines += [
         "## Table I: the evaluation staircases for this robot",
         "",
         md(tables["table1_staircases"], index=False),
         "",
     ]
+    return lines
+
+
+def learning_section(r: Report) -> list[str]:
+    """Figs. 5 and 8: learning and testing, the paper beside ours, and convergence."""
+    drawn, name, frames, all_claims, by_learner = r.drawn, r.name, r.frames, r.claims, r.by_learner
+    lines: list[str] = []
     lines += [
         "## Learning and testing (Figs. 5 and 8)",
         "",
@@ -768,6 +790,13 @@ def report_lines(
         "Per reward, and the episodes per run (paper: ~250 of ~40 steps)",
         [md(convergence_table(frames), index=False), "", md(episode_counts(frames), index=False)],
     )
+    return lines
+
+
+def safety_section(r: Report) -> list[str]:
+    """Figs. 6 and 7, Tables II and III: instability and traction."""
+    drawn, name, all_claims, tables, backends = r.drawn, r.name, r.claims, r.tables, r.backends
+    lines: list[str] = []
     lines += [
         "## Safety and traction (Figs. 6 and 7, Tables II and III)",
         "",
@@ -794,6 +823,13 @@ def report_lines(
     lines += ["Tables II and III under eight readings per engine (`tables/table2_*`, `tables/table3_*`):", ""]
     lines += [*tables_summary(tables, backends), ""]
     lines += details("Tables II and III, every reading, beside the paper's", tables_details(tables, backends))
+    return lines
+
+
+def aggregates_section(r: Report) -> list[str]:
+    """rliable's aggregates of the final test return per run."""
+    drawn, aggregate, improvement = r.drawn, r.aggregate, r.improvement
+    lines: list[str] = []
     lines += ["## Aggregates (rliable): the final test return per run", ""]
     lines += [
         f"{len(aggregate)} engine and condition cells; IQM and mean over runs with 95% bootstrap intervals",
@@ -806,6 +842,13 @@ def report_lines(
         "The aggregates and the probabilities of improvement",
         [md(aggregate, index=False), "", md(improvement, index=False)],
     )
+    return lines
+
+
+def transfer_section(r: Report) -> list[str]:
+    """Generalisation to the held-out grid and transfer between engines."""
+    drawn, general, transfer, lost = r.drawn, r.general, r.transfer, r.lost
+    lines: list[str] = []
     lines += [
         "## Generalisation and sim-to-sim transfer",
         "",
@@ -823,6 +866,14 @@ def report_lines(
         "Transfer: the change in each pair of engines, and the default reward's matrix",
         [transfer_lines(lost), "", transfer_default(transfer)],
     )
+    return lines
+
+
+def wall_time_section(r: Report) -> list[str]:
+    """Wall time per run, the versions, and every claim in full."""
+    name, all_claims, all_ms = r.name, r.claims, r.all_ms
+    versions = r.ms[0].get("versions", {})
+    lines: list[str] = []
     lines += [
         "## Wall time per run",
         "",
@@ -861,3 +912,16 @@ def report_lines(
         ],
     )
     return lines
+
+
+SECTIONS = (
+    intro_section,
+    verdicts_section,
+    headline_section,
+    table_one_section,
+    learning_section,
+    safety_section,
+    aggregates_section,
+    transfer_section,
+    wall_time_section,
+)
