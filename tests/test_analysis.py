@@ -10,6 +10,7 @@ from helpers import SMOKE_BACKENDS, rewrite_run_file, stairbench
 
 from stairbench.analysis.claims import CLAIMS
 from stairbench.analysis.curves import ema
+from stairbench.benchmark.evaluation import COLUMNS as EVALUATION_COLUMNS
 
 
 def test_smoke_writes_every_table_figure_and_the_report(smoke):
@@ -185,19 +186,7 @@ def test_transfer_loss_pairs_each_run_with_itself():
                 rows.append(("a", "default", "none", seed, test, "held-out", "h0", 0.3, 25.0, metric, value))
     ev = pd.DataFrame(
         rows,
-        columns=[
-            "backend",
-            "reward",
-            "noise",
-            "seed",
-            "test_backend",
-            "set",
-            "stair",
-            "rise",
-            "angle_deg",
-            "metric",
-            "value",
-        ],
+        columns=EVALUATION_COLUMNS,
     )
     lost = losses(per_run(ev)).iloc[0]
     # per-run changes -0.5, 0, -0.5: an unpaired difference of means would be the same mean, but the

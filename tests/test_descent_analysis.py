@@ -14,6 +14,8 @@ from stairbench.analysis.descent import (
     section_of,
     summary_lines,
 )
+from stairbench.benchmark.evaluation import COLUMNS as EVALUATION_COLUMNS
+from stairbench.benchmark.training import COLUMNS
 
 
 def test_the_ascent_analysis_does_not_see_the_descent_runs(with_descent):
@@ -78,19 +80,7 @@ def tidy(peaks: dict[str, list[float]], returns: dict[str, list[float]]) -> pd.D
                     rows.append(("mujoco", reward, "none", seed, "test", stair, 9, 0, 0, metric, value))
     return pd.DataFrame(
         rows,
-        columns=[
-            "backend",
-            "reward",
-            "noise",
-            "seed",
-            "phase",
-            "stair",
-            "episode",
-            "update",
-            "timestep",
-            "metric",
-            "value",
-        ],
+        columns=COLUMNS,
     )
 
 
@@ -198,19 +188,7 @@ def test_the_headline_claims_set_each_run_beside_the_best_posture_chosen_on_the_
             for seed in range(5)
             for i in range(4)
         ],
-        columns=[
-            "backend",
-            "reward",
-            "noise",
-            "seed",
-            "test_backend",
-            "set",
-            "stair",
-            "rise",
-            "angle_deg",
-            "metric",
-            "value",
-        ],
+        columns=EVALUATION_COLUMNS,
     )
     claims = headline_claims(evaluations, tmp_path).set_index("claim")
     best = claims.loc["learned-below-best-posture-shock"]

@@ -10,6 +10,7 @@ import pytest
 
 from stairbench.analysis.claims import CLAIMS, evaluate_claims, runs_needed, runs_to_decide
 from stairbench.analysis.verdicts import SYMBOLS, column_name, columns, verdict_grid
+from stairbench.benchmark.training import COLUMNS
 
 STORED = Path(__file__).parents[1] / "results"
 
@@ -49,19 +50,7 @@ def synthetic_tree(difference: float, spread: float, runs: int) -> pd.DataFrame:
                 rows.append(("mujoco", "default", noise, seed, "test", stair, 0, 1, 128, "progress", value))
     return pd.DataFrame(
         rows,
-        columns=[
-            "backend",
-            "reward",
-            "noise",
-            "seed",
-            "phase",
-            "stair",
-            "episode",
-            "update",
-            "timestep",
-            "metric",
-            "value",
-        ],
+        columns=COLUMNS,
     )
 
 
