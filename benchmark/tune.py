@@ -34,7 +34,7 @@ import yaml
 
 from stairbench.benchmark.conditions import Condition, RunSpec
 from stairbench.benchmark.learners import check_config, get_learner
-from stairbench.benchmark.learners.protocol import Protocol, make_env, run_test_episode
+from stairbench.benchmark.learners.protocol import TIMESTEP_SCHEDULE, Protocol, make_env, run_test_episode
 from stairbench.benchmark.runner import load_config
 
 TRAIN_SEED = 90_000  # tuning's training seeds: 90000, 90001, ...; no baseline goes near them
@@ -212,6 +212,9 @@ def tuned_yaml(
     """The winning configuration as YAML, each tuned value commented with the trial that chose it."""
     tuned = best.user_attrs["sampled"]
     config = {k: v for k, v in trial_config(base, learner, tuned).items() if k not in ("name", "learner")}
+    # the tuned configuration is tested at the protocol's time steps: a tuned rollout length would
+    # move an update schedule's rounds (ppo2's "every 8 updates" at 1,024 steps a rollout: 2 rounds)
+    config["test"] = dict(TIMESTEP_SCHEDULE)
     header = [
         f"# {learner}, tuned by `stairbench tune --learner {learner} --trials {trials} --steps {steps}` "
         f"({seeds} training seeds from {TRAIN_SEED}, {backend}): trial {best.number} of {trials}, "

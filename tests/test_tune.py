@@ -33,6 +33,7 @@ def test_tune_writes_its_study_and_a_configuration_run_can_read(tmp_path):
     config_text = (out / "td3-tuned.yaml").read_text()
     config = yaml.safe_load(config_text)
     assert config["learner"] == "td3" and config["policy"]["net_arch"] == [32, 32]  # the paper's actor
+    assert config["test"] == {"first_timestep": 128, "every_timesteps": 1024}  # the protocol's time steps
     assert "# trial " in config_text
     dry = stairbench(
         "run",
@@ -86,3 +87,20 @@ def test_tune_refuses_a_learner_it_has_no_space_for(tmp_path):
 
     with pytest.raises(ValueError, match="search spaces for ppo, sac, td3, not 'cem'"):
         tune("cem", 1, 100, tmp_path)
+
+
+def test_a_tuned_ppo_is_tested_at_the_protocols_time_steps_whatever_its_rollout(tmp_path):
+    """ppo2 states its rounds in updates (1, then every 8); with a tuned 1,024-step rollout those
+    would be two rounds.  The tuned configuration is tested at 128 and every 1,024 steps instead."""
+    from types import SimpleNamespace
+
+    from stairbench.benchmark.runner import load_config
+    from stairbench.benchmark.tune import tuned_yaml
+
+    base = load_config(learner="ppo").mapping()
+    best = SimpleNamespace(number=3, value=0.9, user_attrs={"sampled": {"ppo": {"n_steps": 1024, "batch_size": 128}}})
+    path = tmp_path / "ppo-tuned.yaml"
+    path.write_text(tuned_yaml("ppo", base, best, 20, 10_000, 2, "mujoco", 20))
+    tuned = load_config(path)
+    assert tuned.test.as_dict() == {"first_timestep": 128, "every_timesteps": 1024}
+    assert tuned.sections["ppo"]["n_steps"] == 1024 and "# trial 3" in path.read_text()

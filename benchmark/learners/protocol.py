@@ -37,6 +37,10 @@ from stairbench.benchmark.learners import check_schedule, get_learner
 from stairbench.benchmark.tasks import get_task
 from stairbench.core.spec import TABLE_I
 
+# The protocol's time steps of the test rounds, those of ppo2's update schedule: every learner's
+# test rounds fall here unless its configuration states them in its own updates (the paper's PPO)
+TIMESTEP_SCHEDULE = {"first_timestep": 128, "every_timesteps": 1024}
+
 
 class ProtocolError(RuntimeError):
     """A learner that did not keep to the protocol: it is named, and its run fails."""
