@@ -214,9 +214,10 @@ class TraversalEnv(gym.Env):
                 f"reward {self.reward_name!r} gave {reward} ({terms}); a reward that reads the motion "
                 "(pitch_rate, peak_pitch) is registered with reads_motion=True"
             )
-        if motion.peak_pitch_rate > self._peak_pitch_rate:
-            self._peak_pitch_rate, self._peak_at = motion.peak_pitch_rate, g_x
-        self._peak_vertical_accel = max(self._peak_vertical_accel, motion.peak_vertical_accel)
+        if self.reads_motion:  # the episode's peaks, which episode_stats reports only then
+            if motion.peak_pitch_rate > self._peak_pitch_rate:
+                self._peak_pitch_rate, self._peak_at = motion.peak_pitch_rate, g_x
+            self._peak_vertical_accel = max(self._peak_vertical_accel, motion.peak_vertical_accel)
 
         self._return += reward
         self._sum_p += proj
