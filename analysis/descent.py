@@ -20,6 +20,7 @@ The run (seed) is the unit of every interval, as in ascent.
 from __future__ import annotations
 
 import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,20 @@ import pandas as pd
 
 from stairbench.analysis.claims import INF, NEGATIVE, RETURN, Claim, at_least, combined, directional, final_test
 from stairbench.analysis.figures import REWARD_LINES, draw
+from stairbench.analysis.generalisation import summarise
+from stairbench.analysis.pipeline import (
+    Analysed,
+    TaskAnalysis,
+    TaskReport,
+    claims_at_every_level,
+    details,
+    md,
+    problems_lines,
+    transfer_default,
+    transfer_lines,
+    was_drawn,
+)
+from stairbench.analysis.verdicts import LEGEND
 from stairbench.benchmark.stats import mean_ci, stratified_diff_ci
 
 TASK = "descent"
@@ -370,62 +385,32 @@ def summary_lines(claims: pd.DataFrame) -> list[str]:
     return lines
 
 
-def analyze(
-    root: Path,
-    out: Path,
-    allow_incomplete: bool,
-    tree,
-    figures: bool = True,
-    calibration: Path = Path("results/calibration"),
-) -> list[str]:
-    """Descent's tables, figures, claims, headline, generalisation and transfer under
-    ``out/descent/`` and its own REPORT.md there; returns the short section of the main REPORT.md
-    (``stairbench analyze`` calls it through ``Task.analysis``).  The main learner's runs (PPO's) only."""
-    from stairbench.analysis.figures import FigureWorker, use_theme
-    from stairbench.analysis.generalisation import generalisation, summarise
-    from stairbench.analysis.report import (
-        claims_at_every_level,
-        configuration_of,
-        details,
-        load_tree,
-        md,
-        problems_lines,
-        split_learners,
-        transfer_default,
-        transfer_lines,
-        was_drawn,
-    )
-    from stairbench.analysis.tables import write_tables
-    from stairbench.analysis.transfer import write_transfer
-    from stairbench.analysis.verdicts import LEGEND, verdict_grid
-    from stairbench.benchmark.store import load_evaluations
+@dataclass(frozen=True)
+class Products:
+    """Descent's own products, beyond every task's: the headline and the untrained policy's R(tau)."""
 
-    runs, ms, problems, everything = load_tree(root, allow_incomplete, TASK, tree)
-    _main, runs, ms, df, _ = split_learners(runs, ms, everything)
-    name, where = configuration_of(ms), out / TASK
-    drawn = where / "figures" if figures else None
-    worker = FigureWorker() if drawn else None
-    if worker and drawn:
-        drawn.mkdir(parents=True, exist_ok=True)  # this process draws into it too, before the worker may
-        worker.draw(write_every_figure, df, drawn)
-        use_theme()
-    tables = write_tables(df, where / "tables", beside_paper=False)
-    claims = descent_claims(df, name, claims_at_every_level)
-    claims.to_csv(where / "claims.csv", index=False)
-    grid = verdict_grid(claims)
-    grid.to_csv(where / "tables" / "verdicts.csv", index=False)
-    evaluations = load_evaluations(root, runs)
-    general = generalisation(evaluations, (PEAK,))
-    general.to_csv(where / "generalisation.csv", index=False)
-    transfer, lost = write_transfer(evaluations, where / "tables", drawn, TRANSFER_MEASURES)
-    head = headline(df, evaluations, calibration)
-    head.to_csv(where / "tables" / "headline.csv", index=False)
-    beats = headline_claims(evaluations, calibration)
-    beats.to_csv(where / "tables" / "headline_claims.csv", index=False)
-    untrained = untrained_return(df)
-    backends = sorted(df.backend.unique())
-    if worker:
-        worker.wait()  # the report links the figures it finds
+    head: pd.DataFrame
+    beats: pd.DataFrame
+    untrained: pd.DataFrame
+
+
+def extras(a: Analysed, _worker) -> Products:
+    """The headline (learned policies against fixed postures) and its claims."""
+    head = headline(a.df, a.evaluations, a.calibration)
+    head.to_csv(a.where / "tables" / "headline.csv", index=False)
+    beats = headline_claims(a.evaluations, a.calibration)
+    beats.to_csv(a.where / "tables" / "headline_claims.csv", index=False)
+    return Products(head, beats, untrained_return(a.df))
+
+
+def claims(df: pd.DataFrame, config: str) -> pd.DataFrame:
+    """The paper's claims and the follow-up's, asked of descent at every level of runs, marked."""
+    return descent_claims(df, config, claims_at_every_level)
+
+
+def report(a: Analysed, p: Products) -> TaskReport:
+    """descent/REPORT.md, and its short section of the main REPORT.md."""
+    df, ms, name, drawn, claims, grid = a.df, a.ms, a.name, a.drawn, a.claims, a.grid
     seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
     commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
     intro = [
@@ -437,25 +422,25 @@ def analyze(
             break_on_hyphens=False,
         )
     ]
-    if problems:
-        intro.append(f"**Incomplete: {len(problems)} runs of the descent grid are missing, failed or damaged.**")
-    heads = headline_lines(head, beats)
+    if a.problems:
+        intro.append(f"**Incomplete: {len(a.problems)} runs of the descent grid are missing, failed or damaged.**")
+    heads = headline_lines(p.head, p.beats)
     summary = ["Each claim asked of descent, at each engine's most runs:", ""]
     summary += summary_lines(claims)
     untrained_text = ", ".join(
-        f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in untrained.itertuples()
+        f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in p.untrained.itertuples()
     )
-    whole = ["# stairbench report: descent", "", *problems_lines(problems), *intro, ""]
+    whole = ["# stairbench report: descent", "", *problems_lines(a.problems), *intro, ""]
     whole += ["## Is descent worth learning? (declared before its runs in docs/descent-preregistration.md)", ""]
-    whole += [*difficulty_lines(calibration, backends), ""]
+    whole += [*difficulty_lines(a.calibration, a.backends), ""]
     whole += [
         "## Headline: does learning beat a fixed posture?",
         "",
         *heads,
         "",
-        md(head, index=False),
+        md(p.head, index=False),
         "",
-        md(beats, index=False) if len(beats) else "",
+        md(p.beats, index=False) if len(p.beats) else "",
         "",
     ]
     whole += [
@@ -491,20 +476,20 @@ def analyze(
     ]
     whole += [
         line
-        for backend in backends
+        for backend in a.backends
         for phase, n in (("learning", 2), ("testing", 3))
-        for line in (f"**{backend}, {phase}**", "", md(tables[f"table{n}_{phase}_{backend}"], index=False), "")
+        for line in (f"**{backend}, {phase}**", "", md(a.tables[f"table{n}_{phase}_{backend}"], index=False), "")
     ]
     whole += [
         "## Generalisation and transfer",
         "",
-        md(summarise(general, {PEAK: "mean peak pitch rate"}).reset_index(), index=False)
-        if len(general)
+        md(summarise(a.general, {PEAK: "mean peak pitch rate"}).reset_index(), index=False)
+        if len(a.general)
         else "no policies",
         "",
-        transfer_lines(lost, TRANSFER_MEASURES),
+        transfer_lines(a.lost, TRANSFER_MEASURES),
         "",
-        transfer_default(transfer, TRANSFER_MEASURES),
+        transfer_default(a.transfer, TRANSFER_MEASURES),
         "",
     ]
     whole += [
@@ -518,7 +503,6 @@ def analyze(
         ),
         "",
     ]
-    (where / "REPORT.md").write_text("\n".join(whole) + "\n")
     lines = ["## Descent: the follow-up's task", "", *intro, "", *heads, "", *summary, ""]
     lines += details(
         "The descent verdict grid (the task as a dimension of the claims)", [LEGEND + ".", "", md(grid, index=False)]
@@ -527,4 +511,14 @@ def analyze(
         "Its tables, figures (the pitch rate among them) and transfer: [descent/REPORT.md](descent/REPORT.md).",
         "",
     ]
-    return lines
+    return TaskReport(whole, lines)
+
+
+ANALYSIS = TaskAnalysis(
+    figures=write_every_figure,
+    claims=claims,
+    report=report,
+    extras=extras,
+    measures=(PEAK,),
+    transfer=TRANSFER_MEASURES,
+)

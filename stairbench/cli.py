@@ -32,7 +32,7 @@ from stairbench.rewards import REWARDS
 
 # Imported by the verbs that need them, being slow to import (seconds on this machine) and needed
 # by no other verb: torch and SB3 (benchmark.training, benchmark.calibrate), matplotlib and seaborn
-# (analysis.report), scipy's statistics (analysis.compare), imageio (render).
+# (analysis.pipeline), scipy's statistics (analysis.compare), imageio (render).
 
 console = Console()
 
@@ -247,7 +247,7 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_analyze(args) -> int:
-    from stairbench.analysis.report import analyze, parse_variant
+    from stairbench.analysis.pipeline import analyze, parse_variant
 
     variants = dict(parse_variant(v) for v in args.variant)
     report = analyze(

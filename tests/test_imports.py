@@ -207,11 +207,11 @@ def test_a_users_own_benchmark_and_analysis_modules_change_nothing(tmp_path):
         (tmp_path / f"{name}.py").write_text("raise RuntimeError('the user script was imported')\n")
     script = (
         "import gymnasium as gym, stairbench\n"
-        "from stairbench.analysis import report\n"
+        "from stairbench.analysis import pipeline as report\n"
         "env = gym.make('StairClimb-v1', backend='mujoco')\n"
         "obs, info = env.reset(seed=0)\n"
         "print(report.__name__, obs.shape)\n"
     )
     out = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["stairbench.analysis.report", "(4,)"]
+    assert out.stdout.split() == ["stairbench.analysis.pipeline", "(4,)"]

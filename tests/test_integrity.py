@@ -13,7 +13,7 @@ from helpers import SMOKE_BACKENDS, stairbench
 from synthetic import build_tree
 
 from stairbench import backends
-from stairbench.analysis.report import analyze
+from stairbench.analysis.pipeline import analyze
 from stairbench.backends.mujoco import MujocoBackend
 from stairbench.backends.params import MUJOCO
 from stairbench.benchmark.evaluation import fill_in

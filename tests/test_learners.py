@@ -54,7 +54,7 @@ def test_loading_the_learners_imports_no_deep_learning_library():
     """Every command loads the installed learners, ``analyze`` and ``list`` too: none of them may
     import torch or stable-baselines3 before it trains or reads a policy."""
     probe = (
-        "import sys, stairbench.cli, stairbench.analysis.report; "
+        "import sys, stairbench.cli, stairbench.analysis.ascent, stairbench.analysis.descent; "
         "from stairbench.benchmark.learners import LEARNERS; assert 'cem' in LEARNERS; "
         "print(sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))"
     )

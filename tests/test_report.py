@@ -74,7 +74,7 @@ def test_the_grid_cells_are_the_verdicts_of_claims_csv(tmp_path):
     verdict is inconclusive, and a cell could not show the wrong one."""
     from synthetic import build_tree
 
-    from stairbench.analysis.report import analyze
+    from stairbench.analysis.pipeline import analyze
 
     analyze(build_tree(tmp_path / "runs", ["mujoco"], seeds=3), tmp_path / "report", figures=False)
     claims = pd.read_csv(tmp_path / "report" / "claims.csv")
@@ -168,10 +168,52 @@ def test_the_learners_are_a_dimension_of_the_claims_and_the_report(with_sac):
 def test_a_missing_run_of_another_learner_is_named(with_sac, tmp_path):
     import shutil
 
-    from stairbench.analysis.report import IncompleteResults, analyze
+    from stairbench.analysis.pipeline import IncompleteResults, analyze
 
     runs = tmp_path / "runs"
     shutil.copytree(with_sac[0], runs)
     shutil.rmtree(runs / "mujoco" / "nesm-none" / "sac" / "seed0")
     with pytest.raises(IncompleteResults, match=r"missing: .*mujoco/nesm-none/sac/seed0"):
         analyze(runs, tmp_path / "out")
+
+
+def test_a_task_without_an_analysis_of_its_own_is_analysed_as_every_task_is(tmp_path):
+    """One analyze serves every task: a registered task that names no analysis module gets the
+    same steps (claims, tables, verdicts, generalisation) under its own folder, its own
+    REPORT.md and a section of the main one, and ascent's files do not change because of it."""
+    from synthetic import build_tree
+
+    from stairbench.analysis.pipeline import analyze
+    from stairbench.benchmark.controller import AscentController
+    from stairbench.benchmark.tasks import TASKS, Task, register_task
+    from stairbench.benchmark.tasks.ascent import observation_bounds, on_the_landing
+
+    register_task(
+        Task(
+            name="two-steps",
+            env_id="StairTwoSteps-v0",
+            descending=False,
+            observation_bounds=observation_bounds,
+            succeeded=on_the_landing,
+            scripted=AscentController,
+            conditions=("default-none", "nesm-none", "sp-none"),
+        )
+    )
+    try:
+        alone = build_tree(tmp_path / "alone", ["mujoco"], seeds=2)
+        both = build_tree(tmp_path / "both", ["mujoco"], seeds=2)
+        build_tree(both, ["mujoco"], seeds=2, task="two-steps")
+        analyze(alone, tmp_path / "alone-report", figures=False)
+        analyze(both, tmp_path / "both-report", figures=False)
+    finally:
+        del TASKS["two-steps"]
+    own = tmp_path / "both-report" / "two-steps"
+    claims = pd.read_csv(own / "claims.csv")
+    assert set(claims.task) == {"two-steps"} and set(claims.learner) == {"ppo"}
+    assert {"holds", "contradicted", "inconclusive"} & set(claims.verdict)
+    assert (own / "tables" / "verdicts.csv").exists() and (own / "generalisation.csv").exists()
+    assert "# stairbench report: two-steps" in (own / "REPORT.md").read_text()
+    main = (tmp_path / "both-report" / "REPORT.md").read_text()
+    assert "\n## two-steps\n" in main and main.index("## two-steps") < main.index("## Wall time per run")
+    for name in ("claims.csv", "generalisation.csv", "tables/verdicts.csv"):
+        assert (tmp_path / "both-report" / name).read_bytes() == (tmp_path / "alone-report" / name).read_bytes()

@@ -59,10 +59,11 @@ class Task:
                         beyond ascent's), ``tallies() -> {name: f(StepMeasures)}`` (summed over
                         each episode) and ``checks(rows, robot) -> {suffix: DataFrame}`` (the
                         declared checks, written beside the rows)
-    analysis            the module of the task's part of ``stairbench analyze``, or None (named,
-                        as ``calibration`` is: the analysis is above the task); its
-                        ``analyze(root, out, allow_incomplete, tree, figures, calibration)`` writes the task's
-                        files under ``<out>/<name>/`` and returns its section of REPORT.md
+    analysis            the module of the task's part of ``stairbench analyze``, or None (the
+                        paper's figures and claims, and a short section); named, as
+                        ``calibration`` is, since the analysis is above the task.  Its
+                        ``ANALYSIS`` (``analysis.pipeline.TaskAnalysis``) declares what the
+                        task's analysis does beyond every task's steps
     ==================  =======================================================================
     """
 

@@ -28,5 +28,6 @@ ASCENT = register_task(
         observation_bounds=observation_bounds,
         succeeded=on_the_landing,
         scripted=AscentController,
+        analysis="stairbench.analysis.ascent",
     )
 )

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from stairbench.analysis.report import analyze
+from stairbench.analysis.pipeline import analyze
 
 ROOT = Path(__file__).parents[2]
 

@@ -1,8 +1,13 @@
-"""``stairbench analyze RUNS``: tables, figures, claims, generalisation and REPORT.md."""
+"""Ascent, the paper's task: its part of ``stairbench analyze`` (:mod:`stairbench.analysis.pipeline`)
+and the main REPORT.md, one function per section over a :class:`Report`.
+
+Beyond every task's steps, ascent sets Tables II and III beside the paper's, decides the claims
+under the paper's own protocol (3 seeds) too, folds the aggregates, compares the learners and
+checks the projections of runs needed.
+"""
 
 from __future__ import annotations
 
-import importlib
 import platform
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,21 +16,32 @@ import pandas as pd
 
 from stairbench.analysis.aggregates import write_aggregates
 from stairbench.analysis.claims import (
-    CHASSIS_I,
     CONVERGENCE_BAND,
     PAPER_CONVERGENCE,
     PAPER_STEPS_PER_EPISODE,
     REWARD_CLAIMS,
     REWARDS,
     convergence,
-    evaluate_claims,
 )
-from stairbench.analysis.figures import FigureWorker, claims_figure, configuration_overlay, use_theme, write_figures
-from stairbench.analysis.generalisation import generalisation, summarise
+from stairbench.analysis.figures import FigureWorker, claims_figure, configuration_overlay, write_figures
+from stairbench.analysis.generalisation import summarise
 from stairbench.analysis.learners import compare_learners
-from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table, write_tables
-from stairbench.analysis.transfer import FIGURES as TRANSFER_FIGURES
-from stairbench.analysis.transfer import cell, write_transfer
+from stairbench.analysis.pipeline import (
+    PAPER_SEEDS,
+    Analysed,
+    TaskAnalysis,
+    TaskReport,
+    claims_at_every_level,
+    configuration_of,
+    details,
+    learner_of,
+    md,
+    task_of,
+    transfer_default,
+    transfer_lines,
+    was_drawn,
+)
+from stairbench.analysis.tables import PAPER_TABLE_II, PAPER_TABLE_III, paper_table
 from stairbench.analysis.verdicts import (
     ENGINE_ORDER,
     LEGEND,
@@ -34,121 +50,11 @@ from stairbench.analysis.verdicts import (
     projection_check,
     summary_lists,
     under_every_learner,
-    verdict_grid,
 )
-from stairbench.benchmark.conditions import PAPER_CONDITIONS, grid
-from stairbench.benchmark.learners import DEFAULT_LEARNER
+from stairbench.benchmark.conditions import PAPER_CONDITIONS
 from stairbench.benchmark.stats import mean_ci, stratified_mean_ci
-from stairbench.benchmark.store import load_evaluations, scan_tree
-from stairbench.benchmark.tasks import DEFAULT_TASK, TASKS, get_task
-
-PAPER_SEEDS = 3  # the paper's protocol: three training repetitions per condition
-
-
-class IncompleteResults(ValueError):
-    """A results tree that lacks, or holds damaged or failed, runs of its grid."""
-
-
-def learner_of(manifest: dict) -> str:
-    return manifest["config"].get("learner", DEFAULT_LEARNER)
-
-
-def task_of(manifest: dict) -> str:
-    return manifest["config"].get("task", DEFAULT_TASK)
-
-
-def expected_runs(manifests: list[dict]) -> list:
-    """The grid a tree's runs belong to: for PPO, the task's ``paper`` conditions in every engine
-    found; for another learner, the paper's three rewards without noise and the task's own
-    (``Task.rewards``) and any other condition it has; each task, engine and learner with as
-    many seeds as its highest seed found (DART's PPO baselines have 3 seeds, MuJoCo's 30)."""
-    specs = []
-    for task, learner in sorted({(task_of(m), learner_of(m)) for m in manifests}):
-        own = [m for m in manifests if learner_of(m) == learner and task_of(m) == task]
-        rewards = [*REWARDS, *get_task(task).rewards]
-        conditions = (
-            ["paper"]
-            if learner == DEFAULT_LEARNER
-            else list(
-                dict.fromkeys([*rewards, *sorted(f"{m['config']['reward']}-{m['config']['noise']}" for m in own)])
-            )
-        )
-        for backend in sorted({m["config"]["backend"] for m in own}):
-            seeds = max(m["config"]["seed"] for m in own if m["config"]["backend"] == backend) + 1
-            specs += grid([backend], conditions, seeds, own[0]["config"]["steps"], learner, task)
-    return specs
-
-
-def in_task(line: str, root: Path, task: str) -> bool:
-    """Whether a damaged or failed run's line (its directory first) is under ``task``'s part of the tree."""
-    if task != DEFAULT_TASK:
-        return line.startswith(str(root / get_task(task).path_prefix))
-    return not any(line.startswith(str(root / get_task(t).path_prefix)) for t in TASKS if t != DEFAULT_TASK)
-
-
-def scanned(root: Path):
-    """The tree under ``root``, every run verified once; a run that is not its path's is refused,
-    whatever is allowed."""
-    tree = scan_tree(root)
-    tree.check(allow_incomplete=True)
-    return tree
-
-
-def inventory(root: Path, task: str = DEFAULT_TASK, tree=None) -> tuple[dict[str, Path], list[dict], list[str]]:
-    """Verified completed runs of ``task``, their manifests, and one line per run of the expected
-    grid (:func:`expected_runs`) that is missing, failed or damaged; ``tree``: the root's
-    :func:`scanned` tree, when the caller has it already."""
-    tree = tree or scanned(root)
-    manifests = [m for m in tree.manifests.values() if task_of(m) == task]
-    runs = {m["run"]: tree.runs[m["run"]] for m in manifests}
-    damaged = [p for p in tree.damaged if in_task(p, root, task)]
-    failed = [p for p in tree.failed if in_task(p, root, task)]
-    problems = [f"damaged: {p}" for p in damaged] + [f"failed: {p}" for p in failed]
-    flagged = {line.split(":", 1)[0] for line in damaged} | {line.split(" (", 1)[0] for line in failed}
-    if not manifests:
-        raise FileNotFoundError(
-            f"no completed {task} runs under {root}" + (": " + "; ".join(problems) if problems else "")
-        )
-    for spec in expected_runs(manifests):
-        if spec.relpath not in runs and str(root / spec.relpath) not in flagged:
-            problems.append(f"missing: {root / spec.relpath}")
-    return runs, manifests, problems
-
-
-def load_tree(
-    root: Path, allow_incomplete: bool, task: str = DEFAULT_TASK, tree=None
-) -> tuple[dict[str, Path], list[dict], list[str], pd.DataFrame]:
-    """A verified tree's runs of ``task``, manifests, problems and tidy rows, with each row's
-    ``learner``, in today's readings: a tree made before I moved to the centroid has I at the
-    chassis origin only, so its ``instability`` rows are that reading (``instability_chassis``),
-    and it has no centroid I."""
-    runs, ms, problems = inventory(root, task, tree)
-    if problems and not allow_incomplete:
-        raise IncompleteResults(
-            f"{root} is incomplete or damaged ({len(problems)} runs); fix or rerun them, "
-            "or pass --allow-incomplete:\n  " + "\n  ".join(problems)
-        )
-    learners = {m["run"]: learner_of(m) for m in ms}
-    df = pd.concat(
-        [pd.read_csv(d / "metrics.csv").assign(learner=learners[run]) for run, d in runs.items()], ignore_index=True
-    )
-    if not (df.metric == CHASSIS_I).any():
-        df["metric"] = df.metric.replace({"instability": CHASSIS_I})
-    return runs, ms, problems, df
-
-
-def configuration_of(ms: list[dict]) -> str:
-    """The PPO configuration a tree's manifests name (``config_name``), or ``unnamed``."""
-    names = sorted({m.get("config_name") or "unnamed" for m in ms})
-    return "+".join(names)
-
-
-def parse_variant(text: str) -> tuple[str, Path]:
-    """``NAME=DIR`` from the command line."""
-    name, sep, path = text.partition("=")
-    if not sep or not name or not path:
-        raise ValueError(f"--variant takes NAME=DIR (for example ppo-sb3=results/variants/ppo-sb3), got {text!r}")
-    return name, Path(path)
+from stairbench.benchmark.store import load_evaluations
+from stairbench.benchmark.tasks import DEFAULT_TASK
 
 
 def convergence_table(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
@@ -240,49 +146,6 @@ def timing(ms: list[dict]) -> pd.DataFrame:
     return t.round(3).reset_index().astype({"runs": str})
 
 
-def transfer_lines(lost: pd.DataFrame, measures: dict = TRANSFER_FIGURES) -> str:
-    if lost.empty:
-        return "one engine only: nothing to transfer to"
-    lines = []
-    for r in lost.to_dict(orient="records"):
-        changes = ", ".join(
-            f"{label} change {cell(r[f'{f} change'], r[f'{f} change_lo'], r[f'{f} change_hi'])}"
-            for f, label in measures.items()
-        )
-        lines.append(f"- trained in {r['train']}, tested in {r['test']}, {r['set']} ({r['runs']} runs): {changes}")
-    return "\n".join(lines)
-
-
-def transfer_default(transfer: pd.DataFrame, measures: dict = TRANSFER_FIGURES) -> str:
-    sel = transfer[transfer.condition == "default-none"]
-    if sel.empty:
-        return "no default/none runs"
-    labels = {"success": "success", **{f: label for f, label in measures.items() if f != "success"}}
-    shown = sel[["train", "test", "set", "runs"]].assign(
-        **{labels[f]: [cell(*v) for v in zip(sel[f], sel[f"{f}_lo"], sel[f"{f}_hi"])] for f in measures}
-    )
-    return md(shown, index=False)
-
-
-def md(df: pd.DataFrame, index: bool = True) -> str:
-    return df.to_markdown(index=index, floatfmt=".3f")
-
-
-LEVELS = (PAPER_SEEDS, 10)  # claims are also decided on the first 3 (the paper's) and 10 seeds of a larger tree
-
-
-def claims_at_every_level(frame: pd.DataFrame, config: str, claims=None) -> pd.DataFrame:
-    """The claims (default: the paper's) of each engine at all of its seeds and at each of LEVELS
-    below that (column ``seeds``)."""
-    per_engine = (frame.groupby("backend").seed.max() + 1).to_dict()
-    parts = [evaluate_claims(frame, claims=claims).assign(seeds=lambda d: d.backend.map(per_engine))]
-    for level in LEVELS:
-        if any(n > level for n in per_engine.values()):
-            rows = evaluate_claims(frame, seeds=level, claims=claims)
-            parts.append(rows[rows.backend.map(per_engine) > level].assign(seeds=level))
-    return pd.concat(parts, ignore_index=True).assign(configuration=config)
-
-
 def configuration_evaluations(root: Path, runs: dict[str, Path], ms: list[dict], configs) -> dict[str, pd.DataFrame]:
     """Each configuration's ascent runs' evaluation rows, by configuration name."""
     out = {}
@@ -344,17 +207,6 @@ def learner_section(drawn: Path | None, by_learner: dict[str, pd.DataFrame]) -> 
             ],
         )
     return lines
-
-
-def details(summary: str, body: list[str]) -> list[str]:
-    """A folded block: one summary line in the reading part, the body for whoever opens it."""
-    return ["<details>", f"<summary>{summary}</summary>", "", *body, "", "</details>", ""]
-
-
-def was_drawn(drawn: Path | None, name: str) -> bool:
-    """Whether this analysis drew ``name`` in its ``drawn`` folder (None: it drew none, so an image
-    an earlier analysis left there is not shown)."""
-    return drawn is not None and (drawn / f"{name}.png").exists()
 
 
 def figure(drawn: Path | None, name: str, caption: str) -> list[str]:
@@ -430,126 +282,6 @@ def tables_details(tables: dict[str, pd.DataFrame], backends: list[str]) -> list
                 "",
             ]
     return body
-
-
-def split_learners(runs: dict[str, Path], ms: list[dict], df: pd.DataFrame):
-    """The main learner (PPO, or the tree's only learner) with its runs, manifests and rows, and
-    the rows of each other learner, keyed by its configuration's name, with the learner."""
-    learners = sorted(df.learner.unique())
-    main = DEFAULT_LEARNER if DEFAULT_LEARNER in learners else learners[0]
-    mine = [m for m in ms if learner_of(m) == main]
-    others = {
-        configuration_of([m for m in ms if learner_of(m) == learner]): (
-            learner,
-            df[df.learner == learner].drop(columns="learner"),
-        )
-        for learner in learners
-        if learner != main
-    }
-    main_runs = {m["run"]: runs[m["run"]] for m in mine}
-    return main, main_runs, mine, df[df.learner == main].drop(columns="learner"), others
-
-
-def analyze(
-    root: Path,
-    out: Path,
-    allow_incomplete: bool = False,
-    variants: dict[str, Path] | None = None,
-    figures: bool = True,
-    calibration: Path = Path("results/calibration"),
-) -> Path:
-    """Tables, figures, claims and REPORT.md from the files of ``root`` and of each variant tree
-    (another PPO configuration's runs, named); steps no engine.  The paper's tables and figures are
-    made of the main learner's runs (PPO's); every learner's runs enter the claims, under their
-    configuration's name, and the comparison of learners.  Without ``figures`` (nine tenths of an
-    analysis' time) every table, claim and REPORT.md is written the same, without its images.
-    ``calibration``: the folder of ``stairbench calibrate``'s files that a task's report reads
-    (descent's fixed postures), wherever the report is written."""
-    tree = scanned(root)
-    all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete, tree=tree)
-    main, runs, ms, df, others = split_learners(all_runs, all_ms, everything)
-    drawn = out / "figures" if figures else None
-    worker = FigureWorker() if drawn else None
-    if worker and drawn:  # the paper's figures, on the other core while the claims are computed
-        drawn.mkdir(parents=True, exist_ok=True)  # this process draws into it too, before the worker may
-        worker.draw(write_figures, df, drawn)
-        use_theme()
-    name = configuration_of(ms)
-    frames, learners = {name: df}, {name: main}
-    for variant, path in (variants or {}).items():
-        if variant in frames:
-            raise ValueError(
-                f"variant name {variant!r} is taken by {'the main tree' if variant == name else 'another'}"
-            )
-        rows = load_tree(path, allow_incomplete)[3]
-        frames[variant], learners[variant] = rows.drop(columns="learner"), str(rows.learner.iloc[0])
-    for config, (learner, frame) in others.items():
-        if config in frames:
-            raise ValueError(f"configuration {config!r} of learner {learner!r} has the name of a variant tree")
-        frames[config], learners[config] = frame, learner
-    all_claims = pd.concat(
-        [claims_at_every_level(frame, config).assign(learner=learners[config]) for config, frame in frames.items()],
-        ignore_index=True,
-    ).assign(task=DEFAULT_TASK)
-    per_engine = (df.groupby("backend").seed.max() + 1).to_dict()
-    main_claims = all_claims[
-        (all_claims.configuration == name) & (all_claims.seeds == all_claims.backend.map(per_engine))
-    ]
-    out.mkdir(parents=True, exist_ok=True)
-    tables = write_tables(df, out / "tables")
-    all_claims.to_csv(out / "claims.csv", index=False)
-    if int(df.seed.max()) + 1 > PAPER_SEEDS:  # the paper's protocol: every engine at its first 3 seeds
-        paper_protocol = all_claims[all_claims.seeds == PAPER_SEEDS].drop(columns="seeds")
-        order = {config: i for i, config in enumerate(frames)}
-        paper_protocol = paper_protocol.sort_values(
-            ["configuration", "backend"], kind="stable", key=lambda c: c.map(order) if c.name == "configuration" else c
-        )
-        paper_protocol.to_csv(out / f"claims_{PAPER_SEEDS}seeds.csv", index=False)
-    if worker and drawn:
-        worker.draw(claims_figure, main_claims, drawn / "claims.png")
-        worker.draw(
-            configuration_overlay,
-            {c: f for c, f in frames.items() if learners[c] == main},
-            drawn / "fig5a_configurations.png",
-        )
-    aggregate, improvement = write_aggregates(df, out / "tables", drawn)
-    compared = {c: f for c, f in frames.items() if c == name or c in others}
-    by_learner = (
-        compare_learners(
-            compared, learners, out / "tables", drawn, configuration_evaluations(root, all_runs, all_ms, compared)
-        )
-        if others
-        else None
-    )
-    evaluations = load_evaluations(root, runs)
-    general = generalisation(evaluations)
-    general.to_csv(out / "generalisation.csv", index=False)
-    transfer, lost = write_transfer(evaluations, out / "tables", drawn)
-    grid = verdict_grid(all_claims)
-    grid.to_csv(out / "tables" / "verdicts.csv", index=False)
-    check = projection_check(all_claims)
-    if len(check):
-        check.to_csv(out / "tables" / "projection_check.csv", index=False)
-    backends = sorted(df.backend.unique())
-    if worker:
-        worker.wait()  # the report links the figures it finds
-    context = Report(
-        root, drawn, ms, problems, df, name, frames, variants, all_claims, grid, check, tables, backends,
-        aggregate, improvement, general, transfer, lost, all_ms, by_learner,
-    )  # fmt: skip
-    lines = report_lines(context)
-    for task in sorted({task_of(m) for m in tree.manifests.values()} - {DEFAULT_TASK}):
-        own = get_task(task).analysis  # the task's own analysis module: its section and its report
-        if own:
-            at = lines.index("## Wall time per run")
-            lines[at:at] = importlib.import_module(own).analyze(root, out, allow_incomplete, tree, figures, calibration)
-    report = out / "REPORT.md"
-    report.write_text("\n".join(lines) + "\n")
-    return report
-
-
-def problems_lines(problems: list[str]) -> list[str]:
-    return [f"- {p}" for p in problems] + ([""] if problems else [])
 
 
 @dataclass(frozen=True)
@@ -924,4 +656,71 @@ SECTIONS = (
     aggregates_section,
     transfer_section,
     wall_time_section,
+)
+
+
+@dataclass(frozen=True)
+class Products:
+    """Ascent's own products, beyond every task's (:class:`~stairbench.analysis.pipeline.Analysed`)."""
+
+    aggregate: pd.DataFrame
+    improvement: pd.DataFrame
+    check: pd.DataFrame  # the projection from 10 seeds, checked at more
+    by_learner: dict[str, pd.DataFrame] | None
+
+
+def extras(a: Analysed, worker: FigureWorker | None) -> Products:
+    """The claims under the paper's protocol (3 seeds), the claims and configurations figures,
+    the aggregates, the comparison of learners and the check of the projections."""
+    per_engine = (a.df.groupby("backend").seed.max() + 1).to_dict()
+    if int(a.df.seed.max()) + 1 > PAPER_SEEDS:  # the paper's protocol: every engine at its first 3 seeds
+        paper_protocol = a.claims[a.claims.seeds == PAPER_SEEDS].drop(columns="seeds")
+        order = {config: i for i, config in enumerate(a.frames)}
+        paper_protocol = paper_protocol.sort_values(
+            ["configuration", "backend"], kind="stable", key=lambda c: c.map(order) if c.name == "configuration" else c
+        )
+        paper_protocol.to_csv(a.where / f"claims_{PAPER_SEEDS}seeds.csv", index=False)
+    if worker and a.drawn:
+        at_most_runs = a.claims.seeds == a.claims.backend.map(per_engine)
+        main_claims = a.claims[(a.claims.configuration == a.name) & at_most_runs]
+        worker.draw(claims_figure, main_claims, a.drawn / "claims.png")
+        worker.draw(
+            configuration_overlay,
+            {c: f for c, f in a.frames.items() if a.learners[c] == a.main},
+            a.drawn / "fig5a_configurations.png",
+        )
+    aggregate, improvement = write_aggregates(a.df, a.where / "tables", a.drawn)
+    compared = {c: f for c, f in a.frames.items() if c == a.name or c in a.others}
+    by_learner = (
+        compare_learners(
+            compared,
+            a.learners,
+            a.where / "tables",
+            a.drawn,
+            configuration_evaluations(a.root, a.all_runs, a.all_ms, compared),
+        )
+        if a.others
+        else None
+    )
+    check = projection_check(a.claims)
+    if len(check):
+        check.to_csv(a.where / "tables" / "projection_check.csv", index=False)
+    return Products(aggregate, improvement, check, by_learner)
+
+
+def report(a: Analysed, p: Products) -> TaskReport:
+    """REPORT.md, which is the main one: ascent is the paper's task."""
+    context = Report(
+        a.root, a.drawn, a.ms, a.problems, a.df, a.name, a.frames, a.variants, a.claims, a.grid, p.check, a.tables,
+        a.backends, p.aggregate, p.improvement, a.general, a.transfer, a.lost, a.all_ms, p.by_learner,
+    )  # fmt: skip
+    return TaskReport(report_lines(context))
+
+
+ANALYSIS = TaskAnalysis(
+    figures=write_figures,
+    claims=claims_at_every_level,
+    report=report,
+    extras=extras,
+    beside_paper=True,
 )

@@ -1,0 +1,424 @@
+"""``stairbench analyze RUNS``: one analysis for every task.
+
+Each task's runs go through the same steps, in this order (:func:`analyze_task`): load and
+verify them; split the main learner (PPO) from the others; draw the task's figures on the other
+core; decide its claims for every configuration (the main one, each variant tree's, each other
+learner's) at every level of runs; write Tables II and III, the claims, the verdict grid, the
+generalisation and the transfer tables.  What differs between tasks is declared once, in the
+``ANALYSIS`` (a :class:`TaskAnalysis`) of the module that ``Task.analysis`` names: ascent's is
+:mod:`stairbench.analysis.ascent`, descent's :mod:`stairbench.analysis.descent`.  A task without
+one gets :data:`GENERIC`: the paper's figures and claims, and a short section.
+
+The main task (ascent) writes ``<out>/``; every other task writes ``<out>/<task>/``, with its own
+REPORT.md there and a short section in the main one.  Nothing here steps an engine.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from stairbench.analysis.claims import CHASSIS_I, REWARDS, evaluate_claims
+from stairbench.analysis.figures import FigureWorker, use_theme, write_figures
+from stairbench.analysis.generalisation import generalisation
+from stairbench.analysis.tables import write_tables
+from stairbench.analysis.transfer import FIGURES as TRANSFER_FIGURES
+from stairbench.analysis.transfer import cell, write_transfer
+from stairbench.analysis.verdicts import LEGEND, verdict_grid
+from stairbench.benchmark.conditions import grid
+from stairbench.benchmark.learners import DEFAULT_LEARNER
+from stairbench.benchmark.store import load_evaluations, scan_tree
+from stairbench.benchmark.tasks import DEFAULT_TASK, TASKS, get_task
+
+PAPER_SEEDS = 3  # the paper's protocol: three training repetitions per condition
+LEVELS = (PAPER_SEEDS, 10)  # claims are also decided on the first 3 (the paper's) and 10 seeds of a larger tree
+MAIN_SECTION_BEFORE = "## Wall time per run"  # where the main report takes each other task's section
+
+
+class IncompleteResults(ValueError):
+    """A results tree that lacks, or holds damaged or failed, runs of its grid."""
+
+
+def learner_of(manifest: dict) -> str:
+    return manifest["config"].get("learner", DEFAULT_LEARNER)
+
+
+def task_of(manifest: dict) -> str:
+    return manifest["config"].get("task", DEFAULT_TASK)
+
+
+def expected_runs(manifests: list[dict]) -> list:
+    """The grid a tree's runs belong to: for PPO, the task's ``paper`` conditions in every engine
+    found; for another learner, the paper's three rewards without noise and the task's own
+    (``Task.rewards``) and any other condition it has; each task, engine and learner with as
+    many seeds as its highest seed found (DART's PPO baselines have 3 seeds, MuJoCo's 30)."""
+    specs = []
+    for task, learner in sorted({(task_of(m), learner_of(m)) for m in manifests}):
+        own = [m for m in manifests if learner_of(m) == learner and task_of(m) == task]
+        rewards = [*REWARDS, *get_task(task).rewards]
+        conditions = (
+            ["paper"]
+            if learner == DEFAULT_LEARNER
+            else list(
+                dict.fromkeys([*rewards, *sorted(f"{m['config']['reward']}-{m['config']['noise']}" for m in own)])
+            )
+        )
+        for backend in sorted({m["config"]["backend"] for m in own}):
+            seeds = max(m["config"]["seed"] for m in own if m["config"]["backend"] == backend) + 1
+            specs += grid([backend], conditions, seeds, own[0]["config"]["steps"], learner, task)
+    return specs
+
+
+def in_task(line: str, root: Path, task: str) -> bool:
+    """Whether a damaged or failed run's line (its directory first) is under ``task``'s part of the tree."""
+    if task != DEFAULT_TASK:
+        return line.startswith(str(root / get_task(task).path_prefix))
+    return not any(line.startswith(str(root / get_task(t).path_prefix)) for t in TASKS if t != DEFAULT_TASK)
+
+
+def scanned(root: Path):
+    """The tree under ``root``, every run verified once; a run that is not its path's is refused,
+    whatever is allowed."""
+    tree = scan_tree(root)
+    tree.check(allow_incomplete=True)
+    return tree
+
+
+def tasks_in(tree) -> list[str]:
+    """The tasks a scanned tree has runs of, the main task (ascent) first."""
+    return sorted({task_of(m) for m in tree.manifests.values()}, key=lambda t: (t != DEFAULT_TASK, t))
+
+
+def inventory(root: Path, task: str = DEFAULT_TASK, tree=None) -> tuple[dict[str, Path], list[dict], list[str]]:
+    """Verified completed runs of ``task``, their manifests, and one line per run of the expected
+    grid (:func:`expected_runs`) that is missing, failed or damaged; ``tree``: the root's
+    :func:`scanned` tree, when the caller has it already."""
+    tree = tree or scanned(root)
+    manifests = [m for m in tree.manifests.values() if task_of(m) == task]
+    runs = {m["run"]: tree.runs[m["run"]] for m in manifests}
+    damaged = [p for p in tree.damaged if in_task(p, root, task)]
+    failed = [p for p in tree.failed if in_task(p, root, task)]
+    problems = [f"damaged: {p}" for p in damaged] + [f"failed: {p}" for p in failed]
+    flagged = {line.split(":", 1)[0] for line in damaged} | {line.split(" (", 1)[0] for line in failed}
+    if not manifests:
+        raise FileNotFoundError(
+            f"no completed {task} runs under {root}" + (": " + "; ".join(problems) if problems else "")
+        )
+    for spec in expected_runs(manifests):
+        if spec.relpath not in runs and str(root / spec.relpath) not in flagged:
+            problems.append(f"missing: {root / spec.relpath}")
+    return runs, manifests, problems
+
+
+def load_tree(
+    root: Path, allow_incomplete: bool, task: str = DEFAULT_TASK, tree=None
+) -> tuple[dict[str, Path], list[dict], list[str], pd.DataFrame]:
+    """A verified tree's runs of ``task``, manifests, problems and tidy rows, with each row's
+    ``learner``, in today's readings: a tree made before I moved to the centroid has I at the
+    chassis origin only, so its ``instability`` rows are that reading (``instability_chassis``),
+    and it has no centroid I."""
+    runs, ms, problems = inventory(root, task, tree)
+    if problems and not allow_incomplete:
+        raise IncompleteResults(
+            f"{root} is incomplete or damaged ({len(problems)} runs); fix or rerun them, "
+            "or pass --allow-incomplete:\n  " + "\n  ".join(problems)
+        )
+    learners = {m["run"]: learner_of(m) for m in ms}
+    df = pd.concat(
+        [pd.read_csv(d / "metrics.csv").assign(learner=learners[run]) for run, d in runs.items()], ignore_index=True
+    )
+    if not (df.metric == CHASSIS_I).any():
+        df["metric"] = df.metric.replace({"instability": CHASSIS_I})
+    return runs, ms, problems, df
+
+
+def configuration_of(ms: list[dict]) -> str:
+    """The PPO configuration a tree's manifests name (``config_name``), or ``unnamed``."""
+    names = sorted({m.get("config_name") or "unnamed" for m in ms})
+    return "+".join(names)
+
+
+def parse_variant(text: str) -> tuple[str, Path]:
+    """``NAME=DIR`` from the command line."""
+    name, sep, path = text.partition("=")
+    if not sep or not name or not path:
+        raise ValueError(f"--variant takes NAME=DIR (for example ppo-sb3=results/variants/ppo-sb3), got {text!r}")
+    return name, Path(path)
+
+
+def split_learners(runs: dict[str, Path], ms: list[dict], df: pd.DataFrame):
+    """The main learner (PPO, or the tree's only learner) with its runs, manifests and rows, and
+    the rows of each other learner, keyed by its configuration's name, with the learner."""
+    learners = sorted(df.learner.unique())
+    main = DEFAULT_LEARNER if DEFAULT_LEARNER in learners else learners[0]
+    mine = [m for m in ms if learner_of(m) == main]
+    others = {
+        configuration_of([m for m in ms if learner_of(m) == learner]): (
+            learner,
+            df[df.learner == learner].drop(columns="learner"),
+        )
+        for learner in learners
+        if learner != main
+    }
+    main_runs = {m["run"]: runs[m["run"]] for m in mine}
+    return main, main_runs, mine, df[df.learner == main].drop(columns="learner"), others
+
+
+def claims_at_every_level(frame: pd.DataFrame, config: str, claims=None) -> pd.DataFrame:
+    """The claims (default: the paper's) of each engine at all of its seeds and at each of LEVELS
+    below that (column ``seeds``)."""
+    per_engine = (frame.groupby("backend").seed.max() + 1).to_dict()
+    parts = [evaluate_claims(frame, claims=claims).assign(seeds=lambda d: d.backend.map(per_engine))]
+    for level in LEVELS:
+        if any(n > level for n in per_engine.values()):
+            rows = evaluate_claims(frame, seeds=level, claims=claims)
+            parts.append(rows[rows.backend.map(per_engine) > level].assign(seeds=level))
+    return pd.concat(parts, ignore_index=True).assign(configuration=config)
+
+
+def md(df: pd.DataFrame, index: bool = True) -> str:
+    return df.to_markdown(index=index, floatfmt=".3f")
+
+
+# Markdown that every task's report writes
+
+
+def problems_lines(problems: list[str]) -> list[str]:
+    return [f"- {p}" for p in problems] + ([""] if problems else [])
+
+
+def details(summary: str, body: list[str]) -> list[str]:
+    """A folded block: one summary line in the reading part, the body for whoever opens it."""
+    return ["<details>", f"<summary>{summary}</summary>", "", *body, "", "</details>", ""]
+
+
+def was_drawn(drawn: Path | None, name: str) -> bool:
+    """Whether this analysis drew ``name`` in its ``drawn`` folder (None: it drew none, so an image
+    an earlier analysis left there is not shown)."""
+    return drawn is not None and (drawn / f"{name}.png").exists()
+
+
+def transfer_lines(lost: pd.DataFrame, measures: dict = TRANSFER_FIGURES) -> str:
+    if lost.empty:
+        return "one engine only: nothing to transfer to"
+    lines = []
+    for r in lost.to_dict(orient="records"):
+        changes = ", ".join(
+            f"{label} change {cell(r[f'{f} change'], r[f'{f} change_lo'], r[f'{f} change_hi'])}"
+            for f, label in measures.items()
+        )
+        lines.append(f"- trained in {r['train']}, tested in {r['test']}, {r['set']} ({r['runs']} runs): {changes}")
+    return "\n".join(lines)
+
+
+def transfer_default(transfer: pd.DataFrame, measures: dict = TRANSFER_FIGURES) -> str:
+    sel = transfer[transfer.condition == "default-none"]
+    if sel.empty:
+        return "no default/none runs"
+    labels = {"success": "success", **{f: label for f, label in measures.items() if f != "success"}}
+    shown = sel[["train", "test", "set", "runs"]].assign(
+        **{labels[f]: [cell(*v) for v in zip(sel[f], sel[f"{f}_lo"], sel[f"{f}_hi"])] for f in measures}
+    )
+    return md(shown, index=False)
+
+
+@dataclass(frozen=True)
+class Analysed:
+    """What every task's analysis makes, and what its ``extras`` and ``report`` read."""
+
+    task: str
+    root: Path
+    where: Path  # the task's folder: ``<out>`` for the main task, ``<out>/<task>`` otherwise
+    drawn: Path | None  # the figures' folder, None without figures
+    calibration: Path  # ``stairbench calibrate``'s files, wherever the report is written
+    all_runs: dict[str, Path]  # every learner's runs of the task
+    all_ms: list[dict]  # every learner's manifests
+    problems: list[str]  # the runs of the grid that are missing, failed or damaged
+    main: str  # the main learner
+    runs: dict[str, Path]  # the main learner's runs
+    ms: list[dict]  # the main learner's manifests
+    df: pd.DataFrame  # the main configuration's rows
+    name: str  # the main configuration
+    frames: dict[str, pd.DataFrame]  # every configuration's rows, the main one's first
+    learners: dict[str, str]  # each configuration's learner
+    others: dict[str, tuple[str, pd.DataFrame]]  # the other learners' configurations: learner and rows
+    variants: dict[str, Path] | None
+    claims: pd.DataFrame  # every claim, configuration, engine and number of seeds
+    grid: pd.DataFrame
+    tables: dict[str, pd.DataFrame]
+    evaluations: pd.DataFrame  # the main learner's final policies, evaluated
+    general: pd.DataFrame
+    transfer: pd.DataFrame
+    lost: pd.DataFrame
+    backends: list[str]
+
+
+@dataclass(frozen=True)
+class TaskReport:
+    """A task's REPORT.md (``lines``), and its section of the main one (None for the main task,
+    whose REPORT.md is the main one)."""
+
+    lines: list[str]
+    section: list[str] | None = None
+
+
+@dataclass(frozen=True)
+class TaskAnalysis:
+    """What a task's analysis declares; :func:`analyze_task` does the rest.
+
+    ==============  ===========================================================================
+    field           meaning
+    ==============  ===========================================================================
+    figures         ``(rows, folder) -> None``: the task's figures of the main configuration,
+                    drawn in the figure worker (so a module-level function)
+    claims          ``(rows, configuration) -> claims``: the claims asked of the task, at every
+                    level of runs (:func:`claims_at_every_level`)
+    beside_paper    whether Tables II and III are set beside the paper's (it measured ascent)
+    measures        the task's own measures in generalisation.csv, beside success and R(tau)
+    transfer        the transfer tables' measures, metric -> label, the success rate first
+    extras          ``(analysed, worker) -> products``: the task's own tables and figures
+    report          ``(analysed, products) -> TaskReport``
+    ==============  ===========================================================================
+    """
+
+    figures: Callable[[pd.DataFrame, Path], Any]
+    claims: Callable[[pd.DataFrame, str], pd.DataFrame]
+    report: Callable[[Analysed, Any], TaskReport]
+    extras: Callable[[Analysed, FigureWorker | None], Any] = lambda analysed, worker: None
+    beside_paper: bool = False
+    measures: tuple[str, ...] = ()
+    transfer: dict[str, str] | None = None
+
+
+def generic_report(a: Analysed, _products) -> TaskReport:
+    """A task without an analysis of its own: its runs, and the paper's claims asked of it."""
+    title = f"## {a.task}"
+    lines = [
+        f"# stairbench report: {a.task}",
+        "",
+        *problems_lines(a.problems),
+        f"{len(a.ms)} completed {a.task} runs of `{a.name}`; the paper's claims asked of it.",
+        "",
+        LEGEND + ".",
+        "",
+        md(a.grid, index=False),
+        "",
+    ]
+    link = f"Its tables, figures and transfer: [{a.task}/REPORT.md]({a.task}/REPORT.md)."
+    return TaskReport(lines, [title, "", *lines[2:], link, ""])
+
+
+GENERIC = TaskAnalysis(figures=write_figures, claims=claims_at_every_level, report=generic_report)
+
+
+def task_analysis(task: str) -> TaskAnalysis:
+    module = get_task(task).analysis
+    return importlib.import_module(module).ANALYSIS if module else GENERIC
+
+
+def configurations(
+    task: str, name: str, main: str, df: pd.DataFrame, others, variants: dict[str, Path] | None, allow_incomplete: bool
+) -> tuple[dict[str, pd.DataFrame], dict[str, str]]:
+    """Every configuration's rows of ``task`` and its learner: the main one first, then each variant
+    tree's that has runs of the task, then each other learner's."""
+    frames, learners = {name: df}, {name: main}
+    for variant, path in (variants or {}).items():
+        if variant in frames:
+            raise ValueError(
+                f"variant name {variant!r} is taken by {'the main tree' if variant == name else 'another'}"
+            )
+        tree = scanned(path)
+        if task not in tasks_in(tree):
+            continue
+        rows = load_tree(path, allow_incomplete, task, tree)[3]
+        frames[variant], learners[variant] = rows.drop(columns="learner"), str(rows.learner.iloc[0])
+    for config, (learner, frame) in others.items():
+        if config in frames:
+            raise ValueError(f"configuration {config!r} of learner {learner!r} has the name of a variant tree")
+        frames[config], learners[config] = frame, learner
+    return frames, learners
+
+
+def analyze_task(
+    root: Path,
+    out: Path,
+    task: str,
+    tree,
+    allow_incomplete: bool = False,
+    variants: dict[str, Path] | None = None,
+    figures: bool = True,
+    calibration: Path = Path("results/calibration"),
+) -> TaskReport:
+    """One task's tables, figures, claims, generalisation and transfer, under ``<out>/`` (the main
+    task) or ``<out>/<task>/``; returns its report.  Every step but the task's ``ANALYSIS`` hooks
+    is the same for every task."""
+    view = task_analysis(task)
+    where = out / get_task(task).path_prefix
+    all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete, task, tree)
+    main, runs, ms, df, others = split_learners(all_runs, all_ms, everything)
+    drawn = where / "figures" if figures else None
+    worker = FigureWorker() if drawn else None
+    if worker and drawn:  # the task's figures, on the other core while the claims are computed
+        drawn.mkdir(parents=True, exist_ok=True)  # this process draws into it too, before the worker may
+        worker.draw(view.figures, df, drawn)
+        use_theme()
+    name = configuration_of(ms)
+    frames, learners = configurations(task, name, main, df, others, variants, allow_incomplete)
+    claims = pd.concat(
+        [view.claims(frame, config).assign(learner=learners[config]) for config, frame in frames.items()],
+        ignore_index=True,
+    ).assign(task=task)
+    where.mkdir(parents=True, exist_ok=True)
+    tables = write_tables(df, where / "tables", beside_paper=view.beside_paper)
+    claims.to_csv(where / "claims.csv", index=False)
+    evaluations = load_evaluations(root, runs)
+    general = generalisation(evaluations, view.measures)
+    general.to_csv(where / "generalisation.csv", index=False)
+    transfer, lost = write_transfer(evaluations, where / "tables", drawn, view.transfer or TRANSFER_FIGURES)
+    grid = verdict_grid(claims)
+    grid.to_csv(where / "tables" / "verdicts.csv", index=False)
+    analysed = Analysed(
+        task, root, where, drawn, calibration, all_runs, all_ms, problems, main, runs, ms, df, name, frames,
+        learners, others, variants, claims, grid, tables, evaluations, general, transfer, lost,
+        sorted(df.backend.unique()),
+    )  # fmt: skip
+    products = view.extras(analysed, worker)
+    if worker:
+        worker.wait()  # the report links the figures it finds
+    return view.report(analysed, products)
+
+
+def analyze(
+    root: Path,
+    out: Path,
+    allow_incomplete: bool = False,
+    variants: dict[str, Path] | None = None,
+    figures: bool = True,
+    calibration: Path = Path("results/calibration"),
+) -> Path:
+    """Every task's tables, figures, claims and REPORT.md from the files of ``root`` and of each
+    variant tree (another PPO configuration's runs, named); steps no engine.  A task's tables and
+    figures are made of the main learner's runs (PPO's); every learner's runs enter its claims,
+    under their configuration's name.  Without ``figures`` (nine tenths of an analysis' time)
+    every table, claim and REPORT.md is written the same, without its images.  ``calibration``:
+    the folder of ``stairbench calibrate``'s files that a task's report reads (descent's fixed
+    postures), wherever the report is written."""
+    tree = scanned(root)
+    tasks = tasks_in(tree) or [DEFAULT_TASK]  # a tree of no completed run: inventory says what it holds
+    lines: list[str] = [] if tasks[0] == DEFAULT_TASK else ["# stairbench report", ""]
+    for task in tasks:
+        report = analyze_task(root, out, task, tree, allow_incomplete, variants, figures, calibration)
+        if report.section is None:
+            lines = report.lines
+            continue
+        (out / get_task(task).path_prefix / "REPORT.md").write_text("\n".join(report.lines) + "\n")
+        at = lines.index(MAIN_SECTION_BEFORE) if MAIN_SECTION_BEFORE in lines else len(lines)
+        lines[at:at] = report.section
+    path = out / "REPORT.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
