@@ -24,12 +24,17 @@ VARIANTS ?= ppo-sb3=results/variants/ppo-sb3
 # the example plugins, which the tests load: a reward and a noise level, and a learner
 EXAMPLE_PLUGINS := examples/stairbench-stay-low examples/stairbench-cem
 
+# uv installs what pip would, from the same indexes, in a tenth of the time (12 s against about
+# 100 s here); it reads pip's find-links from PIP_FIND_LINKS (where a local CPU build of torch lies)
+UV := $(BIN)/uv pip install --python $(BIN)/python --quiet
+export UV_FIND_LINKS ?= $(PIP_FIND_LINKS)
+
 $(STAMP): pyproject.toml $(addsuffix /pyproject.toml,$(EXAMPLE_PLUGINS))
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (pybullet 3.2.7 has wheels only up to CPython 3.11)"; exit 1; }
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e ".[test,ray]"
-	$(BIN)/pip install --quiet --no-deps $(addprefix -e ,$(EXAMPLE_PLUGINS))
+	$(BIN)/pip install --quiet "uv==0.13.*"
+	$(UV) -e ".[test,ray]"
+	$(UV) --no-deps $(addprefix -e ,$(EXAMPLE_PLUGINS))
 	touch $(STAMP)
 
 venv: $(STAMP)
