@@ -43,6 +43,7 @@ from stairbench.analysis.pipeline import (
 )
 from stairbench.analysis.verdicts import LEGEND
 from stairbench.benchmark.stats import mean_ci, stratified_diff_ci
+from stairbench.core.robots import DEFAULT_ROBOT_NAME
 
 TASK = "descent"
 START_EPISODES = 20
@@ -411,6 +412,7 @@ def claims(df: pd.DataFrame, config: str) -> pd.DataFrame:
 def report(a: Analysed, p: Products) -> TaskReport:
     """descent/REPORT.md, and its short section of the main REPORT.md."""
     df, ms, name, drawn, claims, grid = a.df, a.ms, a.name, a.drawn, a.claims, a.grid
+    robot = "" if a.robot == DEFAULT_ROBOT_NAME else f", robot {a.robot}"
     seeds = ", ".join(f"{b} {n}" for b, n in (df.groupby("backend").seed.max() + 1).items())
     commits = sorted({f"{m.get('git_commit', 'unknown')[:10]}{' (dirty)' if m.get('git_dirty') else ''}" for m in ms})
     intro = [
@@ -430,7 +432,7 @@ def report(a: Analysed, p: Products) -> TaskReport:
     untrained_text = ", ".join(
         f"{r.backend} {r.untrained:.3f} [{r.lo:.3f}, {r.hi:.3f}]" for r in p.untrained.itertuples()
     )
-    whole = ["# stairbench report: descent", "", *problems_lines(a.problems), *intro, ""]
+    whole = [f"# stairbench report: descent{robot}", "", *problems_lines(a.problems), *intro, ""]
     whole += ["## Is descent worth learning? (declared before its runs in docs/descent-preregistration.md)", ""]
     whole += [*difficulty_lines(a.calibration, a.backends), ""]
     whole += [
@@ -503,12 +505,12 @@ def report(a: Analysed, p: Products) -> TaskReport:
         ),
         "",
     ]
-    lines = ["## Descent: the follow-up's task", "", *intro, "", *heads, "", *summary, ""]
+    lines = [f"## Descent: the follow-up's task{robot}", "", *intro, "", *heads, "", *summary, ""]
     lines += details(
         "The descent verdict grid (the task as a dimension of the claims)", [LEGEND + ".", "", md(grid, index=False)]
     )
     lines += [
-        "Its tables, figures (the pitch rate among them) and transfer: [descent/REPORT.md](descent/REPORT.md).",
+        f"Its tables, figures (the pitch rate among them) and transfer: [{a.link}/REPORT.md]({a.link}/REPORT.md).",
         "",
     ]
     return TaskReport(whole, lines)

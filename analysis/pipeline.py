@@ -9,8 +9,10 @@ generalisation and the transfer tables.  What differs between tasks is declared 
 :mod:`stairbench.analysis.ascent`, descent's :mod:`stairbench.analysis.descent`.  A task without
 one gets :data:`GENERIC`: the paper's figures and claims, and a short section.
 
-The main task (ascent) writes ``<out>/``; every other task writes ``<out>/<task>/``, with its own
-REPORT.md there and a short section in the main one.  Nothing here steps an engine.
+Each robot's runs of a task are analysed apart, as a part of their own: a robot is not pooled with
+another.  The main part (ascent, the default robot) writes ``<out>/``; every other part writes
+``<out>/<task>/<robot>/`` (each name left out where it is the default), with its own REPORT.md
+there and a short section in the main one.  Nothing here steps an engine.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.learners import DEFAULT_LEARNER
 from stairbench.benchmark.store import load_evaluations, scan_tree
 from stairbench.benchmark.tasks import DEFAULT_TASK, TASKS, get_task
+from stairbench.core.robots import DEFAULT_ROBOT_NAME, ROBOTS
 
 PAPER_SEEDS = 3  # the paper's protocol: three training repetitions per condition
 LEVELS = (PAPER_SEEDS, 10)  # claims are also decided on the first 3 (the paper's) and 10 seeds of a larger tree
@@ -52,14 +55,26 @@ def task_of(manifest: dict) -> str:
     return manifest["config"].get("task", DEFAULT_TASK)
 
 
+def robot_of(manifest: dict) -> str:
+    return manifest["config"].get("robot_name", DEFAULT_ROBOT_NAME)
+
+
+MAIN_PART = (DEFAULT_TASK, DEFAULT_ROBOT_NAME)
+
+
+def part_prefix(task: str, robot: str) -> str:
+    """Where a part's runs lie in a tree, and its files in an analysis: ``[<task>/][<robot>/]``."""
+    return get_task(task).path_prefix + ("" if robot == DEFAULT_ROBOT_NAME else f"{robot}/")
+
+
 def expected_runs(manifests: list[dict]) -> list:
     """The grid a tree's runs belong to: for PPO, the task's ``paper`` conditions in every engine
     found; for another learner, the paper's three rewards without noise and the task's own
     (``Task.rewards``) and any other condition it has; each task, engine and learner with as
     many seeds as its highest seed found (DART's PPO baselines have 3 seeds, MuJoCo's 30)."""
     specs = []
-    for task, learner in sorted({(task_of(m), learner_of(m)) for m in manifests}):
-        own = [m for m in manifests if learner_of(m) == learner and task_of(m) == task]
+    for task, robot, learner in sorted({(task_of(m), robot_of(m), learner_of(m)) for m in manifests}):
+        own = [m for m in manifests if (task_of(m), robot_of(m), learner_of(m)) == (task, robot, learner)]
         rewards = [*REWARDS, *get_task(task).rewards]
         conditions = (
             ["paper"]
@@ -70,15 +85,18 @@ def expected_runs(manifests: list[dict]) -> list:
         )
         for backend in sorted({m["config"]["backend"] for m in own}):
             seeds = max(m["config"]["seed"] for m in own if m["config"]["backend"] == backend) + 1
-            specs += grid([backend], conditions, seeds, own[0]["config"]["steps"], learner, task)
+            specs += grid([backend], conditions, seeds, own[0]["config"]["steps"], learner, task, robot)
     return specs
 
 
-def in_task(line: str, root: Path, task: str) -> bool:
-    """Whether a damaged or failed run's line (its directory first) is under ``task``'s part of the tree."""
-    if task != DEFAULT_TASK:
-        return line.startswith(str(root / get_task(task).path_prefix))
-    return not any(line.startswith(str(root / get_task(t).path_prefix)) for t in TASKS if t != DEFAULT_TASK)
+def in_part(line: str, root: Path, task: str, robot: str = DEFAULT_ROBOT_NAME) -> bool:
+    """Whether a damaged or failed run's line (its directory first) is under the part of ``task``
+    and ``robot`` of the tree: under its prefix, and not under a longer prefix of another part."""
+    own = part_prefix(task, robot)
+    others = [part_prefix(t, r) for t in TASKS for r in ROBOTS if (t, r) != (task, robot)]
+    return line.startswith(f"{root}/{own}") and not any(
+        len(o) > len(own) and o.startswith(own) and line.startswith(f"{root}/{o}") for o in others
+    )
 
 
 def scanned(root: Path):
@@ -89,25 +107,29 @@ def scanned(root: Path):
     return tree
 
 
-def tasks_in(tree) -> list[str]:
-    """The tasks a scanned tree has runs of, the main task (ascent) first."""
-    return sorted({task_of(m) for m in tree.manifests.values()}, key=lambda t: (t != DEFAULT_TASK, t))
+def parts_in(tree) -> list[tuple[str, str]]:
+    """The (task, robot) parts a scanned tree has runs of, the main part (ascent, the default robot) first."""
+    parts = {(task_of(m), robot_of(m)) for m in tree.manifests.values()}
+    return sorted(parts, key=lambda part: (part != MAIN_PART, part[0] != DEFAULT_TASK, part))
 
 
-def inventory(root: Path, task: str = DEFAULT_TASK, tree=None) -> tuple[dict[str, Path], list[dict], list[str]]:
-    """Verified completed runs of ``task``, their manifests, and one line per run of the expected
-    grid (:func:`expected_runs`) that is missing, failed or damaged; ``tree``: the root's
-    :func:`scanned` tree, when the caller has it already."""
+def inventory(
+    root: Path, task: str = DEFAULT_TASK, tree=None, robot: str = DEFAULT_ROBOT_NAME
+) -> tuple[dict[str, Path], list[dict], list[str]]:
+    """Verified completed runs of ``task`` and ``robot``, their manifests, and one line per run of
+    the expected grid (:func:`expected_runs`) that is missing, failed or damaged; ``tree``: the
+    root's :func:`scanned` tree, when the caller has it already."""
     tree = tree or scanned(root)
-    manifests = [m for m in tree.manifests.values() if task_of(m) == task]
+    manifests = [m for m in tree.manifests.values() if (task_of(m), robot_of(m)) == (task, robot)]
     runs = {m["run"]: tree.runs[m["run"]] for m in manifests}
-    damaged = [p for p in tree.damaged if in_task(p, root, task)]
-    failed = [p for p in tree.failed if in_task(p, root, task)]
+    damaged = [p for p in tree.damaged if in_part(p, root, task, robot)]
+    failed = [p for p in tree.failed if in_part(p, root, task, robot)]
     problems = [f"damaged: {p}" for p in damaged] + [f"failed: {p}" for p in failed]
     flagged = {line.split(":", 1)[0] for line in damaged} | {line.split(" (", 1)[0] for line in failed}
     if not manifests:
         raise FileNotFoundError(
-            f"no completed {task} runs under {root}" + (": " + "; ".join(problems) if problems else "")
+            f"no completed {task} runs{'' if robot == DEFAULT_ROBOT_NAME else f' of robot {robot}'} under {root}"
+            + (": " + "; ".join(problems) if problems else "")
         )
     for spec in expected_runs(manifests):
         if spec.relpath not in runs and str(root / spec.relpath) not in flagged:
@@ -116,13 +138,13 @@ def inventory(root: Path, task: str = DEFAULT_TASK, tree=None) -> tuple[dict[str
 
 
 def load_tree(
-    root: Path, allow_incomplete: bool, task: str = DEFAULT_TASK, tree=None
+    root: Path, allow_incomplete: bool, task: str = DEFAULT_TASK, tree=None, robot: str = DEFAULT_ROBOT_NAME
 ) -> tuple[dict[str, Path], list[dict], list[str], pd.DataFrame]:
-    """A verified tree's runs of ``task``, manifests, problems and tidy rows, with each row's
+    """A verified tree's runs of ``task`` and ``robot``, manifests, problems and tidy rows, with each row's
     ``learner``, in today's readings: a tree made before I moved to the centroid has I at the
     chassis origin only, so its ``instability`` rows are that reading (``instability_chassis``),
     and it has no centroid I."""
-    runs, ms, problems = inventory(root, task, tree)
+    runs, ms, problems = inventory(root, task, tree, robot)
     if problems and not allow_incomplete:
         raise IncompleteResults(
             f"{root} is incomplete or damaged ({len(problems)} runs); fix or rerun them, "
@@ -232,8 +254,10 @@ class Analysed:
     """What every task's analysis makes, and what its ``extras`` and ``report`` read."""
 
     task: str
+    robot: str
     root: Path
-    where: Path  # the task's folder: ``<out>`` for the main task, ``<out>/<task>`` otherwise
+    where: Path  # the part's folder: ``<out>`` for the main part, ``<out>/<task>/<robot>`` otherwise
+    link: str  # that folder, from the main REPORT.md's
     drawn: Path | None  # the figures' folder, None without figures
     calibration: Path  # ``stairbench calibrate``'s files, wherever the report is written
     all_runs: dict[str, Path]  # every learner's runs of the task
@@ -295,22 +319,32 @@ class TaskAnalysis:
     transfer: dict[str, str] | None = None
 
 
-def generic_report(a: Analysed, _products) -> TaskReport:
-    """A task without an analysis of its own: its runs, and the paper's claims asked of it."""
-    title = f"## {a.task}"
-    lines = [
-        f"# stairbench report: {a.task}",
+def part_name(a: Analysed) -> str:
+    return a.task if a.robot == DEFAULT_ROBOT_NAME else f"{a.task}, robot {a.robot}"
+
+
+def short_section(a: Analysed) -> list[str]:
+    """A part's section of the main REPORT.md where its analysis gives none: its runs, its verdict
+    grid, and a link to its own report."""
+    return [
+        f"## {part_name(a)}",
         "",
         *problems_lines(a.problems),
-        f"{len(a.ms)} completed {a.task} runs of `{a.name}`; the paper's claims asked of it.",
+        f"{len(a.ms)} completed runs of `{a.name}`; the paper's claims asked of them.",
         "",
         LEGEND + ".",
         "",
         md(a.grid, index=False),
         "",
+        f"Its tables, figures and transfer: [{a.link}/REPORT.md]({a.link}/REPORT.md).",
+        "",
     ]
-    link = f"Its tables, figures and transfer: [{a.task}/REPORT.md]({a.task}/REPORT.md)."
-    return TaskReport(lines, [title, "", *lines[2:], link, ""])
+
+
+def generic_report(a: Analysed, _products) -> TaskReport:
+    """A task without an analysis of its own: its runs, and the paper's claims asked of it."""
+    section = short_section(a)
+    return TaskReport([f"# stairbench report: {part_name(a)}", "", *section[2:-2]], section)
 
 
 GENERIC = TaskAnalysis(figures=write_figures, claims=claims_at_every_level, report=generic_report)
@@ -322,10 +356,16 @@ def task_analysis(task: str) -> TaskAnalysis:
 
 
 def configurations(
-    task: str, name: str, main: str, df: pd.DataFrame, others, variants: dict[str, Path] | None, allow_incomplete: bool
+    part: tuple[str, str],
+    name: str,
+    main: str,
+    df: pd.DataFrame,
+    others,
+    variants: dict[str, Path] | None,
+    allow_incomplete: bool,
 ) -> tuple[dict[str, pd.DataFrame], dict[str, str]]:
-    """Every configuration's rows of ``task`` and its learner: the main one first, then each variant
-    tree's that has runs of the task, then each other learner's."""
+    """Every configuration's rows of a (task, robot) part and its learner: the main one first, then
+    each variant tree's that has runs of the part, then each other learner's."""
     frames, learners = {name: df}, {name: main}
     for variant, path in (variants or {}).items():
         if variant in frames:
@@ -333,9 +373,9 @@ def configurations(
                 f"variant name {variant!r} is taken by {'the main tree' if variant == name else 'another'}"
             )
         tree = scanned(path)
-        if task not in tasks_in(tree):
+        if part not in parts_in(tree):
             continue
-        rows = load_tree(path, allow_incomplete, task, tree)[3]
+        rows = load_tree(path, allow_incomplete, part[0], tree, part[1])[3]
         frames[variant], learners[variant] = rows.drop(columns="learner"), str(rows.learner.iloc[0])
     for config, (learner, frame) in others.items():
         if config in frames:
@@ -353,13 +393,15 @@ def analyze_task(
     variants: dict[str, Path] | None = None,
     figures: bool = True,
     calibration: Path = Path("results/calibration"),
+    robot: str = DEFAULT_ROBOT_NAME,
 ) -> TaskReport:
-    """One task's tables, figures, claims, generalisation and transfer, under ``<out>/`` (the main
-    task) or ``<out>/<task>/``; returns its report.  Every step but the task's ``ANALYSIS`` hooks
-    is the same for every task."""
+    """One part's (``task`` and ``robot``) tables, figures, claims, generalisation and transfer,
+    under ``<out>/`` (the main part) or ``<out>/<task>/<robot>/``; returns its report, with a section
+    of the main one.  Every step but the task's ``ANALYSIS`` hooks is the same for every task."""
     view = task_analysis(task)
-    where = out / get_task(task).path_prefix
-    all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete, task, tree)
+    link = part_prefix(task, robot).rstrip("/")
+    where = out / link
+    all_runs, all_ms, problems, everything = load_tree(root, allow_incomplete, task, tree, robot)
     main, runs, ms, df, others = split_learners(all_runs, all_ms, everything)
     drawn = where / "figures" if figures else None
     worker = FigureWorker() if drawn else None
@@ -368,7 +410,7 @@ def analyze_task(
         worker.draw(view.figures, df, drawn)
         use_theme()
     name = configuration_of(ms)
-    frames, learners = configurations(task, name, main, df, others, variants, allow_incomplete)
+    frames, learners = configurations((task, robot), name, main, df, others, variants, allow_incomplete)
     claims = pd.concat(
         [view.claims(frame, config).assign(learner=learners[config]) for config, frame in frames.items()],
         ignore_index=True,
@@ -383,14 +425,17 @@ def analyze_task(
     grid = verdict_grid(claims)
     grid.to_csv(where / "tables" / "verdicts.csv", index=False)
     analysed = Analysed(
-        task, root, where, drawn, calibration, all_runs, all_ms, problems, main, runs, ms, df, name, frames,
-        learners, others, variants, claims, grid, tables, evaluations, general, transfer, lost,
+        task, robot, root, where, link, drawn, calibration, all_runs, all_ms, problems, main, runs, ms, df,
+        name, frames, learners, others, variants, claims, grid, tables, evaluations, general, transfer, lost,
         sorted(df.backend.unique()),
     )  # fmt: skip
     products = view.extras(analysed, worker)
     if worker:
         worker.wait()  # the report links the figures it finds
-    return view.report(analysed, products)
+    report = view.report(analysed, products)
+    if report.section is None and (task, robot) != MAIN_PART:  # the main report's analysis, another robot
+        return TaskReport(report.lines, short_section(analysed))
+    return report
 
 
 def analyze(
@@ -409,14 +454,14 @@ def analyze(
     the folder of ``stairbench calibrate``'s files that a task's report reads (descent's fixed
     postures), wherever the report is written."""
     tree = scanned(root)
-    tasks = tasks_in(tree) or [DEFAULT_TASK]  # a tree of no completed run: inventory says what it holds
-    lines: list[str] = [] if tasks[0] == DEFAULT_TASK else ["# stairbench report", ""]
-    for task in tasks:
-        report = analyze_task(root, out, task, tree, allow_incomplete, variants, figures, calibration)
+    parts = parts_in(tree) or [MAIN_PART]  # a tree of no completed run: inventory says what it holds
+    lines: list[str] = [] if parts[0] == MAIN_PART else ["# stairbench report", ""]
+    for task, robot in parts:
+        report = analyze_task(root, out, task, tree, allow_incomplete, variants, figures, calibration, robot)
         if report.section is None:
             lines = report.lines
             continue
-        (out / get_task(task).path_prefix / "REPORT.md").write_text("\n".join(report.lines) + "\n")
+        (out / part_prefix(task, robot) / "REPORT.md").write_text("\n".join(report.lines) + "\n")
         at = lines.index(MAIN_SECTION_BEFORE) if MAIN_SECTION_BEFORE in lines else len(lines)
         lines[at:at] = report.section
     path = out / "REPORT.md"

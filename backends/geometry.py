@@ -51,9 +51,13 @@ class Chassis:
 
 
 def chassis(robot: RobotSpec) -> Chassis:
-    """The hull between the main tracks; its belly sits 3 cm above the track bottom."""
-    inner = robot.main_track_y - robot.track_width / 2 - 0.01
-    return Chassis((robot.track_length / 2, inner, 0.07), 0.01, robot.chassis_mass)
+    """The hull between the main tracks (``RobotSpec.hull``; by default the track's length, 1 cm
+    inside each main track and 0.14 m tall, its belly 3 cm above the track bottom)."""
+    if robot.hull is None:
+        inner = robot.main_track_y - robot.track_width / 2 - 0.01
+        return Chassis((robot.track_length / 2, inner, 0.07), robot.hull_z, robot.chassis_mass)
+    length, width, height = robot.hull
+    return Chassis((length / 2, width / 2, height / 2), robot.hull_z, robot.chassis_mass)
 
 
 def flippers(robot: RobotSpec) -> tuple[Flipper, Flipper]:

@@ -40,7 +40,7 @@ from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.stats import mean_ci, wilson
 from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
-from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, RobotSpec, StairSpec, held_out_stairs
+from stairbench.core.spec import DEFAULT_ROBOT, RobotSpec, StairSpec, held_out_stairs, table_one
 
 COLUMNS = ["backend", "probe", "stair", "episode", "metric", "value"]
 METRICS = ("return", "success", "length", "progress")
@@ -127,11 +127,11 @@ def plan(
     if tuning:
         out += [Episode("untrained", "tuning", i, None, s, untrained) for i, s in enumerate(TUNING_SEEDS)]
     out += [Episode("mid-posture", "generator", i, None, seed + i, mid_posture) for i in range(episodes)]
-    out += [Episode("scripted", name, 0, stair, 0, scripted) for name, stair in TABLE_I.items()]
+    out += [Episode("scripted", name, 0, stair, 0, scripted) for name, stair in table_one(robot).items()]
     out += [
         Episode("scripted", "held-out", i, stair, i, scripted) for i, stair in enumerate(held_out_stairs(grid, robot))
     ]
-    out += posture_episodes(robot, "postures", [(name, stair, 0) for name, stair in TABLE_I.items()])
+    out += posture_episodes(robot, "postures", [(name, stair, 0) for name, stair in table_one(robot).items()])
     own = task_part(task)
     return out + (own.probes(robot, grid, tuning) if own else [])
 

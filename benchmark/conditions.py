@@ -1,4 +1,5 @@
-"""The experiment grid: conditions (reward x noise), seeds, backends, a learner and a task, from the registries.
+"""The experiment grid, from the registries: conditions (reward x noise), seeds, backends, a
+learner, a task and a robot.
 
 The paper's six conditions: the three rewards without noise, and the default reward under the
 three noise levels; a task's ``paper`` grid is its own (``Task.conditions``; descent adds its two
@@ -14,7 +15,8 @@ from dataclasses import dataclass
 from stairbench import backends
 from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.noise import NOISE_LEVELS
-from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
+from stairbench.benchmark.tasks import DEFAULT_TASK, TASKS, get_task
+from stairbench.core.robots import DEFAULT_ROBOT_NAME, get_robot
 from stairbench.rewards import REWARDS
 
 
@@ -75,7 +77,8 @@ class RunSpec:
 
     Its path in a results tree is ``backend/condition/seedK`` for the paper's learner, PPO, and
     ``backend/condition/learner/seedK`` for any other, after the task's prefix (``Task.path_prefix``:
-    none for ascent, ``descent/`` for descent).
+    none for ascent, ``descent/`` for descent) and the robot's (none for the default robot,
+    ``<robot>/`` for any other).
     """
 
     backend: str
@@ -84,18 +87,28 @@ class RunSpec:
     steps: int
     learner: str = DEFAULT_LEARNER
     task: str = DEFAULT_TASK
+    robot: str = DEFAULT_ROBOT_NAME
 
     @property
     def relpath(self) -> str:
-        return run_path(self.backend, self.condition, self.seed, self.learner, self.task)
+        return run_path(self.backend, self.condition, self.seed, self.learner, self.task, self.robot)
 
 
 def run_path(
-    backend: str, condition: Condition, seed: int, learner: str = DEFAULT_LEARNER, task: str = DEFAULT_TASK
+    backend: str,
+    condition: Condition,
+    seed: int,
+    learner: str = DEFAULT_LEARNER,
+    task: str = DEFAULT_TASK,
+    robot: str = DEFAULT_ROBOT_NAME,
 ) -> str:
     task_part = get_task(task).path_prefix
+    get_robot(robot)
+    if robot in TASKS:  # the robot's part would read as a task's
+        raise ValueError(f"robot {robot!r} has a task's name; a robot's name must not be one of: {TASKS.listing()}")
+    robot_part = "" if robot == DEFAULT_ROBOT_NAME else f"{robot}/"
     learner_part = "" if learner == DEFAULT_LEARNER else f"{learner}/"
-    return f"{task_part}{backend}/{condition.name}/{learner_part}seed{seed}"
+    return f"{task_part}{robot_part}{backend}/{condition.name}/{learner_part}seed{seed}"
 
 
 def grid(
@@ -105,15 +118,17 @@ def grid(
     steps: int = 10_000,
     learner: str = DEFAULT_LEARNER,
     task: str = DEFAULT_TASK,
+    robot: str = DEFAULT_ROBOT_NAME,
 ) -> list[RunSpec]:
     get_task(task)
+    get_robot(robot)
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds}")
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     get_learner(learner)
     return [
-        RunSpec(b, c, s, steps, learner, task)
+        RunSpec(b, c, s, steps, learner, task, robot)
         for b in resolve_backends(list(backend_names or []))
         for c in resolve_conditions(list(conditions), task)
         for s in range(seeds)

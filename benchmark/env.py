@@ -9,7 +9,8 @@ backend                 registered physics backend name ("mujoco", "pybullet", "
 reward                  registered reward name ("default", "nesm", "sp", ...)
 noise                   registered noise level ("none", "low", "medium", "high", ...)
 stair                   a fixed StairSpec (evaluation); None samples the paper's generator
-robot                   the RobotSpec; the Absolem-class default
+robot                   a registered robot's name (:mod:`stairbench.core.robots`: "default", our
+                        Absolem-class robot, or "jaguar") or a RobotSpec
 control_period          seconds of physics per action; 0.3 s
 max_steps               truncation horizon; the paper's 100 control steps
 render_mode             None or "rgb_array" (backends that implement ``render``)
@@ -70,6 +71,7 @@ from stairbench.backends.base import Motion
 from stairbench.benchmark.metrics import chassis_instability, footprint_points, footprint_ratio, instability
 from stairbench.benchmark.noise import noise_xi
 from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
+from stairbench.core.robots import robot_named
 from stairbench.core.spec import DEFAULT_ROBOT, Layout, RobotSpec, StairSpec, sample_staircase
 from stairbench.rewards import StepMeasures, make_reward, reads_motion
 
@@ -102,7 +104,7 @@ class TraversalEnv(gym.Env):
         reward: str = "default",
         noise: str = "none",
         stair: StairSpec | None = None,
-        robot: RobotSpec = DEFAULT_ROBOT,
+        robot: str | RobotSpec = DEFAULT_ROBOT,
         control_period: float = 0.3,
         max_steps: int = 100,
         render_mode: str | None = None,
@@ -116,6 +118,7 @@ class TraversalEnv(gym.Env):
         self.reward_name, self.noise_name = reward, noise
         self.reward_fn = make_reward(reward)
         self.xi = noise_xi(noise)
+        robot = robot_named(robot)
         self.robot, self.fixed_stair = robot, stair
         self.max_steps, self.render_mode = max_steps, render_mode
         self.backend = make_backend(backend, robot, control_period)

@@ -20,7 +20,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from stairbench.benchmark.conditions import RunSpec
-from stairbench.core.spec import HELD_OUT_GRID, TABLE_I, StairSpec, held_out_stairs
+from stairbench.core.spec import DEFAULT_ROBOT, HELD_OUT_GRID, RobotSpec, StairSpec, held_out_stairs, table_one
 
 COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric", "value"]
 METRICS = (
@@ -35,10 +35,11 @@ METRICS = (
 )
 
 
-def staircases(grid: int) -> list[tuple[str, str, StairSpec]]:
-    """(set, name, StairSpec) for every evaluation episode: Table I first, then the held-out grid."""
-    out = [("table1", name, stair) for name, stair in TABLE_I.items()]
-    out += [("held-out", f"h{i}", stair) for i, stair in enumerate(held_out_stairs(grid))]
+def staircases(grid: int, robot: RobotSpec = DEFAULT_ROBOT) -> list[tuple[str, str, StairSpec]]:
+    """(set, name, StairSpec) for every evaluation episode: ``robot``'s Table I first, then its
+    held-out grid (both relative to its H_critical)."""
+    out = [("table1", name, stair) for name, stair in table_one(robot).items()]
+    out += [("held-out", f"h{i}", stair) for i, stair in enumerate(held_out_stairs(grid, robot))]
     return out
 
 
@@ -52,10 +53,10 @@ def evaluate_policy(model, spec: RunSpec, config: dict, test_backends: list[str]
     metrics = METRICS + get_task(spec.task).metrics
     rows = []
     for test_backend in test_backends:
-        test_spec = RunSpec(test_backend, c, spec.seed, spec.steps, spec.learner, spec.task)
+        test_spec = RunSpec(test_backend, c, spec.seed, spec.steps, spec.learner, spec.task, spec.robot)
         env = make_env(test_spec, config)
         try:
-            for i, (group, name, stair) in enumerate(staircases(config["evaluation"]["grid"])):
+            for i, (group, name, stair) in enumerate(staircases(config["evaluation"]["grid"], env.robot)):
                 stats = run_test_episode(model, env, seed=i, stair=stair)
                 rows += [
                     (

@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.learners import DEFAULT_LEARNER, ENV_KEYS, check_config
 from stairbench.benchmark.tasks import get_task
-from stairbench.core.spec import DEFAULT_ROBOT
+from stairbench.core.robots import DEFAULT_ROBOT_NAME, get_robot
 
 OWN_KEYS = ("name", "learner", "plugins")  # a configuration's keys that are not sections
 
@@ -124,7 +124,8 @@ class RunConfig:
         noise level, backend and learner by its hash), nor are the engines its final policy is
         evaluated in: they decide which rows ``evaluation.csv`` holds, and ``stairbench evaluate``
         adds more later.  The learner is named unless it is ``ppo``, so that a PPO run's hash is
-        what it was before learners were a choice; likewise the task unless it is ``ascent``."""
+        what it was before learners were a choice; likewise the task unless it is ``ascent``, and the
+        robot's name unless it is ``default`` (its figures are always there)."""
         if spec.learner != self.learner:
             raise ValueError(
                 f"run {spec.relpath} is learner {spec.learner!r}'s, but its configuration "
@@ -136,7 +137,7 @@ class RunConfig:
             "noise": spec.condition.noise,
             "seed": spec.seed,
             "steps": spec.steps,
-            "robot": asdict(DEFAULT_ROBOT),
+            "robot": get_robot(spec.robot).hash_fields(),
             **copy.deepcopy(dict(self.sections)),
             "env": self.env.as_dict(),
             "test": self.test.as_dict(),
@@ -144,6 +145,8 @@ class RunConfig:
         }
         if self.learner != DEFAULT_LEARNER:
             payload["learner"] = self.learner
+        if spec.robot != DEFAULT_ROBOT_NAME:
+            payload["robot_name"] = spec.robot
         payload.update(get_task(spec.task).hash_payload())
         return payload
 

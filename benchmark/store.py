@@ -39,6 +39,7 @@ import pandas as pd
 from stairbench.benchmark.conditions import Condition, RunSpec, run_path
 from stairbench.benchmark.learners import DEFAULT_LEARNER
 from stairbench.benchmark.tasks import DEFAULT_TASK
+from stairbench.core.robots import DEFAULT_ROBOT_NAME
 
 MANIFEST = "manifest.json"
 RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv")  # what a failed run must not keep
@@ -53,7 +54,7 @@ MAX_BYTES = {
     "policy.zip": 64 << 20,
 }
 CHUNK = 1 << 20
-RUN_PATH = re.compile(r"(?:[A-Za-z0-9_.+-]+/){2,4}seed[0-9]+")  # [task/]backend/condition/[learner/]seedK
+RUN_PATH = re.compile(r"(?:[A-Za-z0-9_.+-]+/){2,5}seed[0-9]+")  # [task/][robot/]backend/condition/[learner/]seedK
 
 
 def atomic_write(path: Path, data: bytes) -> None:
@@ -239,7 +240,9 @@ def claimed_run(run_dir: Path, manifest: dict) -> str:
     """The run a manifest says it is, if that names a run and agrees with the manifest's config."""
     run = manifest.get("run")
     if not isinstance(run, str) or not RUN_PATH.fullmatch(run) or ".." in run.split("/"):
-        raise DamagedRun(f"{run_dir}: its manifest's run {run!r} is not [<task>/]backend/reward-noise/[learner/]seedK")
+        raise DamagedRun(
+            f"{run_dir}: its manifest's run {run!r} is not [<task>/][<robot>/]backend/reward-noise/[learner/]seedK"
+        )
     cfg = manifest.get("config")
     if isinstance(cfg, dict) and {"backend", "reward", "noise", "seed"} <= set(cfg):
         try:
@@ -249,6 +252,7 @@ def claimed_run(run_dir: Path, manifest: dict) -> str:
                 cfg["seed"],
                 cfg.get("learner", DEFAULT_LEARNER),
                 cfg.get("task", DEFAULT_TASK),
+                cfg.get("robot_name", DEFAULT_ROBOT_NAME),
             )
         except ValueError as err:
             raise DamagedRun(f"{run_dir}: its manifest's config names no run: {err}") from None
@@ -419,6 +423,7 @@ def load_run(run_dir: str | os.PathLike) -> tuple[RunSpec, dict]:
         cfg["steps"],
         cfg.get("learner", DEFAULT_LEARNER),
         cfg.get("task", DEFAULT_TASK),
+        cfg.get("robot_name", DEFAULT_ROBOT_NAME),
     ), cfg
 
 

@@ -1,10 +1,10 @@
 """Entry points of installed plugins, loaded when a registry's package is first imported.
 
 The groups are ``stairbench.rewards``, ``stairbench.noise``, ``stairbench.backends``,
-``stairbench.learners`` and ``stairbench.tasks``; each entry names a module (or ``module:attr``)
-whose import registers what it defines.  Each registry's package calls :func:`load_entry_points`
-for its group at the end of its import, so the driver, spawned pool workers and Ray workers all
-see the same registries.
+``stairbench.learners``, ``stairbench.tasks`` and ``stairbench.robots``; each entry names a
+module (or ``module:attr``) whose import registers what it defines.  Each registry's package (for
+robots, :mod:`stairbench.core.robots`) calls :func:`load_entry_points` for its group at the end of
+its import, so the driver, spawned pool workers and Ray workers all see the same registries.
 This module imports nothing of the package, so that every registry can use it.
 """
 
@@ -12,7 +12,14 @@ from __future__ import annotations
 
 from importlib import metadata
 
-GROUPS = ("stairbench.rewards", "stairbench.noise", "stairbench.backends", "stairbench.learners", "stairbench.tasks")
+GROUPS = (
+    "stairbench.rewards",
+    "stairbench.noise",
+    "stairbench.backends",
+    "stairbench.learners",
+    "stairbench.tasks",
+    "stairbench.robots",
+)
 LOADED: dict[str, str] = {}  # plugin key (an entry point, or a --plugin spec) -> what was loaded
 
 

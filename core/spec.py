@@ -23,7 +23,7 @@ MuJoCo, PyBullet and DART worlds cannot drift apart.  Frame conventions shared b
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from functools import cached_property
 
 import numpy as np
@@ -63,7 +63,16 @@ class RobotSpec:
     wheel_torque_max            effort cap of each axle's drive                        N m
     flipper_torque_max          effort cap of each flipper-pair servo                  N m
     flipper_speed_max           fastest a flipper servo turns (gear-limited)           rad/s
+    track_gap                   lateral gap between a main track and its flipper       m
+    hull                        the hull box's (length, width, height), or None: the   m
+                                track length, the width between the main tracks less
+                                2 cm, 0.14 m
+    hull_z                      the hull box's centre above the main axle line         m
     ==========================  =====================================================  ========
+
+    ``track_gap``, ``hull`` and ``hull_z`` came with the second robot; at their defaults the robot
+    is what it was before, and :meth:`hash_fields` leaves them out, so that no stored run's config
+    hash moves.  Named presets are in :mod:`stairbench.core.robots`.
     """
 
     track_length: float = 0.50
@@ -86,6 +95,9 @@ class RobotSpec:
     wheel_torque_max: float = 10.0
     flipper_torque_max: float = 120.0
     flipper_speed_max: float = 0.55
+    track_gap: float = 0.005
+    hull: tuple[float, float, float] | None = None
+    hull_z: float = 0.01
 
     def __post_init__(self) -> None:
         positive = (
@@ -124,6 +136,27 @@ class RobotSpec:
             )
         if 2 * (self.track_width + self.flipper_track_width) >= self.width:
             raise ValueError("RobotSpec.width must exceed the two main tracks plus the two flipper tracks")
+        if not (math.isfinite(self.track_gap) and 0 <= self.track_gap):
+            raise ValueError(f"RobotSpec.track_gap must be a finite number >= 0 m, got {self.track_gap!r}")
+        if self.hull is not None:
+            if not (len(self.hull) == 3 and all(math.isfinite(v) and v > 0 for v in self.hull)):
+                raise ValueError(f"RobotSpec.hull must be None or (length, width, height) > 0 m, got {self.hull!r}")
+            if self.hull[1] / 2 >= self.main_track_y - self.track_width / 2:
+                raise ValueError(
+                    f"RobotSpec.hull's width {self.hull[1]} m must fit between the main tracks' inner "
+                    f"edges, {2 * (self.main_track_y - self.track_width / 2):.3f} m apart"
+                )
+        if not math.isfinite(self.hull_z):
+            raise ValueError(f"RobotSpec.hull_z must be a finite number, got {self.hull_z!r}")
+
+    def hash_fields(self) -> dict:
+        """The fields a run's config hash is of: every field, except those added with the second robot
+        while they keep their defaults (so that the default robot's runs keep their hashes)."""
+        fields = asdict(self)
+        for name in ADDED_FIELDS:
+            if fields[name] == RobotSpec.__dataclass_fields__[name].default:
+                del fields[name]
+        return fields
 
     @property
     def total_mass(self) -> float:
@@ -174,7 +207,7 @@ class RobotSpec:
     @property
     def main_track_y(self) -> float:
         """Lateral offset of each main track's centre line."""
-        return self.width / 2 - self.flipper_track_width - self.track_width / 2 - 0.005
+        return self.width / 2 - self.flipper_track_width - self.track_gap - self.track_width / 2
 
     @property
     def flipper_track_y(self) -> float:
@@ -377,6 +410,9 @@ class Layout:
     def on_incline(self, x: float) -> bool:
         """Whether G's projection lies between the first and the last nosing."""
         return 0.0 <= x <= self.stair.last_nosing_x
+
+
+ADDED_FIELDS = ("track_gap", "hull", "hull_z")
 
 
 def table_one(robot: RobotSpec = RobotSpec()) -> dict[str, StairSpec]:

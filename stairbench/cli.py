@@ -27,7 +27,8 @@ from stairbench.benchmark.runner import CLAIMS, LocalExecutor, RayExecutor, is_c
 from stairbench.benchmark.store import load_policy, load_run, verify_run
 from stairbench.benchmark.tasks import DEFAULT_TASK
 from stairbench.core.provenance import origin
-from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I, check_held_out_grid
+from stairbench.core.robots import DEFAULT_ROBOT_NAME, ROBOTS, get_robot
+from stairbench.core.spec import TABLE_I, check_held_out_grid, table_one
 from stairbench.rewards import REWARDS
 
 # Imported by the verbs that need them, being slow to import (seconds on this machine) and needed
@@ -56,12 +57,18 @@ def cmd_play(args) -> int:
         raise SystemExit(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
     if args.backend not in backends.BACKENDS:
         raise SystemExit(f"unknown backend {args.backend!r}; valid: {sorted(backends.BACKENDS)}")
+    robot = get_robot(args.robot)
     env = TraversalEnv(
-        backend=args.backend, reward=args.reward, noise=args.noise, stair=TABLE_I[args.stair], task=args.task
+        backend=args.backend,
+        reward=args.reward,
+        noise=args.noise,
+        stair=table_one(robot)[args.stair],
+        task=args.task,
+        robot=robot,
     )
     controller = env.task.scripted()
     obs, info = env.reset(seed=args.seed)
-    table = Table(title=f"scripted controller, {args.task}, {args.backend}, {args.stair} staircase")
+    table = Table(title=f"scripted controller, {args.task}, robot {args.robot}, {args.backend}, {args.stair} staircase")
     motion = ["peak pitch rate"] if env.reads_motion else []
     for col in ("step", "p_x", "p_y", "psi_front", "psi_rear", "progress", "I [m]", "P/P_max", *motion, "reward"):
         table.add_column(col, justify="right")
@@ -110,10 +117,14 @@ def cmd_list(args) -> int:
         ("learner", f"{name} (configurations {', '.join(lrn.configs)})", origin(lrn.module))
         for name, lrn in sorted(LEARNERS.items())
     ]
+    rows += [
+        ("robot", f"{name} ({robot.total_mass:g} kg, H_critical {robot.h_critical:.3f} m)", origin(ROBOTS.module(name)))
+        for name, robot in sorted(ROBOTS.items())
+    ]
     print_table(pd.DataFrame(rows, columns=["kind", "name", "from"]), "registered names")
     learner = args.learner or "ppo"
-    specs = grid(args.backend, args.conditions, args.seeds, args.steps, learner, args.task)
-    table = Table(title=f"{len(specs)} runs of learner {learner}, {args.task}")
+    specs = grid(args.backend, args.conditions, args.seeds, args.steps, learner, args.task, args.robot)
+    table = Table(title=f"{len(specs)} runs of learner {learner}, {args.task}, robot {args.robot}")
     for col in ("backend", "reward", "noise", "seeds", "steps"):
         table.add_column(col)
     seen: dict[tuple, list[int]] = {}
@@ -137,7 +148,7 @@ def eval_backends(names: list[str] | None, specs) -> list[str]:
 def cmd_run(args) -> int:
     config = load_config(args.config, args.learner).with_plugins(args.plugin).with_evaluation(grid=args.eval_grid)
     check_held_out_grid(config.evaluation.grid)  # before any training, not in every worker
-    specs = grid(args.backend, args.conditions, args.seeds, args.steps, config.learner, args.task)
+    specs = grid(args.backend, args.conditions, args.seeds, args.steps, config.learner, args.task, args.robot)
     config = config.with_evaluation(backends=eval_backends(args.eval_backends, specs))
     out = Path(args.out)
     todo = [s for s in specs if not is_complete(out, s, config)]
@@ -176,10 +187,12 @@ def cmd_calibrate(args) -> int:
     if args.backend not in backends.BACKENDS:
         raise ValueError(f"unknown backend {args.backend!r}; valid backends: {sorted(backends.BACKENDS)}")
     explore = get_learner(args.learner).explore
+    robot = get_robot(args.robot)
     rows = calibrate(
         args.backend,
         args.episodes,
         args.seed,
+        robot=robot,
         grid=check_held_out_grid(args.grid),
         tuning=not args.no_tuning,
         explore=explore,
@@ -188,12 +201,15 @@ def cmd_calibrate(args) -> int:
     summary = summarise(rows)
     print_table(
         summary.drop(columns="backend"),
-        f"{args.task} difficulty, {args.backend} ({args.episodes} generator staircases from seed {args.seed}"
+        f"{args.task} difficulty, robot {args.robot}, {args.backend} "
+        f"({args.episodes} generator staircases from seed {args.seed}"
         + ("" if args.no_tuning else "; tuning: seeds 0-99")
         + f"; untrained: {args.learner}'s)",
     )
-    suffix = ("" if args.task == DEFAULT_TASK else f"-{args.task}") + (
-        "" if args.learner == "ppo" else f"-{args.learner}"
+    suffix = (
+        ("" if args.task == DEFAULT_TASK else f"-{args.task}")
+        + ("" if args.robot == DEFAULT_ROBOT_NAME else f"-{args.robot}")
+        + ("" if args.learner == "ppo" else f"-{args.learner}")
     )
     out = Path(args.out or f"results/calibration/{args.backend}{suffix}.csv")
     summary_path = out.with_name(out.stem + "_summary.csv")
@@ -202,7 +218,7 @@ def cmd_calibrate(args) -> int:
     summary.to_csv(summary_path, index=False, float_format="%.6g")
     console.print(f"tidy rows in {out.resolve()}, summary in {summary_path.resolve()}")
     own = task_part(args.task)
-    checks = own.checks(rows, DEFAULT_ROBOT) if own else {}
+    checks = own.checks(rows, robot) if own else {}
     for name, table in checks.items():
         path = out.with_name(f"{out.stem}_{name}.csv")
         table.to_csv(path, index=False, float_format="%.6g")
@@ -336,7 +352,7 @@ def cmd_render(args) -> int:
     verify_run(Path(args.run_dir))  # a run directory is its path's run, its files its manifest's
     spec, cfg = load_run(args.run_dir)
     model = load_policy(args.run_dir)
-    env = make_env(spec, cfg, TABLE_I[args.stair], render_mode="rgb_array")
+    env = make_env(spec, cfg, table_one(get_robot(spec.robot))[args.stair], render_mode="rgb_array")
     frames = []
     stats = run_test_episode(model, env, seed=0, on_state=lambda: frames.append(env.render()))
     env.close()
@@ -365,6 +381,16 @@ def add_grid_arguments(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_TASK,
         help="a registered task: ascent (the paper's; default), descent ('paper' then adds its rewards "
         "pitch-rate and shock), or a plugin's",
+    )
+    add_robot_argument(p)
+
+
+def add_robot_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--robot",
+        default=DEFAULT_ROBOT_NAME,
+        help="a registered robot: default (our Absolem-class robot, the baselines'), jaguar (the follow-up's "
+        "Jaguar V4), or a plugin's",
     )
 
 
@@ -402,7 +428,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="MODULE",
-        help="a module name or .py file that registers rewards, noise levels, backends, learners or tasks "
+        help="a module name or .py file that registers rewards, noise levels, backends, learners, tasks or robots "
         "(repeatable; installed entry points load by themselves)",
     )
 
@@ -415,6 +441,7 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument(
         "--task", default=DEFAULT_TASK, help="a registered task: ascent (default), descent, or a plugin's"
     )
+    add_robot_argument(play)
     play.set_defaults(func=cmd_play)
 
     lst = sub.add_parser("list", parents=[plugins], help="print the experiment grid and where each name comes from")
@@ -450,6 +477,7 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--backend", default="mujoco")
     cal.add_argument("--learner", default="ppo", help="whose untrained policy the 'untrained' probe runs")
     cal.add_argument("--task", default=DEFAULT_TASK, help="a registered task: ascent (default), descent, or a plugin's")
+    add_robot_argument(cal)
     cal.add_argument("--episodes", type=int, default=500, help="generator staircases for the untrained policy")
     cal.add_argument(
         "--seed", type=int, default=1000, help="the first generator staircase seed (past the tuning seeds 0-99)"

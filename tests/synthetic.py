@@ -24,6 +24,7 @@ from stairbench.benchmark.runner import load_config, manifest_header
 from stairbench.benchmark.store import write_result
 from stairbench.benchmark.tasks import get_task
 from stairbench.benchmark.training import COLUMNS
+from stairbench.core.robots import get_robot
 from stairbench.core.spec import TABLE_I
 
 EPISODES = 40
@@ -79,7 +80,7 @@ def evaluation_rows(rng: np.random.Generator, spec: RunSpec, grid_side: int, tes
     c, metrics = spec.condition, METRICS + get_task(spec.task).metrics
     rows = []
     for test_backend in test_backends:
-        for group, name, stair in staircases(grid_side):
+        for group, name, stair in staircases(grid_side, get_robot(spec.robot)):
             stats = episode_values(rng, spec, 0.9, metrics)
             head = (spec.backend, c.reward, c.noise, spec.seed, test_backend, group, name, stair.rise)
             rows += [(*head, float(np.degrees(stair.angle)), m, float(stats[m])) for m in metrics]
@@ -122,11 +123,12 @@ def build_tree(
     task: str = "ascent",
     grid_side: int = 2,
     steps: int = 1024,
+    robot: str = "default",
 ) -> Path:
     """A tree of synthetic runs: ``conditions`` (default: the task's paper grid) x ``backends`` x
     ``seeds``, each evaluated on Table I and a ``grid_side`` x ``grid_side`` held-out grid in every
     engine of ``backends``."""
     config = load_config(learner=learner).with_evaluation(grid=grid_side, backends=list(backends))
-    for spec in grid(backends, conditions or ["paper"], seeds, steps, learner, task):
+    for spec in grid(backends, conditions or ["paper"], seeds, steps, learner, task, robot):
         write_result(root, synthetic_result(spec, config, list(backends)))
     return root

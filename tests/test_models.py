@@ -1,4 +1,5 @@
-"""The compiled engine models match RobotSpec: read back from each engine, not from our XML."""
+"""The compiled engine models match RobotSpec: read back from each engine, not from our XML, for
+each built-in robot (our default and the Jaguar)."""
 
 import dataclasses
 import math
@@ -9,40 +10,46 @@ import pytest
 
 from stairbench.backends import geometry, make_backend
 from stairbench.backends.pybullet.quiet import pybullet as p
-from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.core.robots import get_robot
+from stairbench.core.spec import DEFAULT_ROBOT, table_one
 
-ROBOT = DEFAULT_ROBOT
+ROBOTS = ["default", "jaguar"]
 
 
-def built(name: str):
-    """Backend ``name`` with the robot at rest before the big staircase, flippers flat."""
-    b = make_backend(name, ROBOT, 0.2)
-    b.build(TABLE_I["big"])
+@pytest.fixture(scope="module", params=ROBOTS)
+def robot(request):
+    return get_robot(request.param)
+
+
+def built(name: str, robot=DEFAULT_ROBOT):
+    """Backend ``name`` with ``robot`` at rest before its big staircase, flippers flat."""
+    b = make_backend(name, robot, 0.2)
+    b.build(table_one(robot)["big"])
     b.reset(-1.0, (0.0, 0.0))
     return b
 
 
 @pytest.fixture(scope="module")
-def mj():
-    return built("mujoco")
+def mj(robot):
+    return built("mujoco", robot)
 
 
 @pytest.fixture(scope="module")
-def pb():
-    b = built("pybullet")
+def pb(robot):
+    b = built("pybullet", robot)
     yield b
     b.close()
 
 
-def test_mujoco_flipper_joint_ranges_are_radians(mj):
+def test_mujoco_flipper_joint_ranges_are_radians(mj, robot):
     for f in ("front_flipper", "rear_flipper"):
-        assert mj.model.jnt_range[mj.model.joint(f).id] == pytest.approx([ROBOT.phi_min, ROBOT.phi_max])
-        assert mj.model.actuator_ctrlrange[mj.model.actuator(f).id] == pytest.approx([ROBOT.psi_min, ROBOT.psi_max])
+        assert mj.model.jnt_range[mj.model.joint(f).id] == pytest.approx([robot.phi_min, robot.phi_max])
+        assert mj.model.actuator_ctrlrange[mj.model.actuator(f).id] == pytest.approx([robot.psi_min, robot.psi_max])
 
 
-def test_mujoco_wheels_have_spec_radii_and_roll_forward_about_world_y(mj):
+def test_mujoco_wheels_have_spec_radii_and_roll_forward_about_world_y(mj, robot):
     m, d = mj.model, mj.data
-    for w in geometry.wheels(ROBOT):
+    for w in geometry.wheels(robot):
         for side in ("l", "r"):
             g = m.geom(f"{w.name}_{side}")
             assert g.type[0] == mujoco.mjtGeom.mjGEOM_CAPSULE
@@ -63,18 +70,18 @@ def test_mujoco_positive_flipper_angle_raises_both_tips(mj):
         assert np.cross(world_axis, tip_dir)[2] > 0.99
 
 
-def test_mujoco_masses_match_the_spec(mj):
+def test_mujoco_masses_match_the_spec(mj, robot):
     m = mj.model
-    assert m.body_subtreemass[m.body("chassis").id] == pytest.approx(ROBOT.total_mass)
-    assert m.body_mass[m.body("front_flipper").id] == pytest.approx(ROBOT.flipper_mass)
-    for w in geometry.wheels(ROBOT):
-        assert m.body_mass[m.body(w.name).id] == pytest.approx(ROBOT.axle_mass)
+    assert m.body_subtreemass[m.body("chassis").id] == pytest.approx(robot.total_mass)
+    assert m.body_mass[m.body("front_flipper").id] == pytest.approx(robot.flipper_mass)
+    for w in geometry.wheels(robot):
+        assert m.body_mass[m.body(w.name).id] == pytest.approx(robot.axle_mass)
 
 
-def test_pybullet_joints_match_the_spec(pb):
+def test_pybullet_joints_match_the_spec(pb, robot):
     for j in pb._flipper_joint:
         assert p.getJointInfo(pb._robot, j, physicsClientId=pb.client)[13] == pytest.approx((0, -1, 0))
-    for j, w in zip(pb._wheel_joint, geometry.wheels(ROBOT)):
+    for j, w in zip(pb._wheel_joint, geometry.wheels(robot)):
         info = p.getJointInfo(pb._robot, j, physicsClientId=pb.client)
         parent_name = (
             "chassis" if info[16] == -1 else ("front_flipper" if info[16] == pb._flipper_joint[0] else "rear_flipper")
@@ -83,29 +90,32 @@ def test_pybullet_joints_match_the_spec(pb):
         assert info[13] == pytest.approx((0, w.axis_y, 0))
 
 
-@pytest.mark.parametrize("target,limit", [(3.0, ROBOT.phi_max), (-3.0, ROBOT.phi_min)])
-def test_pybullet_flipper_joint_limits_hold_against_the_servo(target, limit):
-    """Bullet's getJointInfo does not report limits set with changeDynamics, so push against them."""
-    b = built("pybullet")
+@pytest.mark.parametrize("target", [3.0, -3.0])
+def test_pybullet_flipper_joint_limits_hold_against_the_servo(target, robot):
+    """Bullet's getJointInfo does not report limits set with changeDynamics, so push against them.
+    Its limits are soft: under the servo's whole torque they give by up to 0.022 rad (the Jaguar's
+    short flippers, lifting the robot off the ground), so the tolerance is 0.03 rad."""
+    limit = robot.phi_max if target > 0 else robot.phi_min
+    b = built("pybullet", robot)
     for j in b._flipper_joint:
         p.setJointMotorControl2(
             b._robot,
             j,
             p.POSITION_CONTROL,
             targetPosition=target,
-            force=ROBOT.flipper_torque_max,
-            maxVelocity=ROBOT.flipper_speed_max,
+            force=robot.flipper_torque_max,
+            maxVelocity=robot.flipper_speed_max,
             physicsClientId=b.client,
         )
-    for _ in range(math.ceil(abs(limit) / ROBOT.flipper_speed_max / 0.2) + 5):  # the gear limit sets the time
+    for _ in range(math.ceil(abs(limit) / robot.flipper_speed_max / 0.2) + 5):  # the gear limit sets the time
         b.step()
-    assert b.flipper_angles() == pytest.approx((limit, limit), abs=0.02)
+    assert b.flipper_angles() == pytest.approx((limit, limit), abs=0.03)
     b.close()
 
 
-def test_pybullet_wheel_radii_and_masses_match_the_spec(pb):
+def test_pybullet_wheel_radii_and_masses_match_the_spec(pb, robot):
     total = p.getDynamicsInfo(pb._robot, -1, physicsClientId=pb.client)[0]
-    for j, w in zip(pb._wheel_joint, geometry.wheels(ROBOT)):
+    for j, w in zip(pb._wheel_joint, geometry.wheels(robot)):
         shapes = p.getCollisionShapeData(pb._robot, j, physicsClientId=pb.client)
         assert len(shapes) == 2
         for shape in shapes:
@@ -114,40 +124,40 @@ def test_pybullet_wheel_radii_and_masses_match_the_spec(pb):
         assert p.getDynamicsInfo(pb._robot, j, physicsClientId=pb.client)[0] == pytest.approx(w.mass)
     for j in range(p.getNumJoints(pb._robot, physicsClientId=pb.client)):
         total += p.getDynamicsInfo(pb._robot, j, physicsClientId=pb.client)[0]
-    assert total == pytest.approx(ROBOT.total_mass)
+    assert total == pytest.approx(robot.total_mass)
 
 
-def test_pybullet_positive_flipper_angle_raises_both_tips(pb):
+def test_pybullet_positive_flipper_angle_raises_both_tips(pb, robot):
     pb.reset(-1.0, (0.5, 0.5))
     front, rear = pb.flipper_poses()
     g = pb.chassis_pose().pos
     for pose in (front, rear):
-        tip = pose.pos + pose.rot[:, 0] * ROBOT.flipper_length
+        tip = pose.pos + pose.rot[:, 0] * robot.flipper_length
         assert tip[2] > g[2] + 0.1
 
 
 @pytest.fixture(scope="module")
-def dt():
-    return built("dart")
+def dt(robot):
+    return built("dart", robot)
 
 
-def test_dart_flipper_joints_match_the_spec(dt):
+def test_dart_flipper_joints_match_the_spec(dt, robot):
     for joint in dt._flipper_joints:
-        assert joint.getPositionLowerLimit(0) == pytest.approx(ROBOT.phi_min)
-        assert joint.getPositionUpperLimit(0) == pytest.approx(ROBOT.phi_max)
+        assert joint.getPositionLowerLimit(0) == pytest.approx(robot.phi_min)
+        assert joint.getPositionUpperLimit(0) == pytest.approx(robot.phi_max)
         assert joint.areLimitsEnforced()
-        assert joint.getForceUpperLimit(0) == pytest.approx(ROBOT.flipper_torque_max)
+        assert joint.getForceUpperLimit(0) == pytest.approx(robot.flipper_torque_max)
         world_axis = np.asarray(joint.getChildBodyNode().getWorldTransform().rotation()) @ joint.getAxis()
         tip_dir = np.asarray(joint.getChildBodyNode().getWorldTransform().rotation())[:, 0]
         assert np.cross(world_axis, tip_dir)[2] > 0.99  # a positive angle raises the tip
 
 
-def test_dart_wheels_have_spec_radii_masses_and_roll_forward_about_world_y(dt):
+def test_dart_wheels_have_spec_radii_masses_and_roll_forward_about_world_y(dt, robot):
     import dartpy
 
-    for joint, w in zip(dt._wheel_joints, geometry.wheels(ROBOT)):
+    for joint, w in zip(dt._wheel_joints, geometry.wheels(robot)):
         body = joint.getChildBodyNode()
-        assert body.getMass() == pytest.approx(ROBOT.axle_mass)
+        assert body.getMass() == pytest.approx(robot.axle_mass)
         capsules = [n for n in body.getShapeNodes() if n.hasCollisionAspect()]
         assert len(capsules) == 2
         for node in capsules:
@@ -157,19 +167,19 @@ def test_dart_wheels_have_spec_radii_masses_and_roll_forward_about_world_y(dt):
             assert abs(np.asarray(node.getWorldTransform().rotation())[:, 2] @ [0, 1, 0]) == pytest.approx(1.0)
         world_axis = np.asarray(body.getWorldTransform().rotation()) @ joint.getAxis()
         assert world_axis == pytest.approx([0, 1, 0], abs=1e-9)
-        assert joint.getCommand(0) == pytest.approx(ROBOT.track_speed / w.radius)
-    assert dt._robot.getMass() == pytest.approx(ROBOT.total_mass)
+        assert joint.getCommand(0) == pytest.approx(robot.track_speed / w.radius)
+    assert dt._robot.getMass() == pytest.approx(robot.total_mass)
 
 
-def test_dart_positive_flipper_angle_raises_both_tips(dt):
+def test_dart_positive_flipper_angle_raises_both_tips(dt, robot):
     dt.reset(-1.0, (0.5, 0.5))
     g = dt.chassis_pose().pos
     for pose in dt.flipper_poses():
-        tip = pose.pos + pose.rot[:, 0] * ROBOT.flipper_length
+        tip = pose.pos + pose.rot[:, 0] * robot.flipper_length
         assert tip[2] > g[2] + 0.1
 
 
-def test_dart_rotor_inertia_moves_pitch_inertia_from_the_hull_to_the_axles():
+def test_dart_rotor_inertia_moves_pitch_inertia_from_the_hull_to_the_axles(robot):
     """``DartParams.wheel_rotor_inertia`` (MuJoCo's wheel armature, in DART's bodies) adds to every
     axle's spin inertia and takes the same off the hull: read back from DART's mass matrix against
     a robot without rotors, the rigid robot's pitch inertia stays the spec's."""
@@ -178,9 +188,9 @@ def test_dart_rotor_inertia_moves_pitch_inertia_from_the_hull_to_the_axles():
 
     rotor = DART.wheel_rotor_inertia
     assert rotor > 0
-    stored = built("dart")
-    bare = DartBackend(ROBOT, 0.2, dataclasses.replace(DART, wheel_rotor_inertia=0.0))
-    bare.build(TABLE_I["big"])
+    stored = built("dart", robot)
+    bare = DartBackend(robot, 0.2, dataclasses.replace(DART, wheel_rotor_inertia=0.0))
+    bare.build(table_one(robot)["big"])
     bare.reset(-1.0, (0.0, 0.0))
     m0, m1 = (np.asarray(b._robot.getMassMatrix()) for b in (bare, stored))
     pitch = 2  # the planar root's coordinates: z, x, pitch
@@ -209,36 +219,40 @@ POSTURES = [(0.0, 0.0), (0.4, 0.4), (0.8, -0.6), (-0.6, 1.2)]
 
 
 @pytest.mark.parametrize("name", ["mujoco", "pybullet", "dart"])
-def test_each_engine_reports_the_spec_centre_of_mass_in_known_poses(name):
+def test_each_engine_reports_the_spec_centre_of_mass_in_known_poses(name, robot):
     """The engine's own centre of mass (MuJoCo's subtree_com, Bullet's mass-weighted link centres,
     DART's skeleton COM) against the spec's masses placed by hand (geometry.centre_of_mass), to 1 mm;
-    it must move with the flippers as the parts do: +7.6 mm over the chassis origin flat, +19.4 mm
-    with both raised 0.4 rad."""
-    b = built(name)
+    it must move with the flippers as the parts do: for the default robot, +7.6 mm over the chassis
+    origin flat, +19.4 mm with both raised 0.4 rad; the Jaguar's parts all lie on its axle line
+    (its hull centred there, as in jag.urdf), so flat its G is at O."""
+    b = built(name, robot)
     try:
         for front, rear in POSTURES:
             b.reset(-1.0, (front, rear))
             chassis = b.chassis_pose()
-            expected = chassis.pos + chassis.rot @ np.array(geometry.centre_of_mass(ROBOT, front, rear))
+            expected = chassis.pos + chassis.rot @ np.array(geometry.centre_of_mass(robot, front, rear))
             assert np.abs(b.centre_of_mass() - expected).max() < 1e-3, (front, rear)
     finally:
         b.close()
-    assert geometry.centre_of_mass(ROBOT, 0.0, 0.0)[2] == pytest.approx(0.0076, abs=1e-4)
-    assert geometry.centre_of_mass(ROBOT, 0.4, 0.4)[2] == pytest.approx(0.0194, abs=1e-4)
+    flat, raised = geometry.centre_of_mass(robot, 0.0, 0.0)[2], geometry.centre_of_mass(robot, 0.4, 0.4)[2]
+    if robot == DEFAULT_ROBOT:
+        assert (flat, raised) == pytest.approx((0.0076, 0.0194), abs=1e-4)
+    else:
+        assert flat == pytest.approx(0.0, abs=1e-12) and raised > flat + 0.004
 
 
-def test_pybullet_places_the_hull_and_flipper_masses_where_the_other_engines_do(pb):
+def test_pybullet_places_the_hull_and_flipper_masses_where_the_other_engines_do(pb, robot):
     """Bullet puts a link's mass at its inertial frame; the hull's belongs at its box centre and a
     flipper pair's at mid-length, not at the link frames (chassis origin, pivot)."""
     assert p.getDynamicsInfo(pb._robot, -1, physicsClientId=pb.client)[3] == pytest.approx(
-        (0.0, 0.0, geometry.chassis(ROBOT).offset_z)
+        (0.0, 0.0, geometry.chassis(robot).offset_z)
     )
     for j in pb._flipper_joint:
         assert p.getDynamicsInfo(pb._robot, j, physicsClientId=pb.client)[3] == pytest.approx(
-            (ROBOT.flipper_length / 2, 0.0, 0.0)
+            (robot.flipper_length / 2, 0.0, 0.0)
         )
     pb.reset(-1.0, (0.0, 0.0))
-    assert pb.chassis_pose().pos == pytest.approx([-1.0, 0.0, ROBOT.wheel_radius + 0.002], abs=1e-6)
+    assert pb.chassis_pose().pos == pytest.approx([-1.0, 0.0, robot.wheel_radius + 0.002], abs=1e-6)
 
 
 def place_flat_on_incline(b, along: float) -> None:
@@ -248,9 +262,9 @@ def place_flat_on_incline(b, along: float) -> None:
     first = stair.nosings[0]
     origin = np.array(
         [
-            first[0] + along * math.cos(beta) - ROBOT.wheel_radius * math.sin(beta),
+            first[0] + along * math.cos(beta) - b.robot.wheel_radius * math.sin(beta),
             0.0,
-            first[1] + along * math.sin(beta) + ROBOT.wheel_radius * math.cos(beta),
+            first[1] + along * math.sin(beta) + b.robot.wheel_radius * math.cos(beta),
         ]
     )
     if b.name == "mujoco":
@@ -268,13 +282,13 @@ def place_flat_on_incline(b, along: float) -> None:
 
 
 @pytest.mark.parametrize("name", ["mujoco", "pybullet", "dart"])
-def test_a_flat_robot_lying_on_the_incline_has_zero_instability_in_every_engine(name):
+def test_a_flat_robot_lying_on_the_incline_has_zero_instability_in_every_engine(name, robot):
     from stairbench.benchmark.metrics import chassis_instability, instability
     from stairbench.core.spec import Layout
 
-    b = built(name)
+    b = built(name, robot)
     try:
-        lay = Layout(ROBOT, TABLE_I["big"])
+        lay = Layout(robot, table_one(robot)["big"])
         place_flat_on_incline(b, along=0.6)
         chassis = b.chassis_pose()
         assert chassis.rot[:, 0] == pytest.approx(np.append(lay.incline_tangent, 0.0)[[0, 2, 1]], abs=1e-9)
@@ -283,8 +297,63 @@ def test_a_flat_robot_lying_on_the_incline_has_zero_instability_in_every_engine(
         b.set_flippers(0.8, 0.8)
         b.reset(-1.0, (0.8, 0.8))
         place_flat_on_incline(b, along=0.6)  # the same hull pose, both flipper pairs raised 0.8 rad
-        lift = geometry.centre_of_mass(ROBOT, 0.8, 0.8)[2] - geometry.centre_of_mass(ROBOT, 0.0, 0.0)[2]
+        lift = geometry.centre_of_mass(robot, 0.8, 0.8)[2] - geometry.centre_of_mass(robot, 0.0, 0.0)[2]
         assert instability(lay, b.centre_of_mass()) == pytest.approx(lift, abs=1e-4)
         assert chassis_instability(lay, b.chassis_pose().pos) == pytest.approx(0.0, abs=1e-6)
     finally:
         b.close()
+
+
+def hull_and_tracks(b) -> tuple[np.ndarray, float, float, set[float]]:
+    """The hull box's half extents and its centre's height over O, the robot's mass, and the
+    lateral offsets of every wheel's two capsules, read back from engine ``b``'s own model."""
+    if b.name == "mujoco":
+        m = b.model
+        hull = m.geom("chassis")
+        ys = {round(abs(float(m.geom_pos[g][1])), 6) for g in range(m.ngeom) if "_wheel" in m.geom(g).name}
+        return np.array(hull.size), float(hull.pos[2]), float(m.body_subtreemass[m.body("chassis").id]), ys
+    if b.name == "pybullet":
+        shape = p.getCollisionShapeData(b._robot, -1, physicsClientId=b.client)[0]
+        ys = {
+            round(abs(s[5][1]), 6)
+            for j in b._wheel_joint
+            for s in p.getCollisionShapeData(b._robot, j, physicsClientId=b.client)
+        }
+        mass = sum(
+            p.getDynamicsInfo(b._robot, j, physicsClientId=b.client)[0]
+            for j in range(-1, p.getNumJoints(b._robot, physicsClientId=b.client))
+        )
+        inertial = p.getDynamicsInfo(b._robot, -1, physicsClientId=b.client)[3]  # Bullet's shapes sit in it
+        return np.array(shape[3]) / 2, float(shape[5][2] + inertial[2]), mass, ys
+    import dartpy
+
+    chassis = b._robot.getBodyNode(0)
+    box_type = dartpy.dynamics.BoxShape.getStaticType()
+    box = next(n for n in chassis.getShapeNodes() if n.hasCollisionAspect() and n.getShape().getType() == box_type)
+    ys = {
+        round(abs(float(n.getRelativeTranslation()[1])), 6)
+        for j in b._wheel_joints
+        for n in j.getChildBodyNode().getShapeNodes()
+        if n.hasCollisionAspect()
+    }
+    return np.asarray(box.getShape().getSize()) / 2, float(box.getRelativeTranslation()[2]), b._robot.getMass(), ys
+
+
+@pytest.mark.parametrize("name", ["mujoco", "pybullet", "dart"])
+def test_each_engines_model_has_the_robots_mass_hull_and_track_offsets(name, robot):
+    """Read back from each engine: the total mass, the hull box and where it sits, and the wheels'
+    lateral offsets (main track and flipper track); for the Jaguar these are jag.urdf's figures:
+    18.2 kg without the arm, a 0.55 x 0.37 x 0.135 m hull on the axle line, tracks at +-0.245 m
+    and flippers at +-0.315 m."""
+    b = built(name, robot)
+    try:
+        half, z, mass, ys = hull_and_tracks(b)
+    finally:
+        b.close()
+    hull = geometry.chassis(robot)
+    assert half == pytest.approx(hull.half_extents, abs=1e-9) and z == pytest.approx(hull.offset_z, abs=1e-9)
+    assert mass == pytest.approx(robot.total_mass, rel=1e-9)
+    assert ys == {round(robot.main_track_y, 6), round(robot.flipper_track_y, 6)}
+    if robot == get_robot("jaguar"):
+        assert mass == pytest.approx(18.2) and 2 * half == pytest.approx((0.55, 0.37, 0.135)) and z == 0.0
+        assert ys == {0.245, 0.315}

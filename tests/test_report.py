@@ -11,6 +11,8 @@ import pytest
 from stairbench.analysis.claims import CLAIMS, evaluate_claims, runs_needed, runs_to_decide
 from stairbench.analysis.verdicts import SYMBOLS, column_name, columns, verdict_grid
 from stairbench.benchmark.training import COLUMNS
+from stairbench.core.robots import get_robot
+from stairbench.core.spec import held_out_stairs
 
 STORED = Path(__file__).parents[1] / "results"
 
@@ -217,3 +219,28 @@ def test_a_task_without_an_analysis_of_its_own_is_analysed_as_every_task_is(tmp_
     assert "\n## two-steps\n" in main and main.index("## two-steps") < main.index("## Wall time per run")
     for name in ("claims.csv", "generalisation.csv", "tables/verdicts.csv"):
         assert (tmp_path / "both-report" / name).read_bytes() == (tmp_path / "alone-report" / name).read_bytes()
+
+
+def test_each_robots_runs_are_analysed_apart_and_the_default_robots_files_do_not_change(tmp_path):
+    """A robot is never pooled with another: the Jaguar's runs beside the default robot's are a part
+    of their own, under ``jaguar/``, with a section of the main report; the default robot's files
+    are byte for byte those of its runs analysed alone."""
+    from synthetic import build_tree
+
+    from stairbench.analysis.pipeline import analyze
+
+    alone = build_tree(tmp_path / "alone", ["mujoco"], seeds=2)
+    both = build_tree(tmp_path / "both", ["mujoco"], seeds=2)
+    build_tree(both, ["mujoco"], seeds=2, robot="jaguar")
+    analyze(alone, tmp_path / "alone-report", figures=False)
+    analyze(both, tmp_path / "both-report", figures=False)
+    for name in ("claims.csv", "claims_3seeds.csv", "generalisation.csv", "tables/verdicts.csv"):
+        if (tmp_path / "alone-report" / name).exists():
+            assert (tmp_path / "both-report" / name).read_bytes() == (tmp_path / "alone-report" / name).read_bytes()
+    own = tmp_path / "both-report" / "jaguar"
+    general = pd.read_csv(own / "generalisation.csv")
+    jaguar_rises = {round(s.rise, 9) for s in held_out_stairs(2, get_robot("jaguar"))}
+    assert {round(r, 9) for r in general.rise} == jaguar_rises  # its own held-out grid, not the default's
+    assert len(pd.read_csv(own / "claims.csv")) and (own / "REPORT.md").exists()
+    main = (tmp_path / "both-report" / "REPORT.md").read_text()
+    assert "\n## ascent, robot jaguar\n" in main and "[jaguar/REPORT.md](jaguar/REPORT.md)" in main

@@ -35,7 +35,8 @@ from stairbench.benchmark.conditions import RunSpec
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.learners import check_schedule, get_learner
 from stairbench.benchmark.tasks import get_task
-from stairbench.core.spec import TABLE_I
+from stairbench.core.robots import get_robot
+from stairbench.core.spec import table_one
 
 # The protocol's time steps of the test rounds, those of ppo2's update schedule: every learner's
 # test rounds fall here unless its configuration states them in its own updates (the paper's PPO)
@@ -54,6 +55,7 @@ def make_env(spec: RunSpec, config: dict, stair=None, render_mode: str | None = 
         stair=stair,
         render_mode=render_mode,
         task=spec.task,
+        robot=get_robot(spec.robot),
         **config["env"],
     )
 
@@ -97,7 +99,8 @@ class Protocol:
         self.policy = None  # the policy the learner last offered, which a round due by time step tests
         # tests=False: the budget and the learning episodes only, no round on Table I (``stairbench tune``)
         self.tests = tests
-        self.test_envs = {name: make_env(spec, config, stair) for name, stair in TABLE_I.items()} if tests else {}
+        table = table_one(get_robot(spec.robot))
+        self.test_envs = {name: make_env(spec, config, stair) for name, stair in table.items()} if tests else {}
         self.metrics = get_task(spec.task).episode_metrics
         self.rows: list[tuple] = []
         self.timesteps = 0

@@ -34,7 +34,7 @@ from scipy.stats import spearmanr
 
 from stairbench.benchmark.calibrate import POSTURES, Episode, fixed_posture, posture_angles, posture_episodes
 from stairbench.benchmark.stats import mean_ci
-from stairbench.core.spec import TABLE_I, RobotSpec, held_out_stairs
+from stairbench.core.spec import TABLE_I, RobotSpec, held_out_stairs, table_one
 from stairbench.rewards.descent import K_OMEGA, K_SHOCK, OMEGA_0, shock_excess
 
 PEAK = "peak_pitch_rate"
@@ -67,7 +67,7 @@ def probes(robot: RobotSpec, grid: int, tuning: bool = True) -> list[Episode]:
     those on the tuning staircases."""
     flat = fixed_posture(0.0, 0.0)
     held_out = held_out_stairs(grid, robot)
-    out = [Episode("flat", name, 0, stair, 0, flat) for name, stair in TABLE_I.items()]
+    out = [Episode("flat", name, 0, stair, 0, flat) for name, stair in table_one(robot).items()]
     out += [Episode("flat", "held-out", i, stair, i, flat) for i, stair in enumerate(held_out)]
     out += _posture_grid(robot, "held-out", [(stair, i) for i, stair in enumerate(held_out)])
     if tuning:
@@ -120,7 +120,7 @@ def posture_table(rows: pd.DataFrame, robot: RobotSpec) -> pd.DataFrame:
             )
             if group == "table1":
                 row["table1 peaks at"] = ", ".join(
-                    f"{s}: {peak_phase(TABLE_I[s], x)}" for s, x in zip(own.stair, own.peak_pitch_rate_x)
+                    f"{s}: {peak_phase(table_one(robot)[s], x)}" for s, x in zip(own.stair, own.peak_pitch_rate_x)
                 )
         out.append(row)
     return pd.DataFrame(out)

@@ -1,0 +1,130 @@
+"""The robot registry: named presets, the Jaguar from its authors' model, a robot added by a plugin,
+and the default robot's runs unchanged.  (Each engine's model of each robot: test_models.py.)"""
+
+import dataclasses
+import json
+import math
+
+import gymnasium as gym
+import pytest
+from gymnasium.utils.env_checker import check_env
+from helpers import FAST_RUN, run_episode, scripted, stairbench
+from test_plugins import plugin_file
+
+from stairbench.benchmark.conditions import Condition, RunSpec
+from stairbench.benchmark.runner import config_hash, load_config
+from stairbench.core.robots import DEFAULT_ROBOT_NAME, ROBOTS, get_robot, register_robot
+from stairbench.core.spec import ADDED_FIELDS, DEFAULT_ROBOT, RobotSpec, table_one
+
+JAGUAR = get_robot("jaguar")
+
+
+@pytest.mark.parametrize("env_id", ["StairClimb-v1", "StairDescent-v1"])
+def test_check_env_passes_on_the_jaguar(backend_name, env_id):
+    env = gym.make(env_id, backend=backend_name, robot="jaguar")
+    assert env.unwrapped.robot == JAGUAR
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+def test_the_jaguar_holds_every_figure_taken_from_jag_urdf():
+    """gwaxG/robot_ws, simulation/models/jag.urdf: the spec's form holds each figure as read, none
+    bent to fit (the flippers outboard of the tracks, the hull longer than the tracks)."""
+    j = JAGUAR
+    assert (j.track_length, j.wheel_radius, j.track_width, j.main_track_y) == pytest.approx((0.46, 0.09, 0.06, 0.245))
+    assert (j.flipper_length, j.flipper_tip_radius, j.flipper_track_width) == pytest.approx((0.23, 0.035, 0.06))
+    assert j.flipper_track_y == pytest.approx(0.315) and j.hull == (0.55, 0.37, 0.135) and j.hull_z == 0.0
+    assert j.total_mass == pytest.approx(18.2)  # 10.14 + 2 x 3.03 + 4 x 0.5, without the arm
+    # the file's track and flipper masses, each with its wheels' share
+    assert j.chassis_mass + len(j.main_wheel_x) * j.axle_mass == pytest.approx(10.14 + 2 * 3.03)
+    assert j.flipper_mass + len(j.flipper_wheel_s) * j.axle_mass == pytest.approx(2 * 0.5)
+    assert (j.psi_min, j.psi_max) == pytest.approx((-math.pi / 4, math.pi / 4))  # the real robot's +-pi/4
+    assert j.track_notch_depth < DEFAULT_ROBOT.track_notch_depth  # the declared wheel-spacing rule
+    # Table I and the generator follow the robot's H_critical = h + d sin(pi/4)
+    assert j.h_critical == pytest.approx(0.18 + 0.23 * math.sin(math.pi / 4))
+    assert table_one(j)["big"].rise == pytest.approx(0.8 * j.h_critical)
+    assert table_one(j)["small"].rise == pytest.approx(0.5 * j.h_critical)
+
+
+def test_the_scripted_rule_climbs_the_jaguar_up_its_big_staircase(backend_name):
+    """A physical outcome, in every engine: the Jaguar reaches the landing of its own big staircase
+    (0.274 m rises) under the default robot's scripted rule, unchanged."""
+    from stairbench.benchmark.env import TraversalEnv
+
+    env = TraversalEnv(backend=backend_name, robot="jaguar", stair=table_one(JAGUAR)["big"])
+    *_, infos = run_episode(env, scripted(env))
+    assert infos[-1]["episode_stats"]["success"] == 1.0
+    assert env.backend.chassis_pose().pos[2] > table_one(JAGUAR)["big"].top_height
+    env.close()
+
+
+def test_an_unknown_robot_names_the_valid_ones():
+    with pytest.raises(ValueError, match="unknown robot 'nao'; valid robots: default, jaguar"):
+        gym.make("StairClimb-v1", backend="mujoco", robot="nao")
+    out = stairbench("play", "--robot", "nao", check=False)
+    assert out.returncode != 0 and "valid robots: default, jaguar" in out.stdout + out.stderr
+
+
+def test_a_robot_may_not_take_a_tasks_name_or_a_second_spec():
+    with pytest.raises(ValueError, match="registered twice"):
+        register_robot("jaguar", dataclasses.replace(JAGUAR, track_speed=0.5))
+    register_robot("descent", JAGUAR)
+    try:
+        with pytest.raises(ValueError, match="has a task's name"):
+            _ = RunSpec("mujoco", Condition("default"), 0, 128, robot="descent").relpath
+    finally:
+        del ROBOTS["descent"]
+
+
+def test_the_default_robots_hash_is_unchanged_and_another_robot_is_named_in_its_own():
+    """The fields the second robot added leave the default robot's hashed payload as it was (the
+    stored runs' hashes: test_integrity.py); a run of another robot names it in its hash, path and
+    manifest."""
+    config = load_config("ppo2")
+    default = RunSpec("mujoco", Condition("default"), 0, 10_000)
+    payload = config.payload(default)
+    assert set(ADDED_FIELDS).isdisjoint(payload["robot"]) and "robot_name" not in payload
+    assert payload["robot"] == {k: v for k, v in dataclasses.asdict(DEFAULT_ROBOT).items() if k not in ADDED_FIELDS}
+    jaguar = dataclasses.replace(default, robot="jaguar")
+    assert jaguar.relpath == "jaguar/mujoco/default-none/seed0" and default.relpath == "mujoco/default-none/seed0"
+    other = config.payload(jaguar)
+    assert other["robot_name"] == "jaguar" and other["robot"]["hull"] == (0.55, 0.37, 0.135)
+    assert config_hash(other) != config_hash(payload)
+    descent = RunSpec("mujoco", Condition("default"), 0, 10_000, task="descent", robot="jaguar")
+    assert descent.relpath == "descent/jaguar/mujoco/default-none/seed0"
+
+
+FILE_ROBOT = """
+    from stairbench.core.robots import register_robot
+    from stairbench.core.spec import RobotSpec
+
+    register_robot("long-flippers", RobotSpec(flipper_length=0.40, chassis_mass=16.0))
+"""
+
+
+def test_a_robot_added_by_a_plugin_trains_through_the_cli(tmp_path):
+    """A robot is one registered RobotSpec: from a plugin file, the CLI lists it, plays it and trains
+    it under its own path, with its figures in the run's hashed config."""
+    plugin = plugin_file(tmp_path, "long_flippers", FILE_ROBOT)
+    listed = stairbench("list", "--plugin", str(plugin), "--backend", "mujoco").stdout
+    assert "long-flippers" in listed
+    out = tmp_path / "runs"
+    stairbench("run", "--plugin", str(plugin), "--robot", "long-flippers", *FAST_RUN, "--out", str(out))
+    run = out / "long-flippers/mujoco/default-none/seed0"
+    m = json.loads((run / "manifest.json").read_text())
+    assert m["status"] == "completed" and m["config"]["robot_name"] == "long-flippers"
+    assert m["config"]["robot"]["flipper_length"] == 0.40
+    long = RobotSpec(flipper_length=0.40, chassis_mass=16.0)
+    assert m["config"]["robot"] == json.loads(json.dumps(long.hash_fields()))
+    # its final policy was evaluated on its own Table I, relative to its H_critical
+    import pandas as pd
+
+    evaluated = pd.read_csv(run / "evaluation.csv")
+    big = evaluated[(evaluated.set == "table1") & (evaluated.stair == "big")].rise.unique()
+    assert big == pytest.approx([0.8 * long.h_critical]) and big[0] > table_one(DEFAULT_ROBOT)["big"].rise
+    played = stairbench("play", "--plugin", str(plugin), "--robot", "long-flippers", "--stair", "small", check=False)
+    assert "robot long-flippers" in played.stdout and "outcome:" in played.stdout
+
+
+def test_the_default_robot_is_registered_as_default():
+    assert DEFAULT_ROBOT_NAME == "default" and get_robot("default") is DEFAULT_ROBOT
