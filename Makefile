@@ -24,9 +24,11 @@ VARIANTS ?= ppo-sb3=results/variants/ppo-sb3
 # the example plugins, which the tests load: a reward and a noise level, and a learner
 EXAMPLE_PLUGINS := examples/stairbench-stay-low examples/stairbench-cem
 
-# uv installs what pip would, from the same indexes, in a tenth of the time (12 s against about
-# 100 s here); it reads pip's find-links from PIP_FIND_LINKS (where a local CPU build of torch lies)
-UV := $(BIN)/uv pip install --python $(BIN)/python --quiet
+# uv installs what pip would, from the same indexes, in a third of the time (30 s against about
+# 100 s here); it reads pip's find-links from PIP_FIND_LINKS (where a local CPU build of torch lies).
+# It compiles the bytecode as pip does: where PYTHONDONTWRITEBYTECODE is set, nothing else would,
+# and every process would compile pandas and matplotlib again (3 s more per command)
+UV := $(BIN)/uv pip install --python $(BIN)/python --quiet --compile-bytecode
 export UV_FIND_LINKS ?= $(PIP_FIND_LINKS)
 
 $(STAMP): pyproject.toml $(addsuffix /pyproject.toml,$(EXAMPLE_PLUGINS))
