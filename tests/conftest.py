@@ -65,20 +65,19 @@ def mujoco_copy(smoke, tmp_path):
 
 @pytest.fixture(scope="session")
 def with_descent(tmp_path_factory):
-    """The paper's six ascent conditions in MuJoCo (one seed, synthetic) and descent's eight beside
-    them (two seeds, trained by the CLI for 128 steps each: the real pipeline, end to end),
-    evaluated in MuJoCo, analysed with MuJoCo's descent calibration (a small one: 5 generator
-    staircases, a 2 x 2 held-out grid and no tuning staircases, so no best fixed posture); and the
-    ascent runs analysed alone, for comparison."""
+    """The paper's six ascent conditions in MuJoCo (one seed) and descent's eight beside them (two
+    seeds), synthetic and evaluated in MuJoCo, analysed with MuJoCo's descent calibration (a real
+    one, small: 5 generator staircases, a 2 x 2 held-out grid and no tuning staircases, so no best
+    fixed posture); and the ascent runs analysed alone, for comparison.  A real descent run is
+    test_descent.py's."""
     from helpers import stairbench
     from synthetic import build_tree
 
     root = tmp_path_factory.mktemp("descent")
     runs, report, alone = root / "runs", root / "report", root / "ascent-alone"
-    quick = ["--backend", "mujoco", "--steps", "128", "--workers", "2", "--eval-grid", "2", "--eval-backends", "mujoco"]
     build_tree(root / "ascent-runs", ["mujoco"])
     shutil.copytree(root / "ascent-runs", runs)
-    stairbench("run", "--task", "descent", *quick, "--seeds", "2", "--out", str(runs))
+    build_tree(runs, ["mujoco"], task="descent", seeds=2)
     stairbench(
         "calibrate",
         "--backend",

@@ -30,6 +30,9 @@ from stairbench.core.spec import TABLE_I
 EPISODES = 40
 TEST_ROUNDS = 3
 PENALTY = {"nesm": 0.05, "sp": 0.4, "pitch-rate": 0.1, "shock": 0.1}  # the shaped return's cost, per reward
+# where learning starts, as measured: the untrained policy climbs about half the way, and descends
+# all of it (the calibrations' untrained probes)
+UNTRAINED_LEVEL = {"ascent": 0.5, "descent": 1.0}
 
 
 def run_seed(spec: RunSpec) -> int:
@@ -60,10 +63,11 @@ def episode_values(rng: np.random.Generator, spec: RunSpec, level: float, metric
 
 def learning_rows(rng: np.random.Generator, spec: RunSpec) -> list[tuple]:
     c, metrics = spec.condition, get_task(spec.task).episode_metrics
+    start = UNTRAINED_LEVEL.get(spec.task, 0.5)
     rows, step = [], 0
     for episode in range(EPISODES):
         step += spec.steps // EPISODES
-        stats = episode_values(rng, spec, 0.5 + 0.5 * episode / EPISODES, metrics)
+        stats = episode_values(rng, spec, start + (1 - start) * episode / EPISODES, metrics)
         stats |= {"stair_rise": float(rng.uniform(0.21, 0.33)), "stair_angle": float(rng.uniform(0.35, 0.7))}
         head = (spec.backend, c.reward, c.noise, spec.seed, "learn", "random", episode)
         rows += [(*head, step // 128, step, m, v) for m, v in stats.items()]
