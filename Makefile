@@ -54,11 +54,17 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/python tests/typecheck.py
 
-test: lint typecheck
-	$(PYTEST) -m "not slow"
+# mypy (40 s from cold, one core) runs beside the tests rather than before them; its findings print
+# after theirs, and either failing fails the target
+TYPECHECKED = $(BIN)/python tests/typecheck.py > $(VENV)/typecheck.log 2>&1 & types=$$!; \
+	$(1); tests=$$?; wait $$types; typed=$$?; cat $(VENV)/typecheck.log; \
+	[ $$tests -eq 0 ] && [ $$typed -eq 0 ]
 
-test-all: lint typecheck
-	$(PYTEST)
+test: lint
+	@$(call TYPECHECKED,$(PYTEST) -m "not slow")
+
+test-all: lint
+	@$(call TYPECHECKED,$(PYTEST))
 
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q --benchmark-only --benchmark-columns=min,mean,median,ops,rounds tests/bench
