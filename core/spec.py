@@ -139,8 +139,14 @@ class RobotSpec:
         if not (math.isfinite(self.track_gap) and 0 <= self.track_gap):
             raise ValueError(f"RobotSpec.track_gap must be a finite number >= 0 m, got {self.track_gap!r}")
         if self.hull is not None:
-            if not (len(self.hull) == 3 and all(math.isfinite(v) and v > 0 for v in self.hull)):
-                raise ValueError(f"RobotSpec.hull must be None or (length, width, height) > 0 m, got {self.hull!r}")
+            if not (
+                isinstance(self.hull, tuple)
+                and len(self.hull) == 3
+                and all(math.isfinite(v) and v > 0 for v in self.hull)
+            ):
+                raise ValueError(
+                    f"RobotSpec.hull must be None or a tuple (length, width, height) > 0 m, got {self.hull!r}"
+                )
             if self.hull[1] / 2 >= self.main_track_y - self.track_width / 2:
                 raise ValueError(
                     f"RobotSpec.hull's width {self.hull[1]} m must fit between the main tracks' inner "

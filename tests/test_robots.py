@@ -128,3 +128,17 @@ def test_a_robot_added_by_a_plugin_trains_through_the_cli(tmp_path):
 
 def test_the_default_robot_is_registered_as_default():
     assert DEFAULT_ROBOT_NAME == "default" and get_robot("default") is DEFAULT_ROBOT
+
+
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"hull": [0.5, 0.1, 0.1]}, "must be None or a tuple"),
+        ({"hull": (0.5, -0.1, 0.1)}, "must be None or a tuple"),
+        ({"hull": (0.5, 0.3, 0.1)}, "must fit between the main tracks' inner edges, 0.160 m apart"),
+        ({"track_gap": -0.01}, "track_gap must be a finite number >= 0"),
+    ],
+)
+def test_a_hull_or_gap_the_robot_cannot_have_is_refused_naming_it(fields, message):
+    with pytest.raises(ValueError, match=message):
+        RobotSpec(**fields)
