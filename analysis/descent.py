@@ -43,6 +43,7 @@ from stairbench.analysis.pipeline import (
 )
 from stairbench.analysis.verdicts import LEGEND
 from stairbench.benchmark.stats import mean_ci, stratified_diff_ci
+from stairbench.benchmark.tasks import calibration_stem
 from stairbench.core.robots import DEFAULT_ROBOT_NAME
 
 TASK = "descent"
@@ -151,13 +152,14 @@ LEARNED = ("default", "pitch-rate", "shock")  # the rewards whose final policies
 POSTURES_SHOWN = ("flat", "scripted", "best")
 
 
-def reference_peaks(calibration: Path, backend: str) -> dict[str, pd.Series] | None:
+def reference_peaks(calibration: Path, backend: str, robot: str = DEFAULT_ROBOT_NAME) -> dict[str, pd.Series] | None:
     """Flat flippers', the scripted rule's and the declared best fixed posture's peak pitch rate per
     held-out staircase (index = staircase), from ``stairbench calibrate --task descent``, where it
     is stored; the best posture is chosen on the tuning staircases (``descent_calibration.best_posture``)."""
     from stairbench.benchmark.tasks import descent_calibration as dc
 
-    rows_path, postures_path = calibration / f"{backend}-descent.csv", calibration / f"{backend}-descent_postures.csv"
+    stem = calibration_stem(backend, TASK, robot)
+    rows_path, postures_path = calibration / f"{stem}.csv", calibration / f"{stem}_postures.csv"
     if not (rows_path.exists() and postures_path.exists()):
         return None
     rows = pd.read_csv(rows_path)
@@ -173,7 +175,7 @@ def reference_peaks(calibration: Path, backend: str) -> dict[str, pd.Series] | N
     return series
 
 
-def headline_claims(evaluations: pd.DataFrame, calibration: Path) -> pd.DataFrame:
+def headline_claims(evaluations: pd.DataFrame, calibration: Path, robot: str = DEFAULT_ROBOT_NAME) -> pd.DataFrame:
     """``learned-below-best-posture-<reward>`` and ``learned-below-flat-<reward>`` per engine: per
     run, the final policy's mean peak pitch rate over the held-out grid minus the posture's mean
     over the same staircases (the posture's is one number: deterministic, and measured once); holds
@@ -186,7 +188,7 @@ def headline_claims(evaluations: pd.DataFrame, calibration: Path) -> pd.DataFram
     ]
     rows = []
     for backend, g in own.groupby("backend"):
-        refs = reference_peaks(calibration, backend)
+        refs = reference_peaks(calibration, backend, robot)
         if refs is None:
             continue
         index = sorted(g.stair.unique(), key=lambda name: int(name[1:]))
@@ -219,10 +221,10 @@ def headline_claims(evaluations: pd.DataFrame, calibration: Path) -> pd.DataFram
     return pd.DataFrame(rows)
 
 
-def fixed_postures(calibration: Path, backend: str) -> dict[str, str]:
+def fixed_postures(calibration: Path, backend: str, robot: str = DEFAULT_ROBOT_NAME) -> dict[str, str]:
     """Flat flippers, the scripted rule and the best fixed posture (chosen on the tuning staircases) on
-    Table I and the held-out grid, from the stored ``<backend>-descent_difficulty.csv``."""
-    path = calibration / f"{backend}-descent_difficulty.csv"
+    Table I and the held-out grid, from the stored ``<backend>-descent[-<robot>]_difficulty.csv``."""
+    path = calibration / f"{calibration_stem(backend, TASK, robot)}_difficulty.csv"
     shown = {f"{p} {s}": "not calibrated" for p in POSTURES_SHOWN for s in ("table1", "held-out")}
     if not path.exists():
         return shown
@@ -230,7 +232,9 @@ def fixed_postures(calibration: Path, backend: str) -> dict[str, str]:
     return {key: str(row[key]) if key in row else "not calibrated" for key in shown}
 
 
-def headline(df: pd.DataFrame, evaluations: pd.DataFrame, calibration: Path) -> pd.DataFrame:
+def headline(
+    df: pd.DataFrame, evaluations: pd.DataFrame, calibration: Path, robot: str = DEFAULT_ROBOT_NAME
+) -> pd.DataFrame:
     """Per engine: how many default-reward runs end (last test round) at R(tau) >= 0.9 with no
     tip-over, at seeds 0-2 and over every seed; the final default, pitch-rate and shock policies'
     peak pitch rate on Table I and the held-out grid (mean over each run's staircases, interval over
@@ -254,7 +258,7 @@ def headline(df: pd.DataFrame, evaluations: pd.DataFrame, calibration: Path) -> 
                 mine = own[(own.backend == backend) & (own.reward == reward) & (own.noise == "none")]
                 peaks = mine[PEAK].dropna().values if PEAK in mine else []
                 row[f"{reward} {staircases}"] = interval_text(peaks) if len(peaks) else "no runs"
-        row.update(fixed_postures(calibration, backend))
+        row.update(fixed_postures(calibration, backend, robot))
         out.append(row)
     return pd.DataFrame(out)
 
@@ -324,11 +328,11 @@ def write_every_figure(df: pd.DataFrame, out_dir: Path) -> None:
     write_descent_figures(df, out_dir)
 
 
-def difficulty_lines(calibration: Path, backends: list[str]) -> list[str]:
+def difficulty_lines(calibration: Path, backends: list[str], robot: str = DEFAULT_ROBOT_NAME) -> list[str]:
     """The declared worth-learning check per engine, from the stored calibrations."""
     lines = []
     for backend in backends:
-        path = calibration / f"{backend}-descent_difficulty.csv"
+        path = calibration / f"{calibration_stem(backend, TASK, robot)}_difficulty.csv"
         row = pd.read_csv(path).iloc[0] if path.exists() else None
         if row is not None and "lowest below flat" not in row:
             lines.append(
@@ -397,9 +401,9 @@ class Products:
 
 def extras(a: Analysed, _worker) -> Products:
     """The headline (learned policies against fixed postures) and its claims."""
-    head = headline(a.df, a.evaluations, a.calibration)
+    head = headline(a.df, a.evaluations, a.calibration, a.robot)
     head.to_csv(a.where / "tables" / "headline.csv", index=False)
-    beats = headline_claims(a.evaluations, a.calibration)
+    beats = headline_claims(a.evaluations, a.calibration, a.robot)
     beats.to_csv(a.where / "tables" / "headline_claims.csv", index=False)
     return Products(head, beats, untrained_return(a.df))
 
@@ -434,7 +438,7 @@ def report(a: Analysed, p: Products) -> TaskReport:
     )
     whole = [f"# stairbench report: descent{robot}", "", *problems_lines(a.problems), *intro, ""]
     whole += ["## Is descent worth learning? (declared before its runs in docs/descent-preregistration.md)", ""]
-    whole += [*difficulty_lines(a.calibration, a.backends), ""]
+    whole += [*difficulty_lines(a.calibration, a.backends, a.robot), ""]
     whole += [
         "## Headline: does learning beat a fixed posture?",
         "",

@@ -25,7 +25,7 @@ from stairbench.benchmark.noise import NOISE_LEVELS
 from stairbench.benchmark.plugins import RECORD, PluginError, load_plugins, not_given, record, resolved
 from stairbench.benchmark.runner import CLAIMS, LocalExecutor, RayExecutor, is_complete, load_config, sweep
 from stairbench.benchmark.store import load_policy, load_run, verify_run
-from stairbench.benchmark.tasks import DEFAULT_TASK
+from stairbench.benchmark.tasks import DEFAULT_TASK, calibration_stem
 from stairbench.core.provenance import origin
 from stairbench.core.robots import DEFAULT_ROBOT_NAME, ROBOTS, get_robot
 from stairbench.core.spec import TABLE_I, check_held_out_grid, table_one
@@ -206,12 +206,9 @@ def cmd_calibrate(args) -> int:
         + ("" if args.no_tuning else "; tuning: seeds 0-99")
         + f"; untrained: {args.learner}'s)",
     )
-    suffix = (
-        ("" if args.task == DEFAULT_TASK else f"-{args.task}")
-        + ("" if args.robot == DEFAULT_ROBOT_NAME else f"-{args.robot}")
-        + ("" if args.learner == "ppo" else f"-{args.learner}")
+    out = Path(
+        args.out or f"results/calibration/{calibration_stem(args.backend, args.task, args.robot, args.learner)}.csv"
     )
-    out = Path(args.out or f"results/calibration/{args.backend}{suffix}.csv")
     summary_path = out.with_name(out.stem + "_summary.csv")
     out.parent.mkdir(parents=True, exist_ok=True)
     rows.to_csv(out, index=False, float_format="%.17g")
@@ -485,7 +482,9 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--no-tuning", action="store_true", help="leave out the probes on the tuning staircases")
     cal.add_argument("--grid", type=int, default=4, help="side of the held-out grid (default 4, the runs' own)")
     cal.add_argument(
-        "--out", default=None, help="tidy CSV (default: results/calibration/<backend>[-<task>][-<learner>].csv)"
+        "--out",
+        default=None,
+        help="tidy CSV (default: results/calibration/<backend>[-<task>][-<robot>][-<learner>].csv)",
     )
     cal.set_defaults(func=cmd_calibrate)
 

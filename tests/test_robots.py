@@ -142,3 +142,11 @@ def test_the_default_robot_is_registered_as_default():
 def test_a_hull_or_gap_the_robot_cannot_have_is_refused_naming_it(fields, message):
     with pytest.raises(ValueError, match=message):
         RobotSpec(**fields)
+
+
+def test_each_robots_calibration_files_have_their_own_names_and_the_defaults_keep_theirs():
+    from stairbench.benchmark.tasks import calibration_stem
+
+    assert calibration_stem("mujoco") == "mujoco" and calibration_stem("dart", "descent") == "dart-descent"
+    assert calibration_stem("mujoco", robot="jaguar") == "mujoco-jaguar"
+    assert calibration_stem("pybullet", "descent", "jaguar", "sac") == "pybullet-descent-jaguar-sac"

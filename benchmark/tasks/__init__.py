@@ -104,6 +104,16 @@ class Task:
 TASKS: Registry[Task] = Registry("task")
 
 
+def calibration_stem(backend: str, task: str = DEFAULT_TASK, robot: str = "default", learner: str = "ppo") -> str:
+    """The name of ``stairbench calibrate``'s files, ``<backend>[-<task>][-<robot>][-<learner>]``,
+    each part left out at its default (ascent, the default robot, PPO), so that the default
+    robot's files keep their names; the analysis reads them by it."""
+    parts = [backend] + [
+        p for p, default in ((task, DEFAULT_TASK), (robot, "default"), (learner, "ppo")) if p != default
+    ]
+    return "-".join(parts)
+
+
 def register_task(task: Task) -> Task:
     """Make ``task`` available under its name, and its Gymnasium id (``gym.make(task.env_id)``)."""
     import gymnasium as gym
