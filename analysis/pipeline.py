@@ -363,16 +363,18 @@ def configurations(
     others,
     variants: dict[str, Path] | None,
     allow_incomplete: bool,
+    variant_trees: dict | None = None,
 ) -> tuple[dict[str, pd.DataFrame], dict[str, str]]:
     """Every configuration's rows of a (task, robot) part and its learner: the main one first, then
-    each variant tree's that has runs of the part, then each other learner's."""
+    each variant tree's that has runs of the part, then each other learner's; ``variant_trees``:
+    each variant's :func:`scanned` tree, when the caller has them already."""
     frames, learners = {name: df}, {name: main}
     for variant, path in (variants or {}).items():
         if variant in frames:
             raise ValueError(
                 f"variant name {variant!r} is taken by {'the main tree' if variant == name else 'another'}"
             )
-        tree = scanned(path)
+        tree = (variant_trees or {}).get(variant) or scanned(path)
         if part not in parts_in(tree):
             continue
         rows = load_tree(path, allow_incomplete, part[0], tree, part[1])[3]
@@ -394,6 +396,7 @@ def analyze_task(
     figures: bool = True,
     calibration: Path = Path("results/calibration"),
     robot: str = DEFAULT_ROBOT_NAME,
+    variant_trees: dict | None = None,
 ) -> TaskReport:
     """One part's (``task`` and ``robot``) tables, figures, claims, generalisation and transfer,
     under ``<out>/`` (the main part) or ``<out>/<task>/<robot>/``; returns its report, with a section
@@ -410,7 +413,7 @@ def analyze_task(
         worker.draw(view.figures, df, drawn)
         use_theme()
     name = configuration_of(ms)
-    frames, learners = configurations((task, robot), name, main, df, others, variants, allow_incomplete)
+    frames, learners = configurations((task, robot), name, main, df, others, variants, allow_incomplete, variant_trees)
     claims = pd.concat(
         [view.claims(frame, config).assign(learner=learners[config]) for config, frame in frames.items()],
         ignore_index=True,
@@ -454,10 +457,13 @@ def analyze(
     the folder of ``stairbench calibrate``'s files that a task's report reads (descent's fixed
     postures), wherever the report is written."""
     tree = scanned(root)
+    variant_trees = {variant: scanned(path) for variant, path in (variants or {}).items()}  # once, for every part
     parts = parts_in(tree) or [MAIN_PART]  # a tree of no completed run: inventory says what it holds
     lines: list[str] = [] if parts[0] == MAIN_PART else ["# stairbench report", ""]
     for task, robot in parts:
-        report = analyze_task(root, out, task, tree, allow_incomplete, variants, figures, calibration, robot)
+        report = analyze_task(
+            root, out, task, tree, allow_incomplete, variants, figures, calibration, robot, variant_trees
+        )
         if report.section is None:
             lines = report.lines
             continue
