@@ -16,6 +16,9 @@ EVAL_GRID ?= 4
 LEARNERS ?= ppo
 # the tasks: ascent (the paper's) alone by default; TASKS="ascent descent" adds the follow-up's descent
 TASKS ?= ascent
+# the robots: the default alone by default; ROBOTS="default jaguar" adds the follow-up's Jaguar (the
+# paper's three rewards without noise) and evaluates each robot's default-reward policies on the others
+ROBOTS ?= default
 # other PPO configurations' trees, analysed beside the runs (the claims under SB3's defaults too)
 VARIANTS ?= ppo-sb3=results/variants/ppo-sb3
 
@@ -69,15 +72,20 @@ test-all: lint
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q --benchmark-only --benchmark-columns=min,mean,median,ops,rounds tests/bench
 
-# PPO trains the task's paper grid (descent: the paper's six conditions, pitch-rate-none and
-# shock-none); every other learner the paper's three rewards without noise (descent: and its two)
+# PPO trains the task's paper grid on the default robot (descent: the paper's six conditions,
+# pitch-rate-none and shock-none); every other learner and robot the paper's three rewards without
+# noise (descent: and its two)
 reproduce: $(STAMP)
-	set -e; for task in $(TASKS); do for learner in $(LEARNERS); do \
-		if [ $$learner = ppo ]; then conditions=paper; else conditions="default nesm sp"; fi; \
-		if [ $$learner != ppo ] && [ $$task = descent ]; then conditions="$$conditions pitch-rate shock"; fi; \
-		$(BIN)/stairbench run --task $$task --learner $$learner --conditions $$conditions --backend $(BACKENDS) \
-			--seeds $(SEEDS) --steps $(STEPS) --workers $(WORKERS) --eval-grid $(EVAL_GRID) --out $(OUT); \
-	done; done
+	set -e; for robot in $(ROBOTS); do for task in $(TASKS); do for learner in $(LEARNERS); do \
+		if [ $$learner = ppo ] && [ $$robot = default ]; then conditions=paper; else conditions="default nesm sp"; fi; \
+		if [ "$$conditions" != paper ] && [ $$task = descent ]; then conditions="$$conditions pitch-rate shock"; fi; \
+		$(BIN)/stairbench run --task $$task --learner $$learner --robot $$robot --conditions $$conditions \
+			--backend $(BACKENDS) --seeds $(SEEDS) --steps $(STEPS) --workers $(WORKERS) --eval-grid $(EVAL_GRID) \
+			--out $(OUT); \
+	done; done; done
+	set -e; if [ $(words $(ROBOTS)) -gt 1 ]; then for robot in $(ROBOTS); do \
+		$(BIN)/stairbench evaluate $(OUT) --robot $$robot --conditions default-none --task ascent; \
+	done; fi
 	$(BIN)/stairbench analyze $(OUT) --out $(REPORT_DIR) $(foreach v,$(VARIANTS),--variant $(v))
 	$(BIN)/stairbench compare $(OUT) --baseline $(BASELINE)
 	@echo "tables: $(REPORT_DIR)/tables  figures: $(REPORT_DIR)/figures  report: $(REPORT_DIR)/REPORT.md"

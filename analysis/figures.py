@@ -144,7 +144,12 @@ def configuration_overlay(frames: dict[str, pd.DataFrame], path: Path) -> None:
     plt.close(fig)
 
 
-VERDICT_COLOURS = {"holds": "tab:green", "contradicted": "tab:red", "inconclusive": "tab:gray"}
+VERDICT_COLOURS = {
+    "holds": "tab:green",
+    "contradicted": "tab:red",
+    "inconclusive": "tab:gray",
+    "uninformative": "tab:blue",
+}
 
 
 def claims_figure(claims: pd.DataFrame, path: Path) -> None:

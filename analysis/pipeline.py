@@ -17,6 +17,7 @@ there and a short section in the main one.  Nothing here steps an engine.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ from typing import Any
 
 import pandas as pd
 
+from stairbench.analysis import robots as cross_robot
 from stairbench.analysis.claims import CHASSIS_I, REWARDS, evaluate_claims
 from stairbench.analysis.figures import FigureWorker, use_theme, write_figures
 from stairbench.analysis.generalisation import generalisation
@@ -34,7 +36,7 @@ from stairbench.analysis.transfer import cell, write_transfer
 from stairbench.analysis.verdicts import LEGEND, verdict_grid
 from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.learners import DEFAULT_LEARNER
-from stairbench.benchmark.store import load_evaluations, scan_tree
+from stairbench.benchmark.store import load_evaluations, load_robot_evaluations, scan_tree
 from stairbench.benchmark.tasks import DEFAULT_TASK, TASKS, get_task
 from stairbench.core.robots import DEFAULT_ROBOT_NAME, ROBOTS
 
@@ -68,17 +70,18 @@ def part_prefix(task: str, robot: str) -> str:
 
 
 def expected_runs(manifests: list[dict]) -> list:
-    """The grid a tree's runs belong to: for PPO, the task's ``paper`` conditions in every engine
-    found; for another learner, the paper's three rewards without noise and the task's own
-    (``Task.rewards``) and any other condition it has; each task, engine and learner with as
-    many seeds as its highest seed found (DART's PPO baselines have 3 seeds, MuJoCo's 30)."""
+    """The grid a tree's runs belong to: for PPO on the default robot, the task's ``paper``
+    conditions in every engine found; for another learner or robot, the paper's three rewards
+    without noise and the task's own (``Task.rewards``) and any other condition it has; each task,
+    robot, engine and learner with as many seeds as its highest seed found (DART's PPO baselines
+    have 3 seeds, MuJoCo's 30)."""
     specs = []
     for task, robot, learner in sorted({(task_of(m), robot_of(m), learner_of(m)) for m in manifests}):
         own = [m for m in manifests if (task_of(m), robot_of(m), learner_of(m)) == (task, robot, learner)]
         rewards = [*REWARDS, *get_task(task).rewards]
         conditions = (
             ["paper"]
-            if learner == DEFAULT_LEARNER
+            if learner == DEFAULT_LEARNER and robot == DEFAULT_ROBOT_NAME
             else list(
                 dict.fromkeys([*rewards, *sorted(f"{m['config']['reward']}-{m['config']['noise']}" for m in own)])
             )
@@ -285,10 +288,12 @@ class Analysed:
 @dataclass(frozen=True)
 class TaskReport:
     """A task's REPORT.md (``lines``), and its section of the main one (None for the main task,
-    whose REPORT.md is the main one)."""
+    whose REPORT.md is the main one); ``claims``: its claims (set by :func:`analyze_task`), which
+    the main report's every-robot grid reads."""
 
     lines: list[str]
     section: list[str] | None = None
+    claims: pd.DataFrame | None = None
 
 
 @dataclass(frozen=True)
@@ -437,8 +442,62 @@ def analyze_task(
         worker.wait()  # the report links the figures it finds
     report = view.report(analysed, products)
     if report.section is None and (task, robot) != MAIN_PART:  # the main report's analysis, another robot
-        return TaskReport(report.lines, short_section(analysed))
-    return report
+        report = TaskReport(report.lines, short_section(analysed))
+    return dataclasses.replace(report, claims=claims)
+
+
+def robots_of(tree, task: str) -> list[str]:
+    """The robots a scanned tree has runs of ``task`` of, the default first."""
+    found = {robot_of(m) for m in tree.manifests.values() if task_of(m) == task}
+    return sorted(found, key=lambda r: (r != DEFAULT_ROBOT_NAME, r))
+
+
+def every_robot_grid(claims: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The verdict grid of each robot's main configuration side by side, each column naming its robot."""
+    main = []
+    for robot, c in claims.items():
+        own = c[c.configuration == c.configuration.iloc[0]]
+        main.append(own.assign(configuration=robot + " " + own.configuration))
+    return verdict_grid(pd.concat(main, ignore_index=True))
+
+
+def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str, pd.DataFrame]) -> list[str]:
+    """A task's section of the main REPORT.md for a tree of several robots: the paper's claims
+    asked of each robot side by side, and cross-robot transfer (:mod:`stairbench.analysis.robots`),
+    whose tables and claims are written under ``<out>/[<task>/]cross-robot/``."""
+    rows = []
+    for robot in robots_of(tree, task):
+        runs = {m["run"]: tree.runs[m["run"]] for m in tree.manifests.values()
+                if (task_of(m), robot_of(m), learner_of(m)) == (task, robot, DEFAULT_LEARNER)}  # fmt: skip
+        if runs:
+            rows += [cross_robot.own_rows(load_evaluations(root, runs), robot),
+                     cross_robot.other_rows(load_robot_evaluations(runs), robot)]  # fmt: skip
+    lines = [f"## {task}: every robot", "", LEGEND + ".", "", md(every_robot_grid(claims), index=False), ""]
+    everything = pd.concat([r for r in rows if not r.empty], ignore_index=True)
+    if not (everything.test_robot != everything.robot).any():
+        return [*lines, "No policy was evaluated on another robot (`stairbench evaluate RUNS --robot NAME`).", ""]
+    runs = cross_robot.per_run(everything)
+    where = out / get_task(task).path_prefix / "cross-robot"
+    where.mkdir(parents=True, exist_ok=True)
+    table, decided = cross_robot.table(runs, task), cross_robot.claims(runs, task)
+    table.to_csv(where / "transfer.csv", index=False)
+    decided.to_csv(where / "claims.csv", index=False)
+    link = f"{get_task(task).path_prefix}cross-robot"
+    return [
+        *lines,
+        f"### {task}: cross-robot transfer",
+        "",
+        "Each robot's final PPO policies on the other robot's Table I and held-out grid, in the engine each "
+        "was trained in; a policy keeps its training robot's observation and action bounds.  Steps to climb: "
+        "the mean episode length over the staircases a run climbed; the unit is the run, intervals 95 % "
+        f"bootstraps over runs.  The follow-up's steps are beside ours (our default robot stands for Absolem).  "
+        f"Files: [{link}/]({link}/).",
+        "",
+        cross_robot.markdown(table[table.condition == cross_robot.CONDITION]),
+        "",
+        md(verdict_grid(decided), index=False) if not decided.empty else "No robot has both sides measured.",
+        "",
+    ]
 
 
 def analyze(
@@ -460,16 +519,22 @@ def analyze(
     variant_trees = {variant: scanned(path) for variant, path in (variants or {}).items()}  # once, for every part
     parts = parts_in(tree) or [MAIN_PART]  # a tree of no completed run: inventory says what it holds
     lines: list[str] = [] if parts[0] == MAIN_PART else ["# stairbench report", ""]
+    claims: dict[str, dict[str, pd.DataFrame]] = {}
     for task, robot in parts:
         report = analyze_task(
             root, out, task, tree, allow_incomplete, variants, figures, calibration, robot, variant_trees
         )
+        claims.setdefault(task, {})[robot] = report.claims
         if report.section is None:
             lines = report.lines
             continue
         (out / part_prefix(task, robot) / "REPORT.md").write_text("\n".join(report.lines) + "\n")
         at = lines.index(MAIN_SECTION_BEFORE) if MAIN_SECTION_BEFORE in lines else len(lines)
         lines[at:at] = report.section
+    for task, by_robot in claims.items():
+        if len(by_robot) > 1:
+            at = lines.index(MAIN_SECTION_BEFORE) if MAIN_SECTION_BEFORE in lines else len(lines)
+            lines[at:at] = cross_robot_section(root, out, tree, task, by_robot)
     path = out / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -86,7 +86,8 @@ def build_policy(config: dict, where: str = "policy") -> torch.nn.Module:
 
     try:
         learner = get_learner(config.get("learner", DEFAULT_LEARNER))
-        observation_space, action_space = spaces(RobotSpec(**config["robot"]), config.get("task", DEFAULT_TASK))
+        robot = RobotSpec.from_config(config["robot"])
+        observation_space, action_space = spaces(robot, config.get("task", DEFAULT_TASK))
         policy = learner.build_policy(config, observation_space, action_space)
     except (KeyError, TypeError, ValueError) as err:
         raise UnsafePolicy(f"{where}: its run's config does not describe a policy network: {err}") from None

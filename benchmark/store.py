@@ -1,8 +1,9 @@
 """The run store: the format of a run directory, and everything that writes, verifies or reads one.
 
-Layout: ``<root>/[<task>/]<backend>/<reward>-<noise>/[<learner>/]seed<k>/`` holds ``metrics.csv``, ``evaluation.csv``,
-``policy.safetensors`` (runs made before policies were stored as tensors have SB3's ``policy.zip``
-instead) and ``manifest.json``.  The manifest records every other file with its size and sha256,
+Layout: ``<root>/[<task>/][<robot>/]<backend>/<reward>-<noise>/[<learner>/]seed<k>/`` holds ``metrics.csv``,
+``evaluation.csv``, ``policy.safetensors`` (runs made before policies were stored as tensors have
+SB3's ``policy.zip`` instead), ``robots.csv`` once the policy was evaluated on another robot, and
+``manifest.json``.  The manifest records every other file with its size and sha256,
 the config and the provenance of the code that made the run, and is written last, so it marks a
 complete directory.  Every file goes through a temporary name and ``os.replace``: a crash never
 leaves a half-written file, and one run's failure never touches another's directory.
@@ -42,7 +43,8 @@ from stairbench.benchmark.tasks import DEFAULT_TASK
 from stairbench.core.robots import DEFAULT_ROBOT_NAME
 
 MANIFEST = "manifest.json"
-RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv")  # what a failed run must not keep
+ROBOT_FILE = "robots.csv"  # a policy's rows on another robot (stairbench.benchmark.evaluation)
+RUN_FILES = ("metrics.csv", "policy.safetensors", "policy.zip", "evaluation.csv", ROBOT_FILE)  # a failed run keeps none
 # The largest file of each kind that a run may have.  The stored baselines' largest are 144 kB
 # (metrics.csv), 45 kB (evaluation.csv), 65 kB (a policy) and 4 kB (a manifest); a run of a
 # hundred times the paper's budget stays far below these.
@@ -50,6 +52,7 @@ MAX_BYTES = {
     MANIFEST: 4 << 20,
     "metrics.csv": 256 << 20,
     "evaluation.csv": 64 << 20,
+    "robots.csv": 64 << 20,
     "policy.safetensors": 64 << 20,
     "policy.zip": 64 << 20,
 }
@@ -487,6 +490,37 @@ def add_evaluation(run_dir: Path, manifest: dict, rows: str, test_backends: list
         "added": [*previous.get("added", []), {**record, **state}],
     }
     write_files(run_dir, manifest, {"evaluation.csv": text.encode()})
+
+
+def robot_evaluated(manifest: dict) -> set[tuple[str, str]]:
+    """The (test robot, test backend) pairs a run's ``robots.csv`` holds, as its manifest records them."""
+    if ROBOT_FILE not in manifest.get("files", {}):
+        return set()
+    return {(robot, backend) for robot, backend in manifest.get("robot_evaluation", {}).get("done", [])}
+
+
+def add_robot_evaluation(
+    run_dir: Path, manifest: dict, rows: str, test_robot: str, test_backends: list[str], state: dict
+) -> None:
+    """Store a run's rows on another robot (CSV text with its header) beside those its
+    ``robots.csv`` holds; the manifest's ``robot_evaluation`` names every (robot, backend) pair
+    done, and each addition with ``state``, the commit and versions that produced its rows."""
+    records = manifest.get("files", {})
+    text = read_run_file(run_dir, ROBOT_FILE, records[ROBOT_FILE]).decode() if ROBOT_FILE in records else ""
+    text = text + rows.split("\n", 1)[1] if text else rows
+    previous = manifest.get("robot_evaluation", {})
+    pairs = [[test_robot, b] for b in test_backends]
+    manifest["robot_evaluation"] = {
+        "done": [*previous.get("done", []), *pairs],
+        "added": [*previous.get("added", []), {"pairs": pairs, **state}],
+    }
+    write_files(run_dir, manifest, {ROBOT_FILE: text.encode()})
+
+
+def load_robot_evaluations(runs: dict[str, Path]) -> pd.DataFrame:
+    """The rows of every run's policy on another robot, from the runs that have them (none: empty)."""
+    frames = [pd.read_csv(d / ROBOT_FILE) for d in runs.values() if (d / ROBOT_FILE).exists()]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
 def load_evaluations(root: Path, runs: dict[str, Path]) -> pd.DataFrame:

@@ -155,6 +155,12 @@ class RobotSpec:
         if not math.isfinite(self.hull_z):
             raise ValueError(f"RobotSpec.hull_z must be a finite number, got {self.hull_z!r}")
 
+    @classmethod
+    def from_config(cls, fields: dict) -> RobotSpec:
+        """The spec a run's config records: JSON stores the hull's tuple as a list."""
+        hull = fields.get("hull")
+        return cls(**{**fields, "hull": tuple(hull)} if isinstance(hull, list) else fields)
+
     def hash_fields(self) -> dict:
         """The fields a run's config hash is of: every field, except those added with the second robot
         while they keep their defaults (so that the default robot's runs keep their hashes)."""

@@ -19,7 +19,7 @@ from stairbench import backends
 from stairbench.analysis.verdicts import LEGEND, verdict_grid
 from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.env import TraversalEnv
-from stairbench.benchmark.evaluation import fill_in
+from stairbench.benchmark.evaluation import fill_in, transfer_to_robot
 from stairbench.benchmark.learners import LEARNERS, get_learner
 from stairbench.benchmark.noise import NOISE_LEVELS
 from stairbench.benchmark.plugins import RECORD, PluginError, load_plugins, not_given, record, resolved
@@ -249,12 +249,21 @@ def cmd_tune(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    summary = fill_in(Path(args.runs), args.backend, replace=args.replace)
+    if args.robot:
+        if args.replace:
+            raise ValueError("--replace replaces a run's own robot's rows; it does not combine with --robot")
+        summary = transfer_to_robot(Path(args.runs), args.robot, args.backend, args.conditions, args.task)
+        written = f"robots.csv files (on robot {args.robot})"
+    else:
+        if args.conditions or args.task:
+            raise ValueError("--conditions and --task choose the runs to evaluate on another --robot")
+        summary = fill_in(Path(args.runs), args.backend, replace=args.replace)
+        written = "evaluation.csv files"
     for reason in summary["refused"]:
         console.print(f"[red]refused:[/red] {escape(reason)}", soft_wrap=True)
     console.print(
         f"evaluated {len(summary['evaluated'])} runs, {len(summary['up to date'])} already up to date, "
-        f"{len(summary['refused'])} refused; evaluation.csv files are in {Path(args.runs).resolve()}"
+        f"{len(summary['refused'])} refused; {written} are in {Path(args.runs).resolve()}"
     )
     return 1 if summary["refused"] else 0
 
@@ -518,6 +527,16 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="evaluate again in --backend and replace its rows (after its model changed)",
     )
+    ev.add_argument(
+        "--robot",
+        default=None,
+        help="cross-robot transfer: evaluate the policies of every other robot on this one, in each run's "
+        "own engine unless --backend names others; rows go to each run's robots.csv",
+    )
+    ev.add_argument(
+        "--conditions", nargs="+", default=None, help="with --robot: only these conditions (e.g. default-none)"
+    )
+    ev.add_argument("--task", nargs="+", default=None, help="with --robot: only these tasks' runs")
     ev.set_defaults(func=cmd_evaluate)
 
     ana = sub.add_parser("analyze", help="tables, figures, claims and REPORT.md from a results directory")

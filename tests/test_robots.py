@@ -6,6 +6,7 @@ import json
 import math
 
 import gymnasium as gym
+import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from helpers import FAST_RUN, run_episode, scripted, stairbench
@@ -150,3 +151,81 @@ def test_each_robots_calibration_files_have_their_own_names_and_the_defaults_kee
     assert calibration_stem("mujoco") == "mujoco" and calibration_stem("dart", "descent") == "dart-descent"
     assert calibration_stem("mujoco", robot="jaguar") == "mujoco-jaguar"
     assert calibration_stem("pybullet", "descent", "jaguar", "sac") == "pybullet-descent-jaguar-sac"
+
+
+class FixedAction:
+    """A policy that always asks for one normalised action; it records what it was shown."""
+
+    def __init__(self, action):
+        self.action, self.seen = np.asarray(action, dtype=np.float32), None
+
+    def predict(self, obs, deterministic=True):
+        self.seen = obs
+        return self.action, None
+
+
+def test_a_policy_on_another_robot_keeps_its_training_robots_bounds():
+    """The default robot's normalised action 0 means 0.39 rad on it; on the Jaguar the same policy
+    still asks 0.39 rad (not the Jaguar's own mid-range, 0 rad), and a demand beyond the Jaguar's
+    joint range ends at its limit.  The observation it is shown stays within its own bounds."""
+    from stairbench.benchmark.env import TraversalEnv
+    from stairbench.benchmark.evaluation import OnAnotherRobot
+    from stairbench.benchmark.tasks.ascent import observation_bounds
+
+    env = TraversalEnv(backend="mujoco", robot="jaguar")
+    middle = FixedAction([0.0, 1.0])
+    driver = OnAnotherRobot(middle, DEFAULT_ROBOT, "ascent", env)
+    action, _ = driver.predict(np.array([0.5, 0.1, -1.5, 1.5], dtype=np.float32))
+    meant = (DEFAULT_ROBOT.psi_min + DEFAULT_ROBOT.psi_max) / 2
+    assert env.action_to_angles(action)[0] == pytest.approx(meant, abs=1e-6)
+    assert env.action_to_angles(action)[1] == pytest.approx(JAGUAR.psi_max)  # pi/2 asked, pi/4 reached
+    lo, hi = observation_bounds(DEFAULT_ROBOT)
+    assert np.all(middle.seen >= lo.astype(np.float32)) and np.all(middle.seen <= hi.astype(np.float32))
+    assert middle.seen[2] == pytest.approx(DEFAULT_ROBOT.phi_min)
+    env.close()
+
+
+def test_each_robots_policies_are_evaluated_on_the_other_and_analysed_as_transfer(tmp_path):
+    """Cross-robot transfer: a default-robot run and a Jaguar run, each evaluated on the other
+    robot's own staircases (one direction through the CLI); robots.csv is verified with the run,
+    evaluation.csv keeps its bytes, a second pass finds nothing to do, and the analysis writes the
+    transfer table, its claims and the every-robot grid."""
+    import pandas as pd
+
+    from stairbench.analysis.pipeline import analyze
+    from stairbench.benchmark.evaluation import transfer_to_robot
+    from stairbench.benchmark.runner import LocalExecutor, sweep
+    from stairbench.benchmark.store import load_policy, scan_tree
+
+    out = tmp_path / "runs"
+    config = load_config().with_evaluation(grid=2, backends=["mujoco"])
+    specs = [RunSpec("mujoco", Condition("default", "none"), 0, 128, robot=r) for r in ("default", "jaguar")]
+    assert len(sweep(specs, out, config, LocalExecutor(1), progress=False)["completed"]) == 2
+    default_run, jaguar_run = out / specs[0].relpath, out / specs[1].relpath
+    load_policy(jaguar_run)  # a stored Jaguar policy is rebuilt from its config (its hull a JSON list)
+    before = (default_run / "evaluation.csv").read_bytes()
+    stairbench("evaluate", str(out), "--robot", "jaguar")
+    transfer_to_robot(out, "default", conditions=["default-none"], progress=False)
+    assert transfer_to_robot(out, "jaguar", progress=False)["up to date"] == [specs[0].relpath]
+    assert (default_run / "evaluation.csv").read_bytes() == before
+    tree = scan_tree(out)
+    assert not tree.damaged and len(tree.runs) == 2
+    on_jaguar, on_default = pd.read_csv(default_run / "robots.csv"), pd.read_csv(jaguar_run / "robots.csv")
+    assert set(on_jaguar.test_robot) == {"jaguar"} and set(on_default.test_robot) == {"default"}
+
+    def big(rows):
+        return rows[(rows.set == "table1") & (rows.stair == "big")].rise.unique()
+
+    assert big(on_jaguar) == pytest.approx([table_one(JAGUAR)["big"].rise])  # the test robot's staircases
+    assert big(on_default) == pytest.approx([table_one(DEFAULT_ROBOT)["big"].rise])
+    report = tmp_path / "report"
+    analyze(out, report, allow_incomplete=True, figures=False)
+    transfer = pd.read_csv(report / "cross-robot/transfer.csv")
+    assert set(zip(transfer.test_robot, transfer.policy_robot)) == {
+        ("default", "default"), ("default", "jaguar"), ("jaguar", "jaguar"), ("jaguar", "default")
+    }  # fmt: skip
+    claims = pd.read_csv(report / "cross-robot/claims.csv")
+    assert len(claims) == 4 and set(claims.robot) == {"default", "jaguar"}
+    assert any("follow-up: 39 vs 51 steps" in d for d in claims.detail)
+    text = (report / "REPORT.md").read_text()
+    assert "## ascent: every robot" in text and "mujoco jaguar ppo2" in text

@@ -1,0 +1,158 @@
+"""Cross-robot transfer: each robot's final policies on another robot, against that robot's own.
+
+The follow-up (IEEE RAM 2021) measures it as the steps to climb: Absolem in about 47 steps with its
+own default policy and about 80 with the Jaguar's; the Jaguar in about 39 with its own and about 51
+with Absolem's.  Our default robot stands in for Absolem (``docs/robots.md``).
+
+Rows: a policy on its own robot is its run's ``evaluation.csv``, in its own engine; on another robot,
+its ``robots.csv`` (``stairbench evaluate RUNS --robot NAME``), where it keeps its training robot's
+observation and action bounds (:class:`stairbench.benchmark.evaluation.OnAnotherRobot`).  Both are
+on the test robot's own Table I and held-out grid, in the engine the policy was trained in.
+
+The unit of replication is the run.  Each run is reduced, per test robot and staircase set, to its
+success rate, its mean R(tau) (Eq. 4) and its steps to climb: the mean episode length over the
+staircases it climbed (a run that climbed none has no figure, and the table says how many runs
+have one).  Intervals are 95 % percentile bootstraps over runs; the claim's difference (own policy
+minus the other robot's) resamples the two groups of runs apart.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from stairbench.analysis.claims import NO_SPREAD, decide, needed_label, no_spread, runs_to_decide
+from stairbench.analysis.transfer import SETS, cell
+from stairbench.benchmark.stats import mean_ci, stratified_diff_ci
+from stairbench.benchmark.tasks import DEFAULT_TASK
+
+FIGURES = {"success": "success rate", "progress": "mean R(tau)", "steps": "steps to climb"}
+CONDITION = "default-none"  # the follow-up compares the default reward's policies
+# The follow-up's steps to climb (ascent), (test robot, policy's robot) -> steps; our default stands for Absolem.
+FOLLOW_UP_STEPS = {
+    ("default", "default"): 47,
+    ("default", "jaguar"): 80,
+    ("jaguar", "jaguar"): 39,
+    ("jaguar", "default"): 51,
+}
+KEYS = ["robot", "test_robot", "backend", "reward", "noise", "seed", "set"]
+
+
+def own_rows(evaluations: pd.DataFrame, robot: str) -> pd.DataFrame:
+    """A robot's policies on itself, in the engine each was trained in."""
+    sel = evaluations[evaluations.test_backend == evaluations.backend]
+    return sel.assign(robot=robot, test_robot=robot)
+
+
+def other_rows(rows: pd.DataFrame, robot: str) -> pd.DataFrame:
+    """A robot's policies on other robots (``robots.csv``), in the engine each was trained in."""
+    if rows.empty:
+        return rows
+    return rows[rows.test_backend == rows.backend].assign(robot=robot)
+
+
+def per_run(rows: pd.DataFrame) -> pd.DataFrame:
+    """One row per run, test robot and staircase set: success rate, mean R(tau), steps to climb."""
+    wide = rows[rows.metric.isin(["success", "progress", "length"])].pivot_table(
+        index=[*KEYS, "stair"], columns="metric", values="value"
+    )
+    wide["climbed"] = wide.length.where(wide.success > 0.5)
+    out = wide.groupby(level=KEYS).agg(success=("success", "mean"), progress=("progress", "mean"),
+                                       steps=("climbed", "mean"))  # fmt: skip
+    out = out.reset_index()
+    out.insert(3, "condition", out.reward + "-" + out.noise)
+    return out
+
+
+def follow_up(task: str, test: str, robot: str) -> float:
+    """The follow-up's steps to climb for the pair, where it measured them (ascent only)."""
+    return FOLLOW_UP_STEPS.get((test, robot), math.nan) if task == DEFAULT_TASK else math.nan
+
+
+def table(runs: pd.DataFrame, task: str) -> pd.DataFrame:
+    """Per test robot, policy's robot, engine, condition and set: each figure's mean over runs with
+    its interval, and the runs it is over."""
+    rows = []
+    for (test, robot, backend, cond, group), g in runs.groupby(["test_robot", "robot", "backend", "condition", "set"]):
+        row = {"test_robot": test, "policy_robot": robot, "backend": backend, "condition": cond, "set": group,
+               "runs": len(g), "runs_climbing": int(g.steps.notna().sum())}  # fmt: skip
+        for figure in FIGURES:
+            row[figure], row[f"{figure}_lo"], row[f"{figure}_hi"] = mean_ci(g[figure].dropna())
+        row["follow_up_steps"] = follow_up(task, test, robot)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def claims(runs: pd.DataFrame, task: str) -> pd.DataFrame:
+    """Per test robot, other robot, engine and set: "the robot climbs in fewer steps with its own
+    policy than with the other's", as the difference of the runs' steps to climb (own minus other),
+    which holds below 0."""
+    runs = runs[runs.condition == CONDITION]
+    rows = []
+    for (test, backend, group), g in runs.groupby(["test_robot", "backend", "set"]):
+        own = g[g.robot == test]
+        for other in sorted(set(g.robot) - {test}):
+            theirs = g[g.robot == other]
+            rows.append(decided(task, test, other, backend, group, own.steps.dropna().to_numpy(),
+                                theirs.steps.dropna().to_numpy(), min(len(own), len(theirs))))  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def decided(task: str, test: str, other: str, backend: str, group: str, own, theirs, runs: int) -> dict:
+    """One claim's row, in ``claims.csv``'s columns: ``own`` and ``theirs`` are the steps to climb
+    of the runs that climbed, of ``runs`` per side."""
+    region = (-math.inf, 0.0)
+    n = min(len(own), len(theirs))
+    paper = [follow_up(task, test, r) for r in (test, other)]
+    beside = "no follow-up figure" if math.isnan(sum(paper)) else f"follow-up: {paper[0]:g} vs {paper[1]:g} steps"
+    needed, would_be, evaluable = "", "", n >= 1
+    value, lo, hi = stratified_diff_ci([own], [theirs]) if evaluable else (math.nan,) * 3
+    mean_own, mean_theirs = (float(np.mean(x)) if len(x) else math.nan for x in (own, theirs))
+    detail = f"{mean_own:.1f} vs {mean_theirs:.1f} steps ({len(own)} and {len(theirs)} runs climbing); {beside}"
+    if not evaluable:
+        verdict, detail = "inconclusive", f"not evaluable: a side has no run that climbed; {detail}"
+    elif n < 2:
+        verdict, detail = "inconclusive", f"{n} run on a side, no interval; {detail}"
+    elif no_spread(value, lo, hi):
+        verdict, detail = "uninformative", f"{NO_SPREAD}; {detail}"
+    else:
+        verdict = decide(lo, hi, region)
+        if verdict == "inconclusive":
+            at, would_be = runs_to_decide(value, lo, hi, region, n)
+            needed = needed_label(at)
+    return {
+        "backend": backend,
+        "claim": f"own-policy-fewer-steps-{test}-vs-{other}-{group}",
+        "text": f"Robot {test} climbs in fewer steps with its own policy than with robot {other}'s.",
+        "where": "follow-up (IEEE RAM 2021), cross-robot transfer",
+        "reading": f"steps to climb, {SETS.get(group, group)}, own minus other",
+        "runs": runs,
+        "value": value,
+        "ci_low": lo,
+        "ci_high": hi,
+        "verdict": verdict,
+        "runs_needed": needed,
+        "would_be": would_be,
+        "evaluable": evaluable,
+        "holds_from": region[0],
+        "holds_to": region[1],
+        "detail": detail,
+        "seeds": runs,
+        "configuration": CONDITION,
+        "learner": "ppo",
+        "task": task,
+        "robot": test,
+    }
+
+
+def markdown(t: pd.DataFrame) -> str:
+    shown = t[["test_robot", "policy_robot", "backend", "set", "runs"]].copy()
+    shown["set"] = shown.set.map(lambda s: SETS.get(s, s))
+    for figure, label in FIGURES.items():
+        shown[label] = [cell(*v) if np.isfinite(v[0]) else "none climbed"
+                        for v in zip(t[figure], t[f"{figure}_lo"], t[f"{figure}_hi"])]  # fmt: skip
+    shown["runs climbing"] = t.runs_climbing
+    shown["follow-up steps"] = t.follow_up_steps.map(lambda v: "" if math.isnan(v) else f"{v:g}")
+    return shown.to_markdown(index=False)
