@@ -288,16 +288,12 @@ def headline_lines(head: pd.DataFrame, beats: pd.DataFrame) -> list[str]:
         ]
         mine = beats[beats.backend == b] if len(beats) else beats
         postures = [p for p in ("best", "flat") if len(mine) and (mine.posture == p).any()]
-        if postures:
+        for posture in postures:  # a line each: both on one would not fit a screen
             lines.append(
-                "  learned policies below "
-                + "; ".join(
-                    f"{'the best fixed posture' if posture == 'best' else 'flat flippers'}: "
-                    + ", ".join(
-                        f"{c.reward} {SYMBOLS[c.verdict]} {c.value:+.2f} [{c.ci_low:+.2f}, {c.ci_high:+.2f}]"
-                        for c in mine[mine.posture == posture].itertuples()
-                    )
-                    for posture in postures
+                f"  learned policies below {'the best fixed posture' if posture == 'best' else 'flat flippers'}: "
+                + ", ".join(
+                    f"{c.reward} {SYMBOLS[c.verdict]} {c.value:+.2f} [{c.ci_low:+.2f}, {c.ci_high:+.2f}]"
+                    for c in mine[mine.posture == posture].itertuples()
                 )
             )
     return lines

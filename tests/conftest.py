@@ -1,4 +1,5 @@
 import shutil
+from pathlib import Path
 
 import pytest
 from helpers import ALL_BACKENDS, SMOKE_BACKENDS
@@ -66,10 +67,10 @@ def mujoco_copy(smoke, tmp_path):
 @pytest.fixture(scope="session")
 def with_descent(tmp_path_factory):
     """The paper's six ascent conditions in MuJoCo (one seed) and descent's eight beside them (two
-    seeds), synthetic and evaluated in MuJoCo, analysed with MuJoCo's descent calibration (a real
-    one, small: 5 generator staircases, a 2 x 2 held-out grid and no tuning staircases, so no best
-    fixed posture); and the ascent runs analysed alone, for comparison.  A real descent run is
-    test_descent.py's."""
+    seeds, each evaluated on Table I and the 4 x 4 held-out grid of the stored calibration),
+    synthetic and evaluated in MuJoCo, analysed with MuJoCo's stored descent calibration (real,
+    committed under results/calibration); and the ascent runs analysed alone, for comparison.  A
+    real descent run is test_descent.py's, a real calibration test_calibration.py's."""
     from helpers import stairbench
     from synthetic import build_tree
 
@@ -77,21 +78,10 @@ def with_descent(tmp_path_factory):
     runs, report, alone = root / "runs", root / "report", root / "ascent-alone"
     build_tree(root / "ascent-runs", ["mujoco"])
     shutil.copytree(root / "ascent-runs", runs)
-    build_tree(runs, ["mujoco"], task="descent", seeds=2)
-    stairbench(
-        "calibrate",
-        "--backend",
-        "mujoco",
-        "--task",
-        "descent",
-        "--episodes",
-        "5",
-        "--no-tuning",
-        "--grid",
-        "2",
-        "--out",
-        str(report / "calibration" / "mujoco-descent.csv"),
-    )
+    build_tree(runs, ["mujoco"], task="descent", seeds=2, grid_side=4)
+    (report / "calibration").mkdir(parents=True)
+    for stored in (Path(__file__).parents[1] / "results" / "calibration").glob("mujoco-descent*.csv"):
+        shutil.copy(stored, report / "calibration" / stored.name)
     stairbench("analyze", str(runs), "--out", str(report), "--calibration", str(report / "calibration"))
     stairbench("analyze", str(root / "ascent-runs"), "--out", str(alone), "--no-figures")  # its tables only
     return runs, report, alone

@@ -48,11 +48,12 @@ def test_the_report_has_a_descent_section_and_descent_its_own_report(with_descen
     check_report(report / "REPORT.md", descent=True)
     text = (report / "REPORT.md").read_text()
     section = text.split("## Descent: the follow-up's task", 1)[1].split("\n## ", 1)[0]
-    # the learned policies' held-out peaks, then the fixed ones' (the fixture's calibration has no
-    # tuning staircases, so no best fixed posture), then whether learning is below them
+    # the learned policies' held-out peaks, then the fixed ones' (the stored calibration's best
+    # fixed posture, chosen on its tuning staircases), then whether learning is below them
     assert "peak pitch rate on the held-out grid [rad/s]:\n  default policies" in section
     assert "flat flippers 2." in section or "flat flippers 3." in section or "flat flippers 4." in section
-    assert "the best fixed posture not calibrated" in section
+    assert "the best fixed posture 2." in section or "the best fixed posture 1." in section
+    assert "learned policies below the best fixed posture: default" in section
     assert "learned policies below flat flippers: default" in section
     assert "The descent verdict grid" in section and "mujoco ppo2 n=2" in section
     whole = (report / "descent" / "REPORT.md").read_text()
@@ -63,9 +64,9 @@ def test_the_report_has_a_descent_section_and_descent_its_own_report(with_descen
     assert list(head.backend) == ["mujoco"] and head["all seeds"].iloc[0].endswith("of 2")
     beats = pd.read_csv(report / "descent" / "tables" / "headline_claims.csv")
     assert set(beats.claim) == {
-        "learned-below-flat-default",
-        "learned-below-flat-pitch-rate",
-        "learned-below-flat-shock",
+        f"learned-below-{posture}-{reward}"
+        for posture in ("best-posture", "flat")
+        for reward in ("default", "pitch-rate", "shock")
     }
     assert (beats.runs == 2).all() and beats.verdict.isin(["holds", "contradicted", "inconclusive"]).all()
 
@@ -200,3 +201,15 @@ def test_the_headline_claims_set_each_run_beside_the_best_posture_chosen_on_the_
     again = headline_claims(evaluations, tmp_path).set_index("claim")
     assert again.loc["learned-below-best-posture-default", "verdict"] == "contradicted"
     assert again.loc["learned-below-flat-pitch-rate", "verdict"] == "contradicted"
+
+
+def test_an_engine_without_a_calibration_says_its_postures_are_not_calibrated(tmp_path):
+    from stairbench.analysis.descent import fixed_postures, headline_claims, reference_peaks
+
+    assert set(fixed_postures(tmp_path, "mujoco").values()) == {"not calibrated"}
+    assert reference_peaks(tmp_path, "mujoco") is None
+    rows = pd.DataFrame(
+        [("mujoco", "default", "none", 0, "mujoco", "held-out", "h0", 0.1, 30.0, "peak_pitch_rate", 2.0)],
+        columns=EVALUATION_COLUMNS,
+    )
+    assert headline_claims(rows, tmp_path).empty  # nothing to set the runs beside
