@@ -30,3 +30,39 @@ def test_render_films_a_stored_policy_climbing(tmp_path, backend):
     assert len(frames) > 10
     assert frames[0].shape[:2] == (480, 640)
     assert np.std(frames[0]) > 5 and not np.array_equal(frames[0], frames[-1])
+
+
+def hull_columns(frame: np.ndarray) -> int:
+    """The hull's width in pixels: the span of the columns where its blue (look.RGBA["chassis"]) shows."""
+    rgb = frame[..., :3].astype(int)
+    blue = (rgb[..., 2] > rgb[..., 0] + 60) & (rgb[..., 2] > rgb[..., 1] + 20)
+    columns = np.where(blue.any(axis=0))[0]
+    return int(columns.max() - columns.min())
+
+
+@pytest.mark.parametrize("robot", ["default", "jaguar"])
+def test_every_engine_films_each_robot_from_the_same_camera(robot):
+    """Each robot at the start of its big staircase, in every engine: the hull spans the pixels that
+    the shared camera (3 m away, 45 degree field of view, 640 x 480) gives its length; the
+    perspective engines may see its near face up to D / (D - half its width) larger, DART draws
+    the side view without perspective."""
+    import math
+
+    from stairbench.backends import look
+    from stairbench.backends.geometry import chassis
+    from stairbench.benchmark.env import TraversalEnv
+    from stairbench.core.robots import get_robot
+    from stairbench.core.spec import table_one
+
+    spec = get_robot(robot)
+    half_length, half_width, _ = chassis(spec).half_extents
+    frame_width = 2 * look.CAMERA_DISTANCE * math.tan(math.radians(look.CAMERA_FOV / 2)) * 640 / 480
+    flat = 2 * half_length / frame_width * 640
+    nearest = flat * look.CAMERA_DISTANCE / (look.CAMERA_DISTANCE - half_width)
+    for backend in ("mujoco", "pybullet", "dart"):
+        env = TraversalEnv(backend=backend, robot=robot, render_mode="rgb_array")
+        env.reset(seed=0, options={"stair": table_one(spec)["big"]})
+        frame = env.render()
+        env.close()
+        assert frame.shape[:2] == (480, 640)
+        assert 0.97 * flat <= hull_columns(frame) <= 1.03 * nearest, backend
