@@ -110,7 +110,8 @@ def test_a_robot_added_by_a_plugin_trains_through_the_cli(tmp_path):
     listed = stairbench("list", "--plugin", str(plugin), "--backend", "mujoco").stdout
     assert "long-flippers" in listed
     out = tmp_path / "runs"
-    stairbench("run", "--plugin", str(plugin), "--robot", "long-flippers", *FAST_RUN, "--out", str(out))
+    stairbench("run", "--plugin", str(plugin), "--robot", "long-flippers", *FAST_RUN, "--conditions", "default",
+               "--out", str(out))  # fmt: skip
     run = out / "long-flippers/mujoco/default-none/seed0"
     m = json.loads((run / "manifest.json").read_text())
     assert m["status"] == "completed" and m["config"]["robot_name"] == "long-flippers"
