@@ -281,10 +281,24 @@ def cmd_analyze(args) -> int:
         calibration=Path(args.calibration),
     )
     out = Path(args.out).resolve()
-    print_grid(pd.read_csv(out / "claims.csv"))
-    figures = "figures not drawn" if args.no_figures else f"figures in {out / 'figures'}"
-    console.print(f"tables in {out / 'tables'}, {figures}, report at {report.resolve()}", soft_wrap=True)
+    claims = first_claims(out)
+    print_grid(pd.read_csv(claims))
+    where = claims.parent
+    figures = "figures not drawn" if args.no_figures else f"figures in {where / 'figures'}"
+    console.print(f"tables in {where / 'tables'}, {figures}, report at {report.resolve()}", soft_wrap=True)
     return 0
+
+
+def first_claims(out: Path) -> Path:
+    """The claims the terminal shows: the main part's (ascent, the default robot), or, for a tree
+    without it, the first other part's (``<out>/<task>/`` before ``<out>/<task>/<robot>/``)."""
+    main = out / "claims.csv"
+    if main.exists():
+        return main
+    parts = sorted(out.glob("*/claims.csv")) + sorted(out.glob("*/*/claims.csv"))
+    if not parts:
+        raise FileNotFoundError(f"no claims.csv under {out}")
+    return parts[0]
 
 
 def print_grid(claims: pd.DataFrame) -> None:
