@@ -115,22 +115,34 @@ def off_policy_kwargs(config: dict) -> dict:
     )
 
 
+class NoOptimizer:
+    """What a rebuilt policy gets for an optimizer: it only acts.  SB3 builds one with every policy,
+    and torch's first optimizer imports its compiler, about 3 s of every command that reads a
+    stored policy (``evaluate``, ``render``)."""
+
+    def __init__(self, params, **kwargs):
+        del params, kwargs
+
+
 def build_ppo(config, observation_space, action_space):
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-    return ActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **ppo_kwargs(config))
+    kwargs = {**ppo_kwargs(config), "optimizer_class": NoOptimizer}
+    return ActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **kwargs)
 
 
 def build_sac(config, observation_space, action_space):
     from stable_baselines3.sac.policies import SACPolicy
 
-    return SACPolicy(observation_space, action_space, lambda _: 0.0, **off_policy_kwargs(config))
+    kwargs = {**off_policy_kwargs(config), "optimizer_class": NoOptimizer}
+    return SACPolicy(observation_space, action_space, lambda _: 0.0, **kwargs)
 
 
 def build_td3(config, observation_space, action_space):
     from stable_baselines3.td3.policies import TD3Policy
 
-    return TD3Policy(observation_space, action_space, lambda _: 0.0, **off_policy_kwargs(config))
+    kwargs = {**off_policy_kwargs(config), "optimizer_class": NoOptimizer}
+    return TD3Policy(observation_space, action_space, lambda _: 0.0, **kwargs)
 
 
 def ppo_overshoot(config: dict, budget: int) -> int:
