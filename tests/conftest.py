@@ -68,8 +68,9 @@ def mujoco_copy(smoke, tmp_path):
 def with_descent(tmp_path_factory):
     """The paper's six ascent conditions in MuJoCo (one seed) and descent's eight beside them (two
     seeds, each evaluated on Table I and the 4 x 4 held-out grid of the stored calibration),
-    synthetic and evaluated in MuJoCo, analysed with MuJoCo's stored descent calibration (real,
-    committed under results/calibration); and the ascent runs analysed alone, for comparison.  A
+    synthetic and evaluated in MuJoCo, analysed without figures with MuJoCo's stored descent
+    calibration (real, committed under results/calibration); and the ascent runs analysed alone,
+    for comparison.  A
     real descent run is test_descent.py's, a real calibration test_calibration.py's."""
     from helpers import stairbench
     from synthetic import build_tree
@@ -82,6 +83,7 @@ def with_descent(tmp_path_factory):
     (report / "calibration").mkdir(parents=True)
     for stored in (Path(__file__).parents[1] / "results" / "calibration").glob("mujoco-descent*.csv"):
         shutil.copy(stored, report / "calibration" / stored.name)
-    stairbench("analyze", str(runs), "--out", str(report), "--calibration", str(report / "calibration"))
-    stairbench("analyze", str(root / "ascent-runs"), "--out", str(alone), "--no-figures")  # its tables only
+    # tables, claims and reports only: descent's figures are drawn by test_report.py's descent-alone tree
+    stairbench("analyze", str(runs), "--out", str(report), "--calibration", str(report / "calibration"), "--no-figures")
+    stairbench("analyze", str(root / "ascent-runs"), "--out", str(alone), "--no-figures")
     return runs, report, alone

@@ -58,8 +58,7 @@ def test_the_report_has_a_descent_section_and_descent_its_own_report(with_descen
     assert "The descent verdict grid" in section and "mujoco ppo2 n=2" in section
     whole = (report / "descent" / "REPORT.md").read_text()
     assert "## Is descent worth learning?" in whole and "- mujoco: **yes**" in whole
-    assert "![peak pitch rate](figures/fig_pitch_rate.png)" in whole
-    assert (report / "descent" / "figures" / "fig_pitch_rate.png").stat().st_size > 10_000
+    assert "![" not in whole  # analysed without figures, so none is linked
     head = pd.read_csv(report / "descent" / "tables" / "headline.csv")
     assert list(head.backend) == ["mujoco"] and head["all seeds"].iloc[0].endswith("of 2")
     beats = pd.read_csv(report / "descent" / "tables" / "headline_claims.csv")

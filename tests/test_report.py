@@ -248,13 +248,15 @@ def test_each_robots_runs_are_analysed_apart_and_the_default_robots_files_do_not
 
 def test_a_tree_of_descent_alone_is_analysed_and_shown_from_its_own_folder(tmp_path):
     """No ascent run, so no main part: the command prints descent's verdicts and names the folder
-    its tables are in."""
+    its tables are in; descent's figures are drawn there and linked from its report."""
     from helpers import stairbench
     from synthetic import build_tree
 
     runs = build_tree(tmp_path / "runs", ["mujoco"], task="descent", seeds=2)
     out = tmp_path / "report"
-    printed = stairbench("analyze", str(runs), "--out", str(out), "--no-figures").stdout
+    printed = stairbench("analyze", str(runs), "--out", str(out)).stdout
     assert f"tablesin{out / 'descent' / 'tables'}," in "".join(printed.split())  # rich may wrap the path
     assert "mujoco ppo2 n=2" in printed and not (out / "claims.csv").exists()
     assert (out / "descent" / "claims.csv").exists() and (out / "REPORT.md").exists()
+    assert "![peak pitch rate](figures/fig_pitch_rate.png)" in (out / "descent" / "REPORT.md").read_text()
+    assert (out / "descent" / "figures" / "fig_pitch_rate.png").stat().st_size > 10_000
