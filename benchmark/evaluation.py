@@ -147,14 +147,10 @@ def fill_in(
     backend came from the committed code of now already counts as replaced, so an interrupted
     replacement resumes too.
 
-    Files are verified first, and each run's new rows are stored with its manifest before the next
-    run starts (:func:`stairbench.benchmark.store.add_evaluation`), so an interrupted ``evaluate``
-    resumes where it stopped.  A run whose policy is refused
-    (:class:`stairbench.benchmark.policies.UnsafePolicy`) is listed under ``refused`` with the reason, and the
-    other runs go on.
+    Files are verified first, and each run's new rows are stored with its manifest
+    (:func:`stairbench.benchmark.store.add_evaluation`) one run at a time (:func:`each_run`).
     """
     from stairbench import backends
-    from stairbench.benchmark.policies import UnsafePolicy
     from stairbench.benchmark.store import add_evaluation, evaluated_by, evaluated_in, scan_tree
     from stairbench.core.provenance import git_state, platform_record, versions
 
@@ -169,23 +165,38 @@ def fill_in(
     if not tree.runs:
         raise FileNotFoundError(f"no completed runs under {root}")
     state = {**git_state(), "versions": versions(), "platform": platform_record()}  # once: the same for every run
-    summary: dict[str, list[str]] = {"evaluated": [], "up to date": [], "refused": []}
-    for run, run_dir in tqdm(tree.runs.items(), desc="evaluate", unit="run", disable=not progress):
-        manifest = tree.manifests[run]
-        done = evaluated_in(manifest)
+
+    def todo_of(manifest: dict) -> list[str]:
         if replace:
-            todo = [b for b in wanted if not evaluated_by(manifest, b, state)]
-        else:
-            todo = [b for b in wanted if b not in done]
+            return [b for b in wanted if not evaluated_by(manifest, b, state)]
+        return [b for b in wanted if b not in evaluated_in(manifest)]
+
+    def store(run_dir: Path, manifest: dict, todo: list[str]) -> None:
+        add_evaluation(run_dir, manifest, to_csv(evaluate_run(run_dir, todo)), todo, replace, state)
+
+    return each_run(tree.runs, tree.manifests, todo_of, store, "evaluate", progress)
+
+
+def each_run(runs: dict[str, Path], manifests: dict[str, dict], todo_of, store, desc: str, progress: bool):
+    """For each run, the test backends ``todo_of(manifest)`` says it lacks, evaluated and stored by
+    ``store(run_dir, manifest, todo)`` with its manifest before the next run starts, so that an
+    interrupted pass resumes where it stopped; returns run paths by what was done.  A run whose
+    policy is refused (:class:`stairbench.benchmark.policies.UnsafePolicy`) is listed under
+    ``refused`` with the reason, and the other runs go on."""
+    from stairbench.benchmark.policies import UnsafePolicy
+
+    summary: dict[str, list[str]] = {"evaluated": [], "up to date": [], "refused": []}
+    for run, run_dir in tqdm(runs.items(), desc=desc, unit="run", disable=not progress):
+        manifest = manifests[run]
+        todo = todo_of(manifest)
         if not todo:
             summary["up to date"].append(run)
             continue
         try:
-            rows = to_csv(evaluate_run(run_dir, todo))
+            store(run_dir, manifest, todo)
         except UnsafePolicy as err:
             summary["refused"].append(str(err))
             continue
-        add_evaluation(run_dir, manifest, rows, todo, replace, state)
         summary["evaluated"].append(run)
     return summary
 
@@ -204,7 +215,6 @@ def transfer_to_robot(
     (:func:`stairbench.benchmark.store.add_robot_evaluation`), one run at a time, so an interrupted
     transfer resumes where it stopped.  Returns run paths by what was done."""
     from stairbench import backends
-    from stairbench.benchmark.policies import UnsafePolicy
     from stairbench.benchmark.store import add_robot_evaluation, robot_evaluated, scan_tree
     from stairbench.benchmark.tasks import DEFAULT_TASK, get_task
     from stairbench.core.provenance import git_state, platform_record, versions
@@ -219,7 +229,6 @@ def transfer_to_robot(
     tree = scan_tree(root)
     tree.check()
     state = {**git_state(), "versions": versions(), "platform": platform_record()}
-    summary: dict[str, list[str]] = {"evaluated": [], "up to date": [], "refused": []}
     chosen = {}
     for run, run_dir in tree.runs.items():
         cfg = tree.manifests[run]["config"]
@@ -235,18 +244,13 @@ def transfer_to_robot(
             + (f" with conditions {conditions}" if conditions else "")
             + (f" of tasks {tasks}" if tasks else "")
         )
-    for run, run_dir in tqdm(chosen.items(), desc=f"on {test_robot}", unit="run", disable=not progress):
-        manifest = tree.manifests[run]
+
+    def todo_of(manifest: dict) -> list[str]:
         wanted = test_backends or [manifest["config"]["backend"]]
-        todo = [b for b in wanted if (test_robot, b) not in robot_evaluated(manifest)]
-        if not todo:
-            summary["up to date"].append(run)
-            continue
-        try:
-            rows = to_csv(evaluate_run(run_dir, todo, test_robot), ROBOT_COLUMNS)
-        except UnsafePolicy as err:
-            summary["refused"].append(str(err))
-            continue
+        return [b for b in wanted if (test_robot, b) not in robot_evaluated(manifest)]
+
+    def store(run_dir: Path, manifest: dict, todo: list[str]) -> None:
+        rows = to_csv(evaluate_run(run_dir, todo, test_robot), ROBOT_COLUMNS)
         add_robot_evaluation(run_dir, manifest, rows, test_robot, todo, state)
-        summary["evaluated"].append(run)
-    return summary
+
+    return each_run(chosen, tree.manifests, todo_of, store, f"on {test_robot}", progress)
