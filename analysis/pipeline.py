@@ -473,7 +473,8 @@ def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str
             rows += [cross_robot.own_rows(load_evaluations(root, runs), robot),
                      cross_robot.other_rows(load_robot_evaluations(runs), robot)]  # fmt: skip
     lines = [f"## {task}: every robot", "", LEGEND + ".", "", md(every_robot_grid(claims), index=False), ""]
-    everything = pd.concat([r for r in rows if not r.empty], ignore_index=True)
+    rows = [r for r in rows if not r.empty]
+    everything = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame({"robot": [], "test_robot": []})
     if not (everything.test_robot != everything.robot).any():
         return [*lines, "No policy was evaluated on another robot (`stairbench evaluate RUNS --robot NAME`).", ""]
     runs = cross_robot.per_run(everything)
