@@ -677,32 +677,60 @@ def evaluate_claims(df: pd.DataFrame, seeds: int | None = None, claims: list[Cla
                 evaluable = True
             except (ValueError, KeyError, IndexError, ZeroDivisionError) as err:
                 value = lo = hi = region_lo = region_hi = float("nan")
-                verdict, detail, evaluable = "inconclusive", f"not evaluable on these results: {err}", False
-            if runs < 2:  # one run has no interval: a point says nothing about the next run
-                verdict, detail = "inconclusive", f"{runs} run per condition, no interval; {detail}"
-            elif evaluable and no_spread(value, lo, hi):
-                verdict, detail = "uninformative", f"{NO_SPREAD}: {value:.4g} in every run; {detail}"
-            elif evaluable and verdict == "inconclusive":
-                n, would_be = runs_needed(value, lo, hi, (region_lo, region_hi), parts[0] if parts else None, runs)
-                needed = needed_label(n)
-            rows.append(
-                {
-                    "backend": backend,
-                    "claim": claim.key,
-                    "text": claim.text,
-                    "where": claim.where,
-                    "reading": claim.reading,
-                    "runs": runs,
-                    "value": value,
-                    "ci_low": lo,
-                    "ci_high": hi,
-                    "verdict": verdict,
-                    "runs_needed": needed,
-                    "would_be": would_be,
-                    "evaluable": evaluable,
-                    "holds_from": region_lo,
-                    "holds_to": region_hi,
-                    "detail": detail,
-                }
-            )
+                verdict, detail, evaluable, parts = "inconclusive", f"not evaluable on these results: {err}", False, []
+            region = (region_lo, region_hi)
+            if evaluable or runs < 2:
+                verdict, needed, would_be, detail = settled(
+                    verdict, value, lo, hi, region, parts[0] if parts else None, runs, detail
+                )
+            interval = (value, lo, hi)
+            rows.append(claim_row(backend, claim, runs, interval, verdict, needed, would_be, evaluable, region, detail))
     return pd.DataFrame(rows)
+
+
+def settled(verdict: str, value, lo, hi, region, parts, runs: int, detail: str) -> tuple[str, str, str, str]:
+    """A claim's verdict as reported, its runs needed, what they would decide, and its detail: with
+    fewer than 2 runs, inconclusive (a point says nothing about the next run); with no spread,
+    uninformative; inconclusive, with the runs per condition that would decide it."""
+    if runs < 2:
+        return "inconclusive", "", "", f"{runs} run per condition, no interval; {detail}"
+    if no_spread(value, lo, hi):
+        return "uninformative", "", "", f"{NO_SPREAD}: {value:.4g} in every run; {detail}"
+    if verdict == "inconclusive":
+        n, would_be = runs_needed(value, lo, hi, region, parts, runs)
+        return verdict, needed_label(n), would_be, detail
+    return verdict, "", "", detail
+
+
+def claim_row(
+    backend: str,
+    claim,
+    runs: int,
+    interval,
+    verdict: str,
+    needed: str,
+    would_be: str,
+    evaluable: bool,
+    region,
+    detail: str,
+) -> dict:
+    """One row of ``claims.csv``: ``claim`` is anything with a key, text, where and reading."""
+    value, lo, hi = interval
+    return {
+        "backend": backend,
+        "claim": claim.key,
+        "text": claim.text,
+        "where": claim.where,
+        "reading": claim.reading,
+        "runs": runs,
+        "value": value,
+        "ci_low": lo,
+        "ci_high": hi,
+        "verdict": verdict,
+        "runs_needed": needed,
+        "would_be": would_be,
+        "evaluable": evaluable,
+        "holds_from": region[0],
+        "holds_to": region[1],
+        "detail": detail,
+    }

@@ -19,11 +19,12 @@ minus the other robot's) resamples the two groups of runs apart.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
-from stairbench.analysis.claims import NO_SPREAD, decide, needed_label, no_spread, runs_to_decide
+from stairbench.analysis.claims import claim_row, decide, settled
 from stairbench.analysis.transfer import SETS, cell
 from stairbench.benchmark.stats import mean_ci, stratified_diff_ci
 from stairbench.benchmark.tasks import DEFAULT_TASK
@@ -100,51 +101,41 @@ def claims(runs: pd.DataFrame, task: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+@dataclass(frozen=True)
+class TransferClaim:
+    """The follow-up's transfer claim for one test robot, other robot and staircase set."""
+
+    key: str
+    text: str
+    reading: str
+    where: str = "follow-up (IEEE RAM 2021), cross-robot transfer"
+
+
 def decided(task: str, test: str, other: str, backend: str, group: str, own, theirs, runs: int) -> dict:
     """One claim's row, in ``claims.csv``'s columns: ``own`` and ``theirs`` are the steps to climb
     of the runs that climbed, of ``runs`` per side."""
     region = (-math.inf, 0.0)
-    n = min(len(own), len(theirs))
+    claim = TransferClaim(
+        key=f"own-policy-fewer-steps-{test}-vs-{other}-{group}",
+        text=f"Robot {test} climbs in fewer steps with its own policy than with robot {other}'s.",
+        reading=f"steps to climb, {SETS.get(group, group)}, own minus other",
+    )
     paper = [follow_up(task, test, r) for r in (test, other)]
     beside = "no follow-up figure" if math.isnan(sum(paper)) else f"follow-up: {paper[0]:g} vs {paper[1]:g} steps"
-    needed, would_be, evaluable = "", "", n >= 1
-    value, lo, hi = stratified_diff_ci([own], [theirs]) if evaluable else (math.nan,) * 3
     mean_own, mean_theirs = (float(np.mean(x)) if len(x) else math.nan for x in (own, theirs))
     detail = f"{mean_own:.1f} vs {mean_theirs:.1f} steps ({len(own)} and {len(theirs)} runs climbing); {beside}"
-    if not evaluable:
-        verdict, detail = "inconclusive", f"not evaluable: a side has no run that climbed; {detail}"
-    elif n < 2:
-        verdict, detail = "inconclusive", f"{n} run on a side, no interval; {detail}"
-    elif no_spread(value, lo, hi):
-        verdict, detail = "uninformative", f"{NO_SPREAD}; {detail}"
+    climbing = min(len(own), len(theirs))
+    if climbing == 0:
+        value = lo = hi = math.nan
+        verdict, needed, would_be = "inconclusive", "", ""
+        detail = f"not evaluable: a side has no run that climbed; {detail}"
     else:
-        verdict = decide(lo, hi, region)
-        if verdict == "inconclusive":
-            at, would_be = runs_to_decide(value, lo, hi, region, n)
-            needed = needed_label(at)
-    return {
-        "backend": backend,
-        "claim": f"own-policy-fewer-steps-{test}-vs-{other}-{group}",
-        "text": f"Robot {test} climbs in fewer steps with its own policy than with robot {other}'s.",
-        "where": "follow-up (IEEE RAM 2021), cross-robot transfer",
-        "reading": f"steps to climb, {SETS.get(group, group)}, own minus other",
-        "runs": runs,
-        "value": value,
-        "ci_low": lo,
-        "ci_high": hi,
-        "verdict": verdict,
-        "runs_needed": needed,
-        "would_be": would_be,
-        "evaluable": evaluable,
-        "holds_from": region[0],
-        "holds_to": region[1],
-        "detail": detail,
-        "seeds": runs,
-        "configuration": CONDITION,
-        "learner": "ppo",
-        "task": task,
-        "robot": test,
-    }
+        value, lo, hi = stratified_diff_ci([own], [theirs])
+        verdict, needed, would_be, detail = settled(
+            decide(lo, hi, region), value, lo, hi, region, None, climbing, detail
+        )
+    row = claim_row(backend, claim, runs, (value, lo, hi), verdict, needed, would_be, climbing > 0, region, detail)
+    return {**row, "seeds": runs, "configuration": CONDITION, "learner": "ppo", "task": task, "robot": test}
 
 
 def markdown(t: pd.DataFrame) -> str:
