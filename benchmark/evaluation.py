@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from stairbench.benchmark.conditions import RunSpec
+from stairbench.benchmark.conditions import RunSpec, parse_condition
 from stairbench.core.spec import DEFAULT_ROBOT, HELD_OUT_GRID, RobotSpec, StairSpec, held_out_stairs, table_one
 
 COLUMNS = ["backend", "reward", "noise", "seed", "test_backend", "set", "stair", "rise", "angle_deg", "metric", "value"]
@@ -223,6 +223,8 @@ def transfer_to_robot(
     get_robot(test_robot)
     for task in tasks or []:
         get_task(task)
+    if conditions is not None:  # "default" is default-none, as in ``stairbench run``
+        conditions = [parse_condition(c).name for c in conditions]
     unknown = [b for b in test_backends or [] if b not in backends.BACKENDS]
     if unknown:
         raise ValueError(f"unknown backend(s) {unknown}; valid backends: {sorted(backends.BACKENDS)}")

@@ -206,7 +206,9 @@ def test_each_robots_policies_are_evaluated_on_the_other_and_analysed_as_transfe
     load_policy(jaguar_run)  # a stored Jaguar policy is rebuilt from its config (its hull a JSON list)
     before = (default_run / "evaluation.csv").read_bytes()
     stairbench("evaluate", str(out), "--robot", "jaguar")
-    transfer_to_robot(out, "default", conditions=["default-none"], progress=False)
+    transfer_to_robot(out, "default", conditions=["default"], progress=False)  # default-none, as run reads it
+    with pytest.raises(ValueError, match="no registered reward begins it"):
+        transfer_to_robot(out, "default", conditions=["speed"], progress=False)
     assert transfer_to_robot(out, "jaguar", progress=False)["up to date"] == [specs[0].relpath]
     assert (default_run / "evaluation.csv").read_bytes() == before
     tree = scan_tree(out)
