@@ -232,3 +232,26 @@ def test_each_robots_policies_are_evaluated_on_the_other_and_analysed_as_transfe
     assert any("follow-up: 39 vs 51 steps" in d for d in claims.detail)
     text = (report / "REPORT.md").read_text()
     assert "## ascent: every robot" in text and "mujoco jaguar ppo2" in text
+
+
+@pytest.mark.parametrize("own_steps, verdict", [(39.0, "holds"), (60.0, "contradicted"), (51.0, "uninformative")])
+def test_the_transfer_claim_holds_when_a_robot_climbs_faster_with_its_own_policy(own_steps, verdict):
+    """Per-run steps to climb, no engine: the Jaguar's own runs against the default robot's on the
+    Jaguar (51 steps, as the follow-up's); the run is the unit, each side resampled apart."""
+    import pandas as pd
+
+    from stairbench.analysis import robots as cross_robot
+
+    rng = np.random.default_rng(0)
+    spread = 0.0 if verdict == "uninformative" else 1.0  # no spread: the same steps in every run on both sides
+    rows = [
+        {"robot": robot, "test_robot": "jaguar", "backend": "mujoco", "condition": "default-none",
+         "reward": "default", "noise": "none", "seed": seed, "set": "table1", "success": 1.0, "progress": 1.0,
+         "steps": mean + spread * rng.normal()}
+        for robot, mean in (("jaguar", own_steps), ("default", 51.0))
+        for seed in range(10)
+    ]  # fmt: skip
+    claims = cross_robot.claims(pd.DataFrame(rows), "ascent")
+    (row,) = claims.to_dict(orient="records")
+    assert row["claim"] == "own-policy-fewer-steps-jaguar-vs-default-table1" and row["runs"] == 10
+    assert row["verdict"] == verdict and "follow-up: 39 vs 51 steps" in row["detail"]
