@@ -501,6 +501,15 @@ def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str
     ]
 
 
+@dataclass(frozen=True)
+class Written:
+    """Where an analysis wrote: the main REPORT.md, and the folder of its first part (``<out>``
+    for a tree with ascent runs of the default robot, else that part's ``<out>/<task>/[<robot>/]``)."""
+
+    report: Path
+    first: Path
+
+
 def analyze(
     root: Path,
     out: Path,
@@ -508,14 +517,14 @@ def analyze(
     variants: dict[str, Path] | None = None,
     figures: bool = True,
     calibration: Path = Path("results/calibration"),
-) -> Path:
+) -> Written:
     """Every task's tables, figures, claims and REPORT.md from the files of ``root`` and of each
     variant tree (another PPO configuration's runs, named); steps no engine.  A task's tables and
     figures are made of the main learner's runs (PPO's); every learner's runs enter its claims,
     under their configuration's name.  Without ``figures`` (nine tenths of an analysis' time)
     every table, claim and REPORT.md is written the same, without its images.  ``calibration``:
     the folder of ``stairbench calibrate``'s files that a task's report reads (descent's fixed
-    postures), wherever the report is written."""
+    postures), wherever the report is written.  Returns where it wrote (:class:`Written`)."""
     tree = scanned(root)
     variant_trees = {variant: scanned(path) for variant, path in (variants or {}).items()}  # once, for every part
     parts = parts_in(tree) or [MAIN_PART]  # a tree of no completed run: inventory says what it holds
@@ -538,4 +547,4 @@ def analyze(
             lines[at:at] = cross_robot_section(root, out, tree, task, by_robot)
     path = out / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
-    return path
+    return Written(path, out / part_prefix(*parts[0]))

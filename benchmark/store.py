@@ -52,7 +52,7 @@ MAX_BYTES = {
     MANIFEST: 4 << 20,
     "metrics.csv": 256 << 20,
     "evaluation.csv": 64 << 20,
-    "robots.csv": 64 << 20,
+    ROBOT_FILE: 64 << 20,
     "policy.safetensors": 64 << 20,
     "policy.zip": 64 << 20,
 }

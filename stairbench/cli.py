@@ -272,7 +272,7 @@ def cmd_analyze(args) -> int:
     from stairbench.analysis.pipeline import analyze, parse_variant
 
     variants = dict(parse_variant(v) for v in args.variant)
-    report = analyze(
+    written = analyze(
         Path(args.runs),
         Path(args.out),
         args.allow_incomplete,
@@ -280,25 +280,11 @@ def cmd_analyze(args) -> int:
         figures=not args.no_figures,
         calibration=Path(args.calibration),
     )
-    out = Path(args.out).resolve()
-    claims = first_claims(out)
-    print_grid(pd.read_csv(claims))
-    where = claims.parent
+    where = written.first.resolve()  # the main part's folder, or the first part's in a tree without it
+    print_grid(pd.read_csv(where / "claims.csv"))
     figures = "figures not drawn" if args.no_figures else f"figures in {where / 'figures'}"
-    console.print(f"tables in {where / 'tables'}, {figures}, report at {report.resolve()}", soft_wrap=True)
+    console.print(f"tables in {where / 'tables'}, {figures}, report at {written.report.resolve()}", soft_wrap=True)
     return 0
-
-
-def first_claims(out: Path) -> Path:
-    """The claims the terminal shows: the main part's (ascent, the default robot), or, for a tree
-    without it, the first other part's (``<out>/<task>/`` before ``<out>/<task>/<robot>/``)."""
-    main = out / "claims.csv"
-    if main.exists():
-        return main
-    parts = sorted(out.glob("*/claims.csv")) + sorted(out.glob("*/*/claims.csv"))
-    if not parts:
-        raise FileNotFoundError(f"no claims.csv under {out}")
-    return parts[0]
 
 
 def print_grid(claims: pd.DataFrame) -> None:

@@ -90,7 +90,7 @@ def test_analyze_reads_files_and_constructs_no_backend(mujoco_copy, tmp_path, mo
     for name in list(backends.BACKENDS):
         monkeypatch.setitem(backends.BACKENDS, name, Unbuildable)
     # without figures: they are drawn in a spawned process, which this monkeypatch does not reach
-    report = analyze(mujoco_copy, tmp_path / "report", figures=False)
+    report = analyze(mujoco_copy, tmp_path / "report", figures=False).report
     assert "Generalisation to unseen staircases" in report.read_text()
 
 
