@@ -29,9 +29,11 @@ EXAMPLE_PLUGINS := examples/stairbench-stay-low examples/stairbench-cem
 
 # uv installs what pip would, from the same indexes, in a third of the time (30 s against about
 # 100 s here); it reads pip's find-links from PIP_FIND_LINKS (where a local CPU build of torch lies).
-# It compiles the bytecode as pip does: where PYTHONDONTWRITEBYTECODE is set, nothing else would,
-# and every process would compile pandas and matplotlib again (3 s more per command)
-UV := $(BIN)/uv pip install --python $(BIN)/python --quiet --compile-bytecode
+# Bytecode is written as modules are first imported, so only what runs is compiled (compiling all
+# of torch up front took 30 s of a fresh `make test`); where PYTHONDONTWRITEBYTECODE is set,
+# nothing would be, and every process would compile pandas and matplotlib again (3 s a command)
+UV := $(BIN)/uv pip install --python $(BIN)/python --quiet
+unexport PYTHONDONTWRITEBYTECODE
 export UV_FIND_LINKS ?= $(PIP_FIND_LINKS)
 
 $(STAMP): pyproject.toml $(addsuffix /pyproject.toml,$(EXAMPLE_PLUGINS))
