@@ -6,16 +6,24 @@ from helpers import ALL_BACKENDS, SMOKE_BACKENDS
 
 import stairbench as _stairbench  # noqa: F401  (registers StairClimb-v1)
 
+# The groups that took longest (`pytest --durations=0`, about 40-80 s each), handed out first.
+LONGEST_FIRST = ("smoke", "test_runner.py", "test_learners.py", "test_plugins.py", "test_robots.py", "test_descent.py")
+
 
 # Under pytest-xdist (`make test` runs two workers) each module's tests share a worker, so that its
 # module fixtures are built once.  Each worker builds the smoke fixture for itself, so every module
 # with a test that uses the smoke pipeline goes to one worker with the others: found from the
 # fixtures the tests ask for, so that a new user of the smoke tree cannot build it twice by accident.
+# xdist hands the groups out in the order they were collected, so the longest go first, and none of
+# them can start last and run on alone while the other worker idles.
 def pytest_collection_modifyitems(items):
     smoke_users = {item.path for item in items if "smoke" in getattr(item, "fixturenames", ())}
+    groups = {}
     for item in items:
-        group = "smoke" if item.path in smoke_users else item.path.name
-        item.add_marker(pytest.mark.xdist_group(group))
+        groups[item] = "smoke" if item.path in smoke_users else item.path.name
+        item.add_marker(pytest.mark.xdist_group(groups[item]))
+    rank = {group: i for i, group in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(groups[item], len(rank)))
 
 
 @pytest.fixture(params=ALL_BACKENDS)
