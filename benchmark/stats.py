@@ -19,8 +19,11 @@ CONFIDENCE = 0.95
 
 
 def _interval(samples: list[np.ndarray], statistic) -> tuple[float, float, float]:
-    """(statistic, low, high); a point interval when resampling cannot change the statistic."""
+    """(statistic, low, high); a point interval when resampling cannot change the statistic, and
+    not a number when a stratum has no run (a tree analysed with ``--allow-incomplete``)."""
     samples = [np.asarray(s, dtype=float) for s in samples]
+    if any(len(s) == 0 for s in samples):
+        return (float("nan"),) * 3
     value = float(statistic(*samples))
     if any(len(s) < 2 for s in samples) or len(np.unique(np.concatenate(samples))) < 2:
         return value, value, value

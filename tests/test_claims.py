@@ -13,7 +13,7 @@ from stairbench.analysis.claims import (
     slightly,
     within,
 )
-from stairbench.benchmark.stats import iqm, probability_of_improvement, stratified_diff_ci
+from stairbench.benchmark.stats import iqm, probability_of_improvement, stratified_diff_ci, stratified_mean_ci
 
 COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep", "metric", "value"]
 
@@ -96,6 +96,15 @@ def test_stratified_bootstrap_resamples_within_strata():
     assert 5.3 < lo < value < hi < 5.7
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+def test_a_condition_without_runs_gives_no_number_and_no_warning():
+    """An incomplete tree's missing condition: its interval is not a number, said without numpy's
+    "Mean of empty slice"."""
+    value, lo, hi = stratified_mean_ci([np.array([0.2, 0.4]), np.array([])])
+    assert np.isnan([value, lo, hi]).all()
+    assert stratified_mean_ci([np.array([0.2, 0.4])])[0] == pytest.approx(0.3)
+
+
 def test_iqm_and_probability_of_improvement():
     assert iqm(np.array([0.0, 1.0, 2.0, 3.0, 100.0, 4.0, 5.0, 6.0])) == pytest.approx(3.5)
     p, lo, hi = probability_of_improvement([1.0, 1.0, 1.0], [0.0, 0.0, 0.0])
@@ -104,7 +113,7 @@ def test_iqm_and_probability_of_improvement():
     assert p == pytest.approx(0.5)
 
 
-@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the synthetic grid lacks the noise conditions
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # the synthetic grid lacks the noise conditions: no warning for it
 def test_every_verdict_is_one_of_three_words_and_seeds_can_be_cut():
     df = frame(
         *(
