@@ -56,10 +56,37 @@ FAST_RUN = ["--backend", "mujoco", "--seeds", "1", "--steps", "128", "--eval-gri
 
 
 def stairbench(*args, check=True):
-    out = subprocess.run([*STAIRBENCH, *args], capture_output=True, text=True, timeout=900)
+    """The CLI's exit code and output.  ``compare``, and ``analyze`` without figures, only read a
+    tree and load no plugin, so they run in this process (a new one costs 1.5 s of imports); every
+    other command, and any with a plugin, in a process of its own, as a user runs it."""
+    here = args[0] == "compare" or (args[0] == "analyze" and "--no-figures" in args)
+    out = in_this_process(args) if here and "--plugin" not in args else None
+    if out is None:
+        out = subprocess.run([*STAIRBENCH, *args], capture_output=True, text=True, timeout=900)
     if check:
         assert out.returncode == 0, out.stdout + out.stderr
     return out
+
+
+def in_this_process(args) -> subprocess.CompletedProcess:
+    """``stairbench.cli.main(args)`` as a process would end: its code (1 for an exception it lets
+    through, printed as a traceback) and what it wrote to stdout and stderr."""
+    import contextlib
+    import io
+    import traceback
+
+    from stairbench.cli import main
+
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as end:
+            code = end.code if isinstance(end.code, int) else 1
+        except Exception:
+            traceback.print_exc()
+            code = 1
+    return subprocess.CompletedProcess(["stairbench", *args], code, stdout.getvalue(), stderr.getvalue())
 
 
 def rewrite_run_file(path: Path, text: str) -> None:
