@@ -16,8 +16,8 @@ EVAL_GRID ?= 4
 LEARNERS ?= ppo
 # the tasks: ascent (the paper's) alone by default; TASKS="ascent descent" adds the follow-up's descent
 TASKS ?= ascent
-# the robots: the default alone by default; ROBOTS="default jaguar" adds the follow-up's Jaguar (the
-# paper's three rewards without noise) and evaluates each robot's default-reward policies on the others
+# the robots: the default alone by default; ROBOTS="default absolem jaguar" adds the follow-up's two
+# (the paper's three rewards without noise) and evaluates each robot's default-reward policies on the others
 ROBOTS ?= default
 # other PPO configurations' trees, analysed beside the runs (the claims under SB3's defaults too)
 VARIANTS ?= ppo-sb3=results/variants/ppo-sb3

@@ -2,7 +2,8 @@
 
 The follow-up (IEEE RAM 2021) measures it as the steps to climb: Absolem in about 47 steps with its
 own default policy and about 80 with the Jaguar's; the Jaguar in about 39 with its own and about 51
-with Absolem's.  Our default robot stands in for Absolem (``docs/robots.md``).
+with Absolem's.  Those figures are set beside the ``absolem`` and ``jaguar`` presets, built from
+the authors' models; the default robot differs from their Absolem (``docs/robots.md``).
 
 Rows: a policy on its own robot is its run's ``evaluation.csv``, in its own engine; on another robot,
 its ``robots.csv`` (``stairbench evaluate RUNS --robot NAME``), where it keeps its training robot's
@@ -31,12 +32,13 @@ from stairbench.benchmark.tasks import DEFAULT_TASK
 
 FIGURES = {"success": "success rate", "progress": "mean R(tau)", "steps": "steps to climb"}
 CONDITION = "default-none"  # the follow-up compares the default reward's policies
-# The follow-up's steps to climb (ascent), (test robot, policy's robot) -> steps; our default stands for Absolem.
+# The follow-up's steps to climb (ascent), (test robot, policy's robot) -> steps, set beside the
+# presets built from its authors' models (our default robot is not their Absolem: docs/robots.md).
 FOLLOW_UP_STEPS = {
-    ("default", "default"): 47,
-    ("default", "jaguar"): 80,
+    ("absolem", "absolem"): 47,
+    ("absolem", "jaguar"): 80,
     ("jaguar", "jaguar"): 39,
-    ("jaguar", "default"): 51,
+    ("jaguar", "absolem"): 51,
 }
 KEYS = ["robot", "test_robot", "backend", "reward", "noise", "seed", "set"]
 

@@ -48,6 +48,14 @@ class Chassis:
     half_extents: tuple[float, float, float]
     offset_z: float
     mass: float
+    offset_x: float = 0.0
+    mass_centre: tuple[float, float] | None = None  # (x, z); None: the box's centre
+
+    @property
+    def centre_of_mass(self) -> tuple[float, float, float]:
+        """Where the hull's mass sits in the chassis frame."""
+        x, z = self.mass_centre if self.mass_centre is not None else (self.offset_x, self.offset_z)
+        return (x, 0.0, z)
 
 
 def chassis(robot: RobotSpec) -> Chassis:
@@ -55,20 +63,21 @@ def chassis(robot: RobotSpec) -> Chassis:
     inside each main track and 0.14 m tall, its belly 3 cm above the track bottom)."""
     if robot.hull is None:
         inner = robot.main_track_y - robot.track_width / 2 - 0.01
-        return Chassis((robot.track_length / 2, inner, 0.07), robot.hull_z, robot.chassis_mass)
-    length, width, height = robot.hull
-    return Chassis((length / 2, width / 2, height / 2), robot.hull_z, robot.chassis_mass)
+        half = (robot.track_length / 2, inner, 0.07)
+    else:
+        length, width, height = robot.hull
+        half = (length / 2, width / 2, height / 2)
+    return Chassis(half, robot.hull_z, robot.chassis_mass, robot.hull_x, robot.hull_mass_centre)
 
 
 def flippers(robot: RobotSpec) -> tuple[Flipper, Flipper]:
     half_l = robot.track_length / 2
-    common = dict(
-        length=robot.flipper_length,
-        plate_y=robot.flipper_track_y,
-        plate_half_width=robot.flipper_track_width / 4,
-        mass=robot.flipper_mass,
-    )
-    return (Flipper("front_flipper", half_l, 0.0, **common), Flipper("rear_flipper", -half_l, math.pi, **common))
+
+    def pair(name: str, pivot_x: float, yaw: float, which: str) -> Flipper:
+        y, width = robot.flipper_track_y_of(which), robot.track_width_of(which)
+        return Flipper(name, pivot_x, yaw, robot.flipper_length, y, width / 4, robot.flipper_mass)
+
+    return pair("front_flipper", half_l, 0.0, "front"), pair("rear_flipper", -half_l, math.pi, "rear")
 
 
 def wheels(robot: RobotSpec) -> list[Wheel]:
@@ -86,17 +95,17 @@ def wheels(robot: RobotSpec) -> list[Wheel]:
         )
         for i, x in enumerate(robot.main_wheel_x)
     ]
-    for flip in flippers(robot):
+    for flip, pair in zip(flippers(robot), ("front", "rear")):
         axis = +1.0 if flip.yaw == 0.0 else -1.0
         out += [
             Wheel(
                 f"{flip.name}_wheel{j}",
                 flip.name,
                 s,
-                robot.flipper_wheel_radius(s),
-                robot.flipper_track_y,
-                robot.flipper_track_width / 2,
-                robot.axle_mass,
+                robot.flipper_wheel_radius(s, pair),
+                robot.flipper_track_y_of(pair),
+                robot.track_width_of(pair) / 2,
+                robot.flipper_wheel_mass,
                 axis,
             )
             for j, s in enumerate(robot.flipper_wheel_s)
@@ -119,7 +128,8 @@ def centre_of_mass(robot: RobotSpec, front: float, rear: float) -> tuple[float, 
     pair's at its mid-length, each axle's on its axis.  The robot is symmetric about its x-z plane.
     """
     hull = chassis(robot)
-    parts = [(hull.mass, 0.0, hull.offset_z)]
+    hull_x, _, hull_z = hull.centre_of_mass
+    parts = [(hull.mass, hull_x, hull_z)]
     angles = dict(zip((f.name for f in flippers(robot)), (front, rear)))
     flips = {f.name: f for f in flippers(robot)}
     for f in flippers(robot):

@@ -5,11 +5,13 @@ plugin adds one with :func:`register_robot` from a module named in the entry-poi
 ``stairbench.robots`` (or given to ``--plugin``).  A run of any robot but ``default`` names its
 robot in its path (``<task prefix><robot>/<backend>/...``) and in its hashed config.
 
-Two presets are built in:
+Three presets are built in:
 
 * ``default``, our Absolem-class robot (``RobotSpec()``), on which the paper's baselines were
   made; docs/robots.md sets its figures beside the authors' own Absolem model.
 * ``jaguar``, the follow-up's second robot, the Dr Robot Jaguar V4, from its authors' model.
+* ``absolem``, the follow-up's first robot, the NIFTi UGV, from its authors' model: what
+  docs/robots.md measures the default against.
 """
 
 from __future__ import annotations
@@ -106,6 +108,69 @@ JAGUAR = register_robot(
         track_gap=0.01,
         hull=(0.55, 0.37, 0.135),
         hull_z=0.0,
+    ),
+)
+
+# Absolem (the NIFTi UGV) as its authors simulated it: gwaxG/robot_ws,
+# nifti_robot_description/urdf/nifti_robot.urdf (MIT-style licence, (c) 2021 Andrei Mitriakov).
+# Figures taken from the file, and where each goes (x ahead, z up from the main axle line, which
+# is the tracks' wheel axis at z 0.01855 in base_link):
+#
+#   left/right_track at y = +-0.1985: box 0.50 long, 0.09728 wide, 0.18094 tall, wheels of radius
+#   0.09047 at x = +-0.25; 6.06 kg each, its centre at z 0.0141
+#       -> track_length 0.50, wheel_radius 0.09047, height 0.18094 (2 r), track_width 0.09728
+#   flippers hinged on the track ends 0.0735 outboard (y = +-0.272), 0.33 axle to axle, 0.75 kg
+#   each; front: 0.08681 wide, centred 0.0185 inboard of the hinge, tip wheel radius 0.058;
+#   rear: 0.04981 wide, on the hinge, tip wheel radius 0.029
+#       -> flipper_length 0.33, flipper_track_width 0.08681, flipper_tip_radius 0.058,
+#          rear_flipper_track_width 0.04981, rear_flipper_tip_radius 0.029; both pairs' outer
+#          faces at y = +-0.2969, so width 0.59381; the rear pair flush against the main track
+#          (0.1985 + 0.0486 = 0.2471 = 0.272 - 0.0249), so track_gap 0; the front pair reaches
+#          0.037 m inboard over the main tracks' outer edges, as in the file
+#   base_link collision box 0.50017 x 0.24093 x 0.139 m centred at x -0.122, z 0.118
+#       -> hull (0.50017, 0.24093, 0.139), hull_x -0.122, hull_z 0.118 - 0.01855 = 0.09945
+#   fixed to base_link: body 6.746, battery 3.18, laser 1.1, omnicam 2.414, top box 0.24, antenna
+#   0.56 kg: 14.24 kg, their centre at x -0.0765, z 0.1732 (the camera mast lifts it)
+#
+# Masses, 29.36 kg in all as in the file: the hull carries the fixed parts and the tracks less
+# their wheels; a flipper pair is 1.5 kg with its wheels.  The wheels' share keeps the rule the
+# Jaguar's comment gives (the hull no heavier against an axle than the default's 106) and the file's
+# flipper masses exactly; equal shares cannot (the tip wheel's 36 axles would need 0.22 kg each,
+# and a flipper pair's 10 can have at most 0.15), so the flipper axles get their own:
+# flipper_axle_mass 0.075 kg (half a flipper's mass in its wheels), the main axles 0.25 kg
+# (16 x 0.25 = 4.0): wheels_mass 5.5, chassis_mass 14.24 + 12.12 - 4.0 = 22.36 (ratio 89),
+# flipper_mass 1.5 - 0.75 = 0.75.  The hull's mass centre: 14.24 kg at (-0.0765, 0.1546) and
+# the tracks' 8.12 kg at (0, -0.0045), so (-0.0487, 0.0968); the whole robot's is then 0.037 m
+# behind the axles' midpoint, as the file's.
+#
+# wheel_spacing_max 0.035 m: at the 0.029 m tip wheel a notch no deeper than the default robot's
+# 6.7 mm (RobotSpec.track_notch_depth): 5.1 mm.  Chosen by that rule, before any run.
+#
+# Not in the file, so the default's: the joint and commanded flipper ranges (the file's joints
+# are continuous), the track speed, the drives' torques and the flipper speed.
+ABSOLEM = register_robot(
+    "absolem",
+    RobotSpec(
+        track_length=0.50,
+        flipper_length=0.33,
+        height=0.18094,
+        width=0.59381,
+        track_width=0.09728,
+        flipper_track_width=0.08681,
+        wheel_radius=0.09047,
+        flipper_tip_radius=0.058,
+        wheel_spacing_max=0.035,
+        chassis_mass=22.36,
+        flipper_mass=0.75,
+        wheels_mass=5.5,
+        track_gap=0.0,
+        hull=(0.50017, 0.24093, 0.139),
+        hull_z=0.09945,
+        hull_x=-0.122,
+        hull_mass_centre=(-0.0487, 0.0968),
+        rear_flipper_track_width=0.04981,
+        rear_flipper_tip_radius=0.029,
+        flipper_axle_mass=0.075,
     ),
 )
 

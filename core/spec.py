@@ -28,6 +28,8 @@ from functools import cached_property
 
 import numpy as np
 
+PAIRS = ("front", "rear")
+
 
 @dataclass(frozen=True)
 class RobotSpec:
@@ -49,14 +51,17 @@ class RobotSpec:
     height                      h in H_critical = h + d sin(pi/4): track height 2r     m
     width                       outer width over the flipper tracks                    m
     track_width                 width of one main track                                m
-    flipper_track_width         width of one flipper track                             m
+    flipper_track_width         width of one flipper track (the front pair's, and the  m
+                                rear pair's unless ``rear_flipper_track_width``)
     wheel_radius                radius of the main-track wheels and flipper root       m
-    flipper_tip_radius          radius of the flipper's tip wheel (flippers taper)     m
+    flipper_tip_radius          radius of the flipper's tip wheel (flippers taper;     m
+                                the rear's too unless ``rear_flipper_tip_radius``)
     wheel_spacing_max           largest axle spacing; sets the depth of the notches    m
                                 between neighbouring wheels (``track_notch_depth``)
     chassis_mass                chassis with batteries and main-track wheels' frame    kg
     flipper_mass                one flipper pair (left + right) without wheels         kg
     wheels_mass                 all wheels together, split equally over the axles      kg
+                                unless ``flipper_axle_mass``
     phi_min, phi_max            flipper joint range                                    rad
     psi_min, psi_max            commanded flipper range, strictly inside the joints    rad
     track_speed                 belt speed the track servos aim for                    m/s
@@ -68,11 +73,22 @@ class RobotSpec:
                                 track length, the width between the main tracks less
                                 2 cm, 0.14 m
     hull_z                      the hull box's centre above the main axle line         m
+    hull_x                      the hull box's centre ahead of the axles' midpoint     m
+    hull_mass_centre            (x, z) of the hull's mass in the chassis frame, or     m
+                                None: the box's centre
+    rear_flipper_track_width    the rear pair's track width, or None: the front's      m
+    rear_flipper_tip_radius     the rear pair's tip wheel radius, or None: the front's m
+    flipper_axle_mass           one flipper axle's wheels, or None: every axle the     kg
+                                same share of ``wheels_mass``
     ==========================  =====================================================  ========
 
-    ``track_gap``, ``hull`` and ``hull_z`` came with the second robot; at their defaults the robot
-    is what it was before, and :meth:`hash_fields` leaves them out, so that no stored run's config
-    hash moves.  Named presets are in :mod:`stairbench.core.robots`.
+    Each flipper pair's outer face is at ``width / 2``; the narrower pair sits ``track_gap``
+    outboard of the main tracks, and a wider one reaches inboard over them (the robot's parts
+    touch the terrain only, never each other).
+
+    The fields from ``track_gap`` on came with the second and third robots; at their defaults the
+    robot is what it was before, and :meth:`hash_fields` leaves them out, so that no stored run's
+    config hash moves.  Named presets are in :mod:`stairbench.core.robots`.
     """
 
     track_length: float = 0.50
@@ -98,6 +114,11 @@ class RobotSpec:
     track_gap: float = 0.005
     hull: tuple[float, float, float] | None = None
     hull_z: float = 0.01
+    hull_x: float = 0.0
+    hull_mass_centre: tuple[float, float] | None = None
+    rear_flipper_track_width: float | None = None
+    rear_flipper_tip_radius: float | None = None
+    flipper_axle_mass: float | None = None
 
     def __post_init__(self) -> None:
         positive = (
@@ -127,15 +148,35 @@ class RobotSpec:
                 "RobotSpec needs phi_min < psi_min < psi_max < phi_max, got "
                 f"{self.phi_min:.3f}, {self.psi_min:.3f}, {self.psi_max:.3f}, {self.phi_max:.3f}"
             )
-        if self.flipper_tip_radius > self.wheel_radius:
-            raise ValueError("RobotSpec.flipper_tip_radius must not exceed wheel_radius (flippers taper)")
-        if self.wheel_spacing_max >= 2 * self.flipper_tip_radius:
+        for name in ("rear_flipper_track_width", "rear_flipper_tip_radius", "flipper_axle_mass"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"RobotSpec.{name} must be None or a finite number > 0, got {value!r}")
+        if max(self.tip_radius(pair) for pair in PAIRS) > self.wheel_radius:
+            raise ValueError("RobotSpec's flipper tip radii must not exceed wheel_radius (flippers taper)")
+        smallest_tip = min(self.tip_radius(pair) for pair in PAIRS)
+        if self.wheel_spacing_max >= 2 * smallest_tip:
             raise ValueError(
-                "RobotSpec.wheel_spacing_max must be below 2 * flipper_tip_radius so that the "
-                f"wheels of every track overlap, got {self.wheel_spacing_max} >= {2 * self.flipper_tip_radius}"
+                "RobotSpec.wheel_spacing_max must be below twice the smaller flipper tip radius so that the "
+                f"wheels of every track overlap, got {self.wheel_spacing_max} >= {2 * smallest_tip}"
             )
-        if 2 * (self.track_width + self.flipper_track_width) >= self.width:
+        if 2 * (self.track_width + self.narrower_flipper_width) >= self.width:
             raise ValueError("RobotSpec.width must exceed the two main tracks plus the two flipper tracks")
+        if self.flipper_axle_mass is not None:
+            main = self.wheels_mass - 2 * len(self.flipper_wheel_s) * self.flipper_axle_mass
+            if main <= 0:
+                raise ValueError(
+                    f"RobotSpec.flipper_axle_mass {self.flipper_axle_mass} kg leaves no mass of wheels_mass "
+                    f"{self.wheels_mass} kg for the main track's {len(self.main_wheel_x)} axles"
+                )
+        if self.hull_mass_centre is not None and not (
+            isinstance(self.hull_mass_centre, tuple)
+            and len(self.hull_mass_centre) == 2
+            and all(math.isfinite(v) for v in self.hull_mass_centre)
+        ):
+            raise ValueError(
+                f"RobotSpec.hull_mass_centre must be None or a tuple (x, z) in m, got {self.hull_mass_centre!r}"
+            )
         if not (math.isfinite(self.track_gap) and 0 <= self.track_gap):
             raise ValueError(f"RobotSpec.track_gap must be a finite number >= 0 m, got {self.track_gap!r}")
         if self.hull is not None:
@@ -152,14 +193,15 @@ class RobotSpec:
                     f"RobotSpec.hull's width {self.hull[1]} m must fit between the main tracks' inner "
                     f"edges, {2 * (self.main_track_y - self.track_width / 2):.3f} m apart"
                 )
-        if not math.isfinite(self.hull_z):
-            raise ValueError(f"RobotSpec.hull_z must be a finite number, got {self.hull_z!r}")
+        for name in ("hull_z", "hull_x"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"RobotSpec.{name} must be a finite number, got {getattr(self, name)!r}")
 
     @classmethod
     def from_config(cls, fields: dict) -> RobotSpec:
-        """The spec a run's config records: JSON stores the hull's tuple as a list."""
-        hull = fields.get("hull")
-        return cls(**{**fields, "hull": tuple(hull)} if isinstance(hull, list) else fields)
+        """The spec a run's config records: JSON stores the hull's tuples as lists."""
+        parsed: dict = {name: tuple(v) if isinstance(v, list) else v for name, v in fields.items()}
+        return cls(**parsed)
 
     def hash_fields(self) -> dict:
         """The fields a run's config hash is of: every field, except those added with the second robot
@@ -180,8 +222,30 @@ class RobotSpec:
 
     @property
     def axle_mass(self) -> float:
-        """One axle's wheel pair: how finely a track is discretised must not change the robot's mass."""
-        return self.wheels_mass / self.n_axles
+        """One main-track axle's wheel pair: how finely a track is discretised must not change the
+        robot's mass."""
+        if self.flipper_axle_mass is None:
+            return self.wheels_mass / self.n_axles
+        return (self.wheels_mass - 2 * len(self.flipper_wheel_s) * self.flipper_axle_mass) / len(self.main_wheel_x)
+
+    @property
+    def flipper_wheel_mass(self) -> float:
+        """One flipper axle's wheel pair."""
+        return self.axle_mass if self.flipper_axle_mass is None else self.flipper_axle_mass
+
+    def track_width_of(self, pair: str) -> float:
+        """The ``front`` or ``rear`` flipper pair's track width."""
+        rear = self.rear_flipper_track_width
+        return rear if pair == "rear" and rear is not None else self.flipper_track_width
+
+    def tip_radius(self, pair: str) -> float:
+        """The ``front`` or ``rear`` flipper pair's tip wheel radius."""
+        rear = self.rear_flipper_tip_radius
+        return rear if pair == "rear" and rear is not None else self.flipper_tip_radius
+
+    @property
+    def narrower_flipper_width(self) -> float:
+        return min(self.track_width_of(pair) for pair in PAIRS)
 
     @property
     def track_notch_depth(self) -> float:
@@ -197,7 +261,8 @@ class RobotSpec:
             return radius - math.sqrt(radius**2 - (spacing / 2) ** 2)
 
         main = notch(float(np.diff(self.main_wheel_x).max()), self.wheel_radius)
-        flipper = notch(float(np.diff((0.0, *self.flipper_wheel_s)).max()), self.flipper_tip_radius)
+        smallest_tip = min(self.tip_radius(pair) for pair in PAIRS)
+        flipper = notch(float(np.diff((0.0, *self.flipper_wheel_s)).max()), smallest_tip)
         return max(main, flipper)
 
     @property
@@ -212,19 +277,25 @@ class RobotSpec:
         n = math.ceil(self.flipper_length / self.wheel_spacing_max)
         return tuple(float(s) for s in np.linspace(self.flipper_length / n, self.flipper_length, n))
 
-    def flipper_wheel_radius(self, s: float) -> float:
+    def flipper_wheel_radius(self, s: float, pair: str = "front") -> float:
         """Radius of the flipper wheel at distance s from the pivot: linear taper to the tip."""
-        return self.wheel_radius + (self.flipper_tip_radius - self.wheel_radius) * s / self.flipper_length
+        return self.wheel_radius + (self.tip_radius(pair) - self.wheel_radius) * s / self.flipper_length
 
     @property
     def main_track_y(self) -> float:
-        """Lateral offset of each main track's centre line."""
-        return self.width / 2 - self.flipper_track_width - self.track_gap - self.track_width / 2
+        """Lateral offset of each main track's centre line: ``track_gap`` inboard of the narrower
+        flipper pair."""
+        return self.width / 2 - self.narrower_flipper_width - self.track_gap - self.track_width / 2
+
+    def flipper_track_y_of(self, pair: str) -> float:
+        """Lateral offset of the ``front`` or ``rear`` flipper track's centre line, its outer face at
+        ``width / 2``."""
+        return self.width / 2 - self.track_width_of(pair) / 2
 
     @property
     def flipper_track_y(self) -> float:
-        """Lateral offset of each flipper track's centre line (outboard of the main tracks)."""
-        return self.width / 2 - self.flipper_track_width / 2
+        """Lateral offset of each front flipper track's centre line (outboard of the main tracks)."""
+        return self.flipper_track_y_of("front")
 
     @property
     def h_critical(self) -> float:
@@ -279,7 +350,7 @@ class RobotSpec:
         """
         tip_x = -self.track_length / 2 - self.flipper_length * math.cos(self.phi_min)
         tip_z = self.flipper_length * math.sin(self.phi_min)
-        reach = math.hypot(tip_x, tip_z) + self.flipper_tip_radius
+        reach = math.hypot(tip_x, tip_z) + self.tip_radius("rear")
         return math.cos(beta) * reach - self.wheel_radius
 
 
@@ -424,7 +495,16 @@ class Layout:
         return 0.0 <= x <= self.stair.last_nosing_x
 
 
-ADDED_FIELDS = ("track_gap", "hull", "hull_z")
+ADDED_FIELDS = (
+    "track_gap",
+    "hull",
+    "hull_z",
+    "hull_x",
+    "hull_mass_centre",
+    "rear_flipper_track_width",
+    "rear_flipper_tip_radius",
+    "flipper_axle_mass",
+)
 
 
 def table_one(robot: RobotSpec = RobotSpec()) -> dict[str, StairSpec]:

@@ -13,7 +13,7 @@ from stairbench.backends.pybullet.quiet import pybullet as p
 from stairbench.core.robots import get_robot
 from stairbench.core.spec import DEFAULT_ROBOT, table_one
 
-ROBOTS = ["default", "jaguar"]
+ROBOTS = ["default", "jaguar", "absolem"]
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -75,7 +75,8 @@ def test_mujoco_masses_match_the_spec(mj, robot):
     assert m.body_subtreemass[m.body("chassis").id] == pytest.approx(robot.total_mass)
     assert m.body_mass[m.body("front_flipper").id] == pytest.approx(robot.flipper_mass)
     for w in geometry.wheels(robot):
-        assert m.body_mass[m.body(w.name).id] == pytest.approx(robot.axle_mass)
+        assert m.body_mass[m.body(w.name).id] == pytest.approx(w.mass)
+        assert w.mass == pytest.approx(robot.axle_mass if w.parent == "chassis" else robot.flipper_wheel_mass)
 
 
 def test_pybullet_joints_match_the_spec(pb, robot):
@@ -157,7 +158,7 @@ def test_dart_wheels_have_spec_radii_masses_and_roll_forward_about_world_y(dt, r
 
     for joint, w in zip(dt._wheel_joints, geometry.wheels(robot)):
         body = joint.getChildBodyNode()
-        assert body.getMass() == pytest.approx(robot.axle_mass)
+        assert body.getMass() == pytest.approx(w.mass)
         capsules = [n for n in body.getShapeNodes() if n.hasCollisionAspect()]
         assert len(capsules) == 2
         for node in capsules:
@@ -224,7 +225,8 @@ def test_each_engine_reports_the_spec_centre_of_mass_in_known_poses(name, robot)
     DART's skeleton COM) against the spec's masses placed by hand (geometry.centre_of_mass), to 1 mm;
     it must move with the flippers as the parts do: for the default robot, +7.6 mm over the chassis
     origin flat, +19.4 mm with both raised 0.4 rad; the Jaguar's parts all lie on its axle line
-    (its hull centred there, as in jag.urdf), so flat its G is at O."""
+    (its hull centred there, as in jag.urdf), so flat its G is at O; Absolem's is 37 mm behind O and
+    74 mm above it, as nifti_robot.urdf's masses put it (37 mm and 71 mm)."""
     b = built(name, robot)
     try:
         for front, rear in POSTURES:
@@ -237,6 +239,9 @@ def test_each_engine_reports_the_spec_centre_of_mass_in_known_poses(name, robot)
     flat, raised = geometry.centre_of_mass(robot, 0.0, 0.0)[2], geometry.centre_of_mass(robot, 0.4, 0.4)[2]
     if robot == DEFAULT_ROBOT:
         assert (flat, raised) == pytest.approx((0.0076, 0.0194), abs=1e-4)
+    elif robot == get_robot("absolem"):
+        assert geometry.centre_of_mass(robot, 0.0, 0.0)[0] == pytest.approx(-0.0371, abs=1e-4)
+        assert flat == pytest.approx(0.0737, abs=1e-4) and raised > flat + 0.004
     else:
         assert flat == pytest.approx(0.0, abs=1e-12) and raised > flat + 0.004
 
@@ -245,7 +250,7 @@ def test_pybullet_places_the_hull_and_flipper_masses_where_the_other_engines_do(
     """Bullet puts a link's mass at its inertial frame; the hull's belongs at its box centre and a
     flipper pair's at mid-length, not at the link frames (chassis origin, pivot)."""
     assert p.getDynamicsInfo(pb._robot, -1, physicsClientId=pb.client)[3] == pytest.approx(
-        (0.0, 0.0, geometry.chassis(robot).offset_z)
+        geometry.chassis(robot).centre_of_mass
     )
     for j in pb._flipper_joint:
         assert p.getDynamicsInfo(pb._robot, j, physicsClientId=pb.client)[3] == pytest.approx(
@@ -304,14 +309,14 @@ def test_a_flat_robot_lying_on_the_incline_has_zero_instability_in_every_engine(
         b.close()
 
 
-def hull_and_tracks(b) -> tuple[np.ndarray, float, float, set[float]]:
-    """The hull box's half extents and its centre's height over O, the robot's mass, and the
+def hull_and_tracks(b) -> tuple[np.ndarray, np.ndarray, float, set[float]]:
+    """The hull box's half extents and its centre's (x, z) from O, the robot's mass, and the
     lateral offsets of every wheel's two capsules, read back from engine ``b``'s own model."""
     if b.name == "mujoco":
         m = b.model
         hull = m.geom("chassis")
         ys = {round(abs(float(m.geom_pos[g][1])), 6) for g in range(m.ngeom) if "_wheel" in m.geom(g).name}
-        return np.array(hull.size), float(hull.pos[2]), float(m.body_subtreemass[m.body("chassis").id]), ys
+        return np.array(hull.size), np.array(hull.pos)[[0, 2]], float(m.body_subtreemass[m.body("chassis").id]), ys
     if b.name == "pybullet":
         shape = p.getCollisionShapeData(b._robot, -1, physicsClientId=b.client)[0]
         ys = {
@@ -323,8 +328,8 @@ def hull_and_tracks(b) -> tuple[np.ndarray, float, float, set[float]]:
             p.getDynamicsInfo(b._robot, j, physicsClientId=b.client)[0]
             for j in range(-1, p.getNumJoints(b._robot, physicsClientId=b.client))
         )
-        inertial = p.getDynamicsInfo(b._robot, -1, physicsClientId=b.client)[3]  # Bullet's shapes sit in it
-        return np.array(shape[3]) / 2, float(shape[5][2] + inertial[2]), mass, ys
+        inertial = np.array(p.getDynamicsInfo(b._robot, -1, physicsClientId=b.client)[3])  # shapes sit in it
+        return np.array(shape[3]) / 2, (np.array(shape[5]) + inertial)[[0, 2]], mass, ys
     import dartpy
 
     chassis = b._robot.getBodyNode(0)
@@ -336,24 +341,33 @@ def hull_and_tracks(b) -> tuple[np.ndarray, float, float, set[float]]:
         for n in j.getChildBodyNode().getShapeNodes()
         if n.hasCollisionAspect()
     }
-    return np.asarray(box.getShape().getSize()) / 2, float(box.getRelativeTranslation()[2]), b._robot.getMass(), ys
+    centre = np.asarray(box.getRelativeTranslation())[[0, 2]]
+    return np.asarray(box.getShape().getSize()) / 2, centre, b._robot.getMass(), ys
 
 
 @pytest.mark.parametrize("name", ["mujoco", "pybullet", "dart"])
 def test_each_engines_model_has_the_robots_mass_hull_and_track_offsets(name, robot):
     """Read back from each engine: the total mass, the hull box and where it sits, and the wheels'
-    lateral offsets (main track and flipper track); for the Jaguar these are jag.urdf's figures:
-    18.2 kg without the arm, a 0.55 x 0.37 x 0.135 m hull on the axle line, tracks at +-0.245 m
-    and flippers at +-0.315 m."""
+    lateral offsets (main track and each flipper pair's track).  For the Jaguar these are jag.urdf's
+    figures: 18.2 kg without the arm, a 0.55 x 0.37 x 0.135 m hull on the axle line, tracks at
+    +-0.245 m and flippers at +-0.315 m; for Absolem nifti_robot.urdf's: 29.36 kg, a 0.50017 x
+    0.24093 x 0.139 m hull 0.122 m behind the axles' midpoint, tracks at +-0.1985 m, the front
+    flippers at +-0.2535 m and the rear at +-0.272 m."""
     b = built(name, robot)
     try:
-        half, z, mass, ys = hull_and_tracks(b)
+        half, (x, z), mass, ys = hull_and_tracks(b)
     finally:
         b.close()
     hull = geometry.chassis(robot)
     assert half == pytest.approx(hull.half_extents, abs=1e-9) and z == pytest.approx(hull.offset_z, abs=1e-9)
+    assert x == pytest.approx(hull.offset_x, abs=1e-9)
     assert mass == pytest.approx(robot.total_mass, rel=1e-9)
-    assert ys == {round(robot.main_track_y, 6), round(robot.flipper_track_y, 6)}
+    assert ys == {round(robot.main_track_y, 6)} | {
+        round(robot.flipper_track_y_of(pair), 6) for pair in ("front", "rear")
+    }
     if robot == get_robot("jaguar"):
         assert mass == pytest.approx(18.2) and 2 * half == pytest.approx((0.55, 0.37, 0.135)) and z == 0.0
         assert ys == {0.245, 0.315}
+    if robot == get_robot("absolem"):
+        assert mass == pytest.approx(29.36) and 2 * half == pytest.approx((0.50017, 0.24093, 0.139))
+        assert x == pytest.approx(-0.122) and {round(y, 4) for y in ys} == {0.1985, 0.2535, 0.272}

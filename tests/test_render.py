@@ -40,7 +40,7 @@ def hull_columns(frame: np.ndarray) -> int:
     return int(columns.max() - columns.min())
 
 
-@pytest.mark.parametrize("robot", ["default", "jaguar"])
+@pytest.mark.parametrize("robot", ["default", "jaguar", "absolem"])
 def test_every_engine_films_each_robot_from_the_same_camera(robot):
     """Each robot at the start of its big staircase, in every engine: the hull spans the pixels that
     the shared camera (3 m away, 45 degree field of view, 640 x 480) gives its length; the

@@ -18,12 +18,14 @@ from stairbench.core.robots import DEFAULT_ROBOT_NAME, ROBOTS, get_robot, regist
 from stairbench.core.spec import ADDED_FIELDS, DEFAULT_ROBOT, RobotSpec, table_one
 
 JAGUAR = get_robot("jaguar")
+ABSOLEM = get_robot("absolem")
 
 
+@pytest.mark.parametrize("robot", ["jaguar", "absolem"])
 @pytest.mark.parametrize("env_id", ["StairClimb-v1", "StairDescent-v1"])
-def test_check_env_passes_on_the_jaguar(backend_name, env_id):
-    env = gym.make(env_id, backend=backend_name, robot="jaguar")
-    assert env.unwrapped.robot == JAGUAR
+def test_check_env_passes_on_each_of_the_follow_ups_robots(backend_name, env_id, robot):
+    env = gym.make(env_id, backend=backend_name, robot=robot)
+    assert env.unwrapped.robot == get_robot(robot)
     check_env(env.unwrapped, skip_render_check=True)
     env.close()
 
@@ -47,6 +49,30 @@ def test_the_jaguar_holds_every_figure_taken_from_jag_urdf():
     assert table_one(j)["small"].rise == pytest.approx(0.5 * j.h_critical)
 
 
+def test_absolem_holds_every_figure_taken_from_nifti_robot_urdf():
+    """gwaxG/robot_ws, nifti_robot_description/urdf/nifti_robot.urdf: front and rear flipper pairs of
+    their own widths and tip wheels, the hull behind the axles' midpoint with its mass apart from
+    its box, the file's link masses."""
+    a = ABSOLEM
+    assert (a.track_length, a.wheel_radius, a.track_width) == pytest.approx((0.50, 0.09047, 0.09728))
+    assert a.main_track_y == pytest.approx(0.1985, abs=1e-4)
+    assert (a.track_width_of("front"), a.tip_radius("front"), a.flipper_track_y_of("front")) == pytest.approx(
+        (0.08681, 0.058, 0.2535)
+    )
+    assert (a.track_width_of("rear"), a.tip_radius("rear"), a.flipper_track_y_of("rear")) == pytest.approx(
+        (0.04981, 0.029, 0.272)
+    )
+    assert a.hull == (0.50017, 0.24093, 0.139) and (a.hull_x, a.hull_z) == pytest.approx((-0.122, 0.118 - 0.01855))
+    assert a.total_mass == pytest.approx(29.36)
+    # each of the file's links keeps its mass: the tracks and the fixed parts in the hull and the
+    # main axles, each flipper pair with its own axles
+    assert a.chassis_mass + len(a.main_wheel_x) * a.axle_mass == pytest.approx(14.24 + 2 * 6.06)
+    assert a.flipper_mass + len(a.flipper_wheel_s) * a.flipper_wheel_mass == pytest.approx(2 * 0.75)
+    assert a.chassis_mass / a.axle_mass <= DEFAULT_ROBOT.chassis_mass / DEFAULT_ROBOT.axle_mass
+    assert a.track_notch_depth < DEFAULT_ROBOT.track_notch_depth  # the declared wheel-spacing rule
+    assert a.h_critical == pytest.approx(DEFAULT_ROBOT.h_critical, abs=2e-3)  # the paper's staircases, to 2 mm
+
+
 def test_the_scripted_rule_climbs_the_jaguar_up_its_big_staircase(backend_name):
     """A physical outcome, in every engine: the Jaguar reaches the landing of its own big staircase
     (0.274 m rises) under the default robot's scripted rule, unchanged."""
@@ -60,10 +86,10 @@ def test_the_scripted_rule_climbs_the_jaguar_up_its_big_staircase(backend_name):
 
 
 def test_an_unknown_robot_names_the_valid_ones():
-    with pytest.raises(ValueError, match="unknown robot 'nao'; valid robots: default, jaguar"):
+    with pytest.raises(ValueError, match="unknown robot 'nao'; valid robots: absolem, default, jaguar"):
         gym.make("StairClimb-v1", backend="mujoco", robot="nao")
     out = stairbench("play", "--robot", "nao", check=False)
-    assert out.returncode != 0 and "valid robots: default, jaguar" in out.stdout + out.stderr
+    assert out.returncode != 0 and "valid robots: absolem, default, jaguar" in out.stdout + out.stderr
 
 
 def test_a_robot_may_not_take_a_tasks_name_or_a_second_spec():
@@ -187,7 +213,7 @@ def test_a_policy_on_another_robot_keeps_its_training_robots_bounds():
 
 
 def test_each_robots_policies_are_evaluated_on_the_other_and_analysed_as_transfer(tmp_path):
-    """Cross-robot transfer: a default-robot run and a Jaguar run, each evaluated on the other
+    """Cross-robot transfer: an Absolem run and a Jaguar run, each evaluated on the other
     robot's own staircases (one direction through the CLI); robots.csv is verified with the run,
     evaluation.csv keeps its bytes, a second pass finds nothing to do, and the analysis writes the
     transfer table, its claims and the every-robot grid."""
@@ -200,44 +226,45 @@ def test_each_robots_policies_are_evaluated_on_the_other_and_analysed_as_transfe
 
     out = tmp_path / "runs"
     config = load_config().with_evaluation(grid=2, backends=["mujoco"])
-    specs = [RunSpec("mujoco", Condition("default", "none"), 0, 128, robot=r) for r in ("default", "jaguar")]
+    specs = [RunSpec("mujoco", Condition("default", "none"), 0, 128, robot=r) for r in ("absolem", "jaguar")]
     assert len(sweep(specs, out, config, LocalExecutor(1), progress=False)["completed"]) == 2
-    default_run, jaguar_run = out / specs[0].relpath, out / specs[1].relpath
+    absolem_run, jaguar_run = out / specs[0].relpath, out / specs[1].relpath
     load_policy(jaguar_run)  # a stored Jaguar policy is rebuilt from its config (its hull a JSON list)
-    before = (default_run / "evaluation.csv").read_bytes()
+    before = (absolem_run / "evaluation.csv").read_bytes()
     stairbench("evaluate", str(out), "--robot", "jaguar")
-    transfer_to_robot(out, "default", conditions=["default"], progress=False)  # default-none, as run reads it
+    transfer_to_robot(out, "absolem", conditions=["default"], progress=False)  # default-none, as run reads it
     with pytest.raises(ValueError, match="no registered reward begins it"):
-        transfer_to_robot(out, "default", conditions=["speed"], progress=False)
+        transfer_to_robot(out, "absolem", conditions=["speed"], progress=False)
     assert transfer_to_robot(out, "jaguar", progress=False)["up to date"] == [specs[0].relpath]
-    assert (default_run / "evaluation.csv").read_bytes() == before
+    assert (absolem_run / "evaluation.csv").read_bytes() == before
     tree = scan_tree(out)
     assert not tree.damaged and len(tree.runs) == 2
-    on_jaguar, on_default = pd.read_csv(default_run / "robots.csv"), pd.read_csv(jaguar_run / "robots.csv")
-    assert set(on_jaguar.test_robot) == {"jaguar"} and set(on_default.test_robot) == {"default"}
+    on_jaguar, on_absolem = pd.read_csv(absolem_run / "robots.csv"), pd.read_csv(jaguar_run / "robots.csv")
+    assert set(on_jaguar.test_robot) == {"jaguar"} and set(on_absolem.test_robot) == {"absolem"}
 
     def big(rows):
         return rows[(rows.set == "table1") & (rows.stair == "big")].rise.unique()
 
     assert big(on_jaguar) == pytest.approx([table_one(JAGUAR)["big"].rise])  # the test robot's staircases
-    assert big(on_default) == pytest.approx([table_one(DEFAULT_ROBOT)["big"].rise])
+    assert big(on_absolem) == pytest.approx([table_one(ABSOLEM)["big"].rise])
     report = tmp_path / "report"
     analyze(out, report, allow_incomplete=True, figures=False)
     transfer = pd.read_csv(report / "cross-robot/transfer.csv")
     assert set(zip(transfer.test_robot, transfer.policy_robot)) == {
-        ("default", "default"), ("default", "jaguar"), ("jaguar", "jaguar"), ("jaguar", "default")
+        ("absolem", "absolem"), ("absolem", "jaguar"), ("jaguar", "jaguar"), ("jaguar", "absolem")
     }  # fmt: skip
     claims = pd.read_csv(report / "cross-robot/claims.csv")
-    assert len(claims) == 4 and set(claims.robot) == {"default", "jaguar"}
+    assert len(claims) == 4 and set(claims.robot) == {"absolem", "jaguar"}
     assert any("follow-up: 39 vs 51 steps" in d for d in claims.detail)
+    assert any("follow-up: 47 vs 80 steps" in d for d in claims.detail)
     text = (report / "REPORT.md").read_text()
     assert "## ascent: every robot" in text and "mujoco jaguar ppo2" in text
 
 
 @pytest.mark.parametrize("own_steps, verdict", [(39.0, "holds"), (60.0, "contradicted"), (51.0, "uninformative")])
 def test_the_transfer_claim_holds_when_a_robot_climbs_faster_with_its_own_policy(own_steps, verdict):
-    """Per-run steps to climb, no engine: the Jaguar's own runs against the default robot's on the
-    Jaguar (51 steps, as the follow-up's); the run is the unit, each side resampled apart."""
+    """Per-run steps to climb, no engine: the Jaguar's own runs against Absolem's on the Jaguar
+    (51 steps, as the follow-up's); the run is the unit, each side resampled apart."""
     import pandas as pd
 
     from stairbench.analysis import robots as cross_robot
@@ -248,10 +275,10 @@ def test_the_transfer_claim_holds_when_a_robot_climbs_faster_with_its_own_policy
         {"robot": robot, "test_robot": "jaguar", "backend": "mujoco", "condition": "default-none",
          "reward": "default", "noise": "none", "seed": seed, "set": "table1", "success": 1.0, "progress": 1.0,
          "steps": mean + spread * rng.normal()}
-        for robot, mean in (("jaguar", own_steps), ("default", 51.0))
+        for robot, mean in (("jaguar", own_steps), ("absolem", 51.0))
         for seed in range(10)
     ]  # fmt: skip
     claims = cross_robot.claims(pd.DataFrame(rows), "ascent")
     (row,) = claims.to_dict(orient="records")
-    assert row["claim"] == "own-policy-fewer-steps-jaguar-vs-default-table1" and row["runs"] == 10
+    assert row["claim"] == "own-policy-fewer-steps-jaguar-vs-absolem-table1" and row["runs"] == 10
     assert row["verdict"] == verdict and "follow-up: 39 vs 51 steps" in row["detail"]

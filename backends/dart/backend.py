@@ -127,13 +127,11 @@ class DartBackend(Backend):
         root, chassis = skel.createPlanarJointAndBodyNodePair()
         root.setZXPlane()
         box = dart.dynamics.BoxShape(2 * np.array(hull.half_extents))
-        _add_shape(chassis, box, _isometry((0, 0, hull.offset_z)), "chassis", friction)
+        _add_shape(chassis, box, _isometry((hull.offset_x, 0, hull.offset_z)), "chassis", friction)
         # the axles' rotors (below) carry pitch inertia that the hull gives up, as if the hull's mass
         # sat nearer its centre along x, so that the rigid robot's inertia stays the spec's
         rotors = len(self._wheels) * self.params.wheel_rotor_inertia
-        _set_inertia(
-            chassis, box, np.array([0.0, 0.0, hull.offset_z]), hull.mass, extra=-np.diag([0.0, rotors, rotors])
-        )
+        _set_inertia(chassis, box, np.array(hull.centre_of_mass), hull.mass, extra=-np.diag([0.0, rotors, rotors]))
         bodies = {"chassis": chassis}
         self._flipper_joints = []
         for f, phi in zip(self._flippers, flipper_angles):

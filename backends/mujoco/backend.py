@@ -62,12 +62,30 @@ def robot_mjcf(robot: RobotSpec, p: MujocoParams = MUJOCO) -> str:
     hx, hy, hz = hull.half_extents
     return (
         f'<body name="chassis" pos="0 0 {robot.wheel_radius}"><freejoint name="root"/>'
-        f'<geom name="chassis" type="box" {ROBOT} size="{hx} {hy} {hz}" pos="0 0 {hull.offset_z}" '
+        + _hull_inertial(hull)
+        + f'<geom name="chassis" type="box" {ROBOT} size="{hx} {hy} {hz}" pos="{_x(hull.offset_x)} 0 {hull.offset_z}" '
         f'mass="{hull.mass}" rgba="{look.rgba("chassis")}"/>'
         + "".join(_wheel_body(w, p) for w in wheels if w.parent == "chassis")
         + "".join(_flipper_body(f, robot, wheels, p) for f in geometry.flippers(robot))
         + "</body>"
     )
+
+
+def _x(value: float) -> str:
+    """A coordinate as MJCF text; the default robot's zero stays "0", its model text as it was."""
+    return "0" if value == 0 else repr(value)
+
+
+def _hull_inertial(hull: geometry.Chassis) -> str:
+    """The hull's mass at its own centre, where that is not the box's (MuJoCo then ignores the
+    geom's mass): the solid box's moments, about that centre."""
+    if hull.mass_centre is None:
+        return ""
+    x, _, z = hull.centre_of_mass
+    a, b, c = (2 * h for h in hull.half_extents)
+    m = hull.mass
+    moments = (m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12)
+    return f'<inertial pos="{x} 0 {z}" mass="{m}" diaginertia="{moments[0]} {moments[1]} {moments[2]}"/>'
 
 
 @lru_cache(maxsize=8)

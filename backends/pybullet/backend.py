@@ -79,7 +79,10 @@ class PybulletBackend(Backend):
         c, robot = self.client, self.robot
         hull = geometry.chassis(robot)
         base = p.createCollisionShape(
-            p.GEOM_BOX, halfExtents=hull.half_extents, collisionFramePosition=[0, 0, hull.offset_z], physicsClientId=c
+            p.GEOM_BOX,
+            halfExtents=hull.half_extents,
+            collisionFramePosition=[hull.offset_x, 0, hull.offset_z],
+            physicsClientId=c,
         )
         # Bullet stores links depth-first whatever order they are given in, so list them that way:
         # the chassis' own axles, then each flipper followed by its axles.
@@ -128,7 +131,7 @@ class PybulletBackend(Backend):
         # Bullet puts a link's mass at its inertial frame, which defaults to the link frame: the
         # hull's mass belongs at its box centre and a flipper's at its mid-length, as in the other
         # engines (geometry.centre_of_mass)
-        self._hull_centre = np.array([0.0, 0.0, hull.offset_z])
+        self._hull_centre = np.array(hull.centre_of_mass)
         body = p.createMultiBody(
             baseMass=hull.mass,
             baseCollisionShapeIndex=base,
