@@ -282,3 +282,28 @@ def test_the_transfer_claim_holds_when_a_robot_climbs_faster_with_its_own_policy
     (row,) = claims.to_dict(orient="records")
     assert row["claim"] == "own-policy-fewer-steps-jaguar-vs-absolem-table1" and row["runs"] == 10
     assert row["verdict"] == verdict and "follow-up: 39 vs 51 steps" in row["detail"]
+
+
+def test_the_rule_search_keeps_the_most_climbs_then_the_shortest_then_the_nearest_to_the_default():
+    """The declared order, on rows written by hand (no physics): climbs first, then the mean length
+    over the staircases climbed, then the number of values away from the default rule's."""
+    import pandas as pd
+
+    from stairbench.benchmark.controller import AscentController
+    from stairbench.benchmark.rule_search import ranked
+
+    default = dataclasses.asdict(AscentController())
+    near = {**default, "rear_rest": 0.3}
+    far = {**default, "rear_rest": 0.3, "front_mount": 1.1}
+    rows = [
+        {"rule": rule, **values, "seed": seed, "success": climbed, "length": length}
+        for rule, values, outcomes in (
+            (0, far, [(True, 40), (True, 40), (False, 100)]),  # 2 climbs in 40
+            (1, near, [(True, 40), (True, 40), (False, 100)]),  # the same, nearer the default
+            (2, default, [(True, 30), (False, 100), (False, 100)]),  # fewer climbs, however short
+            (3, far, [(True, 50), (True, 30), (False, 100)]),  # 2 climbs in 40 too: far, so after 1
+            (4, near, [(True, 35), (True, 35), (False, 20)]),  # 2 climbs in 35: first
+        )
+        for seed, (climbed, length) in enumerate(outcomes)
+    ]
+    assert list(ranked(pd.DataFrame(rows)).index) == [4, 1, 0, 3, 2]
