@@ -83,13 +83,13 @@ def fixed_posture(front: float, rear: float):
 
 
 def scripted(obs, env, rng) -> np.ndarray:
-    return scripted_rule(env.task.name)(obs, env)
+    return scripted_rule(env.task.name, env.robot)(obs, env)
 
 
 @functools.cache
-def scripted_rule(task: str):
-    """The task's scripted rule, made once (``Task.scripted``)."""
-    return get_task(task).scripted()
+def scripted_rule(task: str, robot: RobotSpec):
+    """The task's scripted rule for ``robot``, made once (``Task.scripted``)."""
+    return get_task(task).scripted(robot)
 
 
 def posture_angles(robot: RobotSpec) -> np.ndarray:

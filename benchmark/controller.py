@@ -13,7 +13,9 @@ has three phases, told apart by where the next nosing is relative to the chassis
 
 The thresholds were searched on the Table I staircases in MuJoCo and PyBullet (162 rules,
 the engineering log) and taken where the rule climbs all three in both with the closest episode lengths,
-its neighbouring values doing so too.  Descent has its own rule, :class:`DescentController`.
+its neighbouring values doing so too.  A robot on which that rule fails gets thresholds of its own
+(:data:`ROBOT_RULES`, chosen by :mod:`stairbench.benchmark.rule_search`).  Descent has its own
+rule, :class:`DescentController`.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from stairbench.core.spec import RobotSpec
 
 
 @dataclass(frozen=True)
@@ -70,3 +74,17 @@ class DescentController:
 
     def __call__(self, obs: np.ndarray, env) -> np.ndarray:
         return env.unwrapped.angles_to_action(np.array(self.angles(obs)))
+
+
+# Robots on which the default robot's ascent rule fails, and the rule each got instead.
+ROBOT_RULES: dict[RobotSpec, AscentController] = {}
+
+
+def ascent_rule(robot: RobotSpec) -> AscentController:
+    """Ascent's scripted rule for ``robot``: its own where it has one, else the default robot's."""
+    return ROBOT_RULES.get(robot, AscentController())
+
+
+def descent_rule(robot: RobotSpec) -> DescentController:
+    """Descent's scripted rule, the same for every robot."""
+    return DescentController()

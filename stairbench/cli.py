@@ -66,7 +66,7 @@ def cmd_play(args) -> int:
         task=args.task,
         robot=robot,
     )
-    controller = env.task.scripted()
+    controller = env.task.scripted(env.robot)
     obs, info = env.reset(seed=args.seed)
     table = Table(title=f"scripted controller, {args.task}, robot {args.robot}, {args.backend}, {args.stair} staircase")
     motion = ["peak pitch rate"] if env.reads_motion else []

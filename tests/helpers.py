@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from stairbench import backends
-from stairbench.benchmark.controller import AscentController
 from stairbench.benchmark.env import TraversalEnv
 
 ALL_BACKENDS = sorted(backends.BACKENDS)
@@ -31,7 +30,8 @@ def run_episode(env: TraversalEnv, policy, seed: int = 0):
 
 
 def scripted(env: TraversalEnv):
-    controller = AscentController()
+    """The env's task's scripted rule for its robot."""
+    controller = env.task.scripted(env.robot)
     return lambda obs: controller(obs, env)
 
 

@@ -141,7 +141,7 @@ def test_condition_names_with_hyphens_parse_longest_reward_first():
 
 
 FILE_TASK = """
-    from stairbench.benchmark.controller import AscentController
+    from stairbench.benchmark.controller import ascent_rule
     from stairbench.benchmark.tasks import Task, register_task
     from stairbench.benchmark.tasks.ascent import observation_bounds
 
@@ -152,7 +152,7 @@ FILE_TASK = """
 
     register_task(Task(name="two-steps", env_id="StairTwoSteps-v0", descending=False,
                        observation_bounds=observation_bounds, succeeded=past_the_second_nosing,
-                       scripted=AscentController, conditions=("default-none",)))
+                       scripted=ascent_rule, conditions=("default-none",)))
 """
 
 

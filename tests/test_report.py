@@ -186,7 +186,7 @@ def test_a_task_without_an_analysis_of_its_own_is_analysed_as_every_task_is(tmp_
     from synthetic import build_tree
 
     from stairbench.analysis.pipeline import analyze
-    from stairbench.benchmark.controller import AscentController
+    from stairbench.benchmark.controller import ascent_rule
     from stairbench.benchmark.tasks import TASKS, Task, register_task
     from stairbench.benchmark.tasks.ascent import observation_bounds, on_the_landing
 
@@ -197,7 +197,7 @@ def test_a_task_without_an_analysis_of_its_own_is_analysed_as_every_task_is(tmp_
             descending=False,
             observation_bounds=observation_bounds,
             succeeded=on_the_landing,
-            scripted=AscentController,
+            scripted=ascent_rule,
             conditions=("default-none", "nesm-none", "sp-none"),
         )
     )

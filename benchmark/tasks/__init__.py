@@ -44,8 +44,8 @@ class Task:
     observation_bounds  ``robot -> (low, high)`` of (p_x, p_y, phi_front, phi_rear)
     succeeded           ``(layout, chassis, footprint, backend, motion) -> bool``, tip-overs aside:
                         the success rule, asked after every step
-    scripted            ``() -> controller``: the task's hand-written rule, called as
-                        ``controller(obs, env) -> action``
+    scripted            ``robot -> controller``: the task's hand-written rule for that robot
+                        (a ``RobotSpec``), called as ``controller(obs, env) -> action``
     conditions          the task's ``paper`` grid, as condition names (``default-none``)
     rewards             the rewards a learner other than PPO trains on, beyond the paper's three
     metrics             episode statistics its runs record beyond ``EPISODE_METRICS``
@@ -72,7 +72,7 @@ class Task:
     descending: bool
     observation_bounds: Callable[[RobotSpec], tuple[np.ndarray, np.ndarray]]
     succeeded: Callable[..., bool]
-    scripted: Callable[[], Callable]
+    scripted: Callable[[RobotSpec], Callable]
     conditions: tuple[str, ...] = PAPER_CONDITIONS
     rewards: tuple[str, ...] = ()
     metrics: tuple[str, ...] = ()

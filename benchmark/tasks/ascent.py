@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stairbench.benchmark.controller import AscentController
+from stairbench.benchmark.controller import ascent_rule
 from stairbench.benchmark.tasks import DEFAULT_TASK, Task, register_task
 from stairbench.core.spec import Layout, RobotSpec
 
@@ -27,7 +27,7 @@ ASCENT = register_task(
         descending=False,
         observation_bounds=observation_bounds,
         succeeded=on_the_landing,
-        scripted=AscentController,
+        scripted=ascent_rule,
         analysis="stairbench.analysis.ascent",
     )
 )

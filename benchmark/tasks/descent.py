@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stairbench.benchmark.controller import DescentController
+from stairbench.benchmark.controller import descent_rule
 from stairbench.benchmark.tasks import PAPER_CONDITIONS, Task, register_task
 from stairbench.core.spec import Layout, RobotSpec
 
@@ -65,7 +65,7 @@ DESCENT = register_task(
         descending=True,
         observation_bounds=observation_bounds,
         succeeded=off_the_staircase,
-        scripted=DescentController,
+        scripted=descent_rule,
         rewards=("pitch-rate", "shock"),
         metrics=METRICS,
         reads_motion=True,
