@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stairbench.core.robots import get_robot
 from stairbench.core.spec import RobotSpec
 
 
@@ -76,8 +77,13 @@ class DescentController:
         return env.unwrapped.angles_to_action(np.array(self.angles(obs)))
 
 
-# Robots on which the default robot's ascent rule fails, and the rule each got instead.
-ROBOT_RULES: dict[RobotSpec, AscentController] = {}
+# Robots on which the default robot's ascent rule fails, and the rule each got instead.  Absolem's,
+# from rule_search's 324 rules on tuning staircases 0-29 in MuJoCo (results/calibration/
+# mujoco-absolem_rules.csv): it climbs 23 of them, the default's rule 9; it keeps its front
+# flippers level between nosings and its rear flippers 0.3 rad down, against tipping backward.
+ROBOT_RULES: dict[RobotSpec, AscentController] = {
+    get_robot("absolem"): AscentController(front_rest=0.0, rear_rest=-0.3),
+}
 
 
 def ascent_rule(robot: RobotSpec) -> AscentController:

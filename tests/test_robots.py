@@ -307,3 +307,28 @@ def test_the_rule_search_keeps_the_most_climbs_then_the_shortest_then_the_neares
         for seed, (climbed, length) in enumerate(outcomes)
     ]
     assert list(ranked(pd.DataFrame(rows)).index) == [4, 1, 0, 3, 2]
+
+
+def test_absolem_has_an_ascent_rule_of_its_own_and_every_other_robot_the_defaults():
+    from stairbench.benchmark.controller import AscentController, ascent_rule
+    from stairbench.benchmark.tasks import get_task
+
+    assert get_task("ascent").scripted(ABSOLEM) == AscentController(front_rest=0.0, rear_rest=-0.3)
+    for robot in (DEFAULT_ROBOT, JAGUAR, dataclasses.replace(DEFAULT_ROBOT, chassis_mass=19.0)):
+        assert ascent_rule(robot) == AscentController()
+
+
+def test_absolems_own_rule_climbs_its_medium_staircase_in_mujoco_where_the_defaults_sticks():
+    """A physical outcome in the engine the rule was chosen in: Absolem reaches the landing of its
+    medium staircase under its own rule, and stalls on it under the default robot's."""
+    from stairbench.benchmark.controller import AscentController
+    from stairbench.benchmark.env import TraversalEnv
+
+    stair = table_one(ABSOLEM)["medium"]
+    env = TraversalEnv(backend="mujoco", robot="absolem", stair=stair)
+    *_, infos = run_episode(env, scripted(env))
+    assert infos[-1]["episode_stats"]["success"] == 1.0 and env.backend.chassis_pose().pos[2] > stair.top_height
+    default = AscentController()
+    *_, infos = run_episode(env, lambda obs: default(obs, env))
+    assert infos[-1]["episode_stats"]["success"] == 0.0 and infos[-1]["stuck"]
+    env.close()
