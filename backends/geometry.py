@@ -74,7 +74,7 @@ def flippers(robot: RobotSpec) -> tuple[Flipper, Flipper]:
     half_l = robot.track_length / 2
 
     def pair(name: str, pivot_x: float, yaw: float, which: str) -> Flipper:
-        y, width = robot.flipper_track_y_of(which), robot.track_width_of(which)
+        y, width = robot.flipper_track_y_of(which), robot.flipper_width_of(which)
         return Flipper(name, pivot_x, yaw, robot.flipper_length, y, width / 4, robot.flipper_mass)
 
     return pair("front_flipper", half_l, 0.0, "front"), pair("rear_flipper", -half_l, math.pi, "rear")
@@ -104,7 +104,7 @@ def wheels(robot: RobotSpec) -> list[Wheel]:
                 s,
                 robot.flipper_wheel_radius(s, pair),
                 robot.flipper_track_y_of(pair),
-                robot.track_width_of(pair) / 2,
+                robot.flipper_width_of(pair) / 2,
                 robot.flipper_wheel_mass,
                 axis,
             )

@@ -152,13 +152,12 @@ class RobotSpec:
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"RobotSpec.{name} must be None or a finite number > 0, got {value!r}")
-        if max(self.tip_radius(pair) for pair in PAIRS) > self.wheel_radius:
+        if max(self.tip_radius_of(pair) for pair in PAIRS) > self.wheel_radius:
             raise ValueError("RobotSpec's flipper tip radii must not exceed wheel_radius (flippers taper)")
-        smallest_tip = min(self.tip_radius(pair) for pair in PAIRS)
-        if self.wheel_spacing_max >= 2 * smallest_tip:
+        if self.wheel_spacing_max >= 2 * self.smallest_tip_radius:
             raise ValueError(
                 "RobotSpec.wheel_spacing_max must be below twice the smaller flipper tip radius so that the "
-                f"wheels of every track overlap, got {self.wheel_spacing_max} >= {2 * smallest_tip}"
+                f"wheels of every track overlap, got {self.wheel_spacing_max} >= {2 * self.smallest_tip_radius}"
             )
         if 2 * (self.track_width + self.narrower_flipper_width) >= self.width:
             raise ValueError("RobotSpec.width must exceed the two main tracks plus the two flipper tracks")
@@ -204,7 +203,7 @@ class RobotSpec:
         return cls(**parsed)
 
     def hash_fields(self) -> dict:
-        """The fields a run's config hash is of: every field, except those added with the second robot
+        """The fields a run's config hash is of: every field, except those added with the other robots
         while they keep their defaults (so that the default robot's runs keep their hashes)."""
         fields = asdict(self)
         for name in ADDED_FIELDS:
@@ -233,19 +232,23 @@ class RobotSpec:
         """One flipper axle's wheel pair."""
         return self.axle_mass if self.flipper_axle_mass is None else self.flipper_axle_mass
 
-    def track_width_of(self, pair: str) -> float:
+    def flipper_width_of(self, pair: str) -> float:
         """The ``front`` or ``rear`` flipper pair's track width."""
         rear = self.rear_flipper_track_width
         return rear if pair == "rear" and rear is not None else self.flipper_track_width
 
-    def tip_radius(self, pair: str) -> float:
+    def tip_radius_of(self, pair: str) -> float:
         """The ``front`` or ``rear`` flipper pair's tip wheel radius."""
         rear = self.rear_flipper_tip_radius
         return rear if pair == "rear" and rear is not None else self.flipper_tip_radius
 
     @property
     def narrower_flipper_width(self) -> float:
-        return min(self.track_width_of(pair) for pair in PAIRS)
+        return min(self.flipper_width_of(pair) for pair in PAIRS)
+
+    @property
+    def smallest_tip_radius(self) -> float:
+        return min(self.tip_radius_of(pair) for pair in PAIRS)
 
     @property
     def track_notch_depth(self) -> float:
@@ -261,8 +264,7 @@ class RobotSpec:
             return radius - math.sqrt(radius**2 - (spacing / 2) ** 2)
 
         main = notch(float(np.diff(self.main_wheel_x).max()), self.wheel_radius)
-        smallest_tip = min(self.tip_radius(pair) for pair in PAIRS)
-        flipper = notch(float(np.diff((0.0, *self.flipper_wheel_s)).max()), smallest_tip)
+        flipper = notch(float(np.diff((0.0, *self.flipper_wheel_s)).max()), self.smallest_tip_radius)
         return max(main, flipper)
 
     @property
@@ -279,7 +281,7 @@ class RobotSpec:
 
     def flipper_wheel_radius(self, s: float, pair: str = "front") -> float:
         """Radius of the flipper wheel at distance s from the pivot: linear taper to the tip."""
-        return self.wheel_radius + (self.tip_radius(pair) - self.wheel_radius) * s / self.flipper_length
+        return self.wheel_radius + (self.tip_radius_of(pair) - self.wheel_radius) * s / self.flipper_length
 
     @property
     def main_track_y(self) -> float:
@@ -290,7 +292,7 @@ class RobotSpec:
     def flipper_track_y_of(self, pair: str) -> float:
         """Lateral offset of the ``front`` or ``rear`` flipper track's centre line, its outer face at
         ``width / 2``."""
-        return self.width / 2 - self.track_width_of(pair) / 2
+        return self.width / 2 - self.flipper_width_of(pair) / 2
 
     @property
     def flipper_track_y(self) -> float:
@@ -350,7 +352,7 @@ class RobotSpec:
         """
         tip_x = -self.track_length / 2 - self.flipper_length * math.cos(self.phi_min)
         tip_z = self.flipper_length * math.sin(self.phi_min)
-        reach = math.hypot(tip_x, tip_z) + self.tip_radius("rear")
+        reach = math.hypot(tip_x, tip_z) + self.tip_radius_of("rear")
         return math.cos(beta) * reach - self.wheel_radius
 
 

@@ -56,10 +56,10 @@ def test_absolem_holds_every_figure_taken_from_nifti_robot_urdf():
     a = ABSOLEM
     assert (a.track_length, a.wheel_radius, a.track_width) == pytest.approx((0.50, 0.09047, 0.09728))
     assert a.main_track_y == pytest.approx(0.1985, abs=1e-4)
-    assert (a.track_width_of("front"), a.tip_radius("front"), a.flipper_track_y_of("front")) == pytest.approx(
+    assert (a.flipper_width_of("front"), a.tip_radius_of("front"), a.flipper_track_y_of("front")) == pytest.approx(
         (0.08681, 0.058, 0.2535)
     )
-    assert (a.track_width_of("rear"), a.tip_radius("rear"), a.flipper_track_y_of("rear")) == pytest.approx(
+    assert (a.flipper_width_of("rear"), a.tip_radius_of("rear"), a.flipper_track_y_of("rear")) == pytest.approx(
         (0.04981, 0.029, 0.272)
     )
     assert a.hull == (0.50017, 0.24093, 0.139) and (a.hull_x, a.hull_z) == pytest.approx((-0.122, 0.118 - 0.01855))
