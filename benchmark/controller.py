@@ -80,7 +80,7 @@ class DescentController:
 # Robots on which the default robot's ascent rule fails, and the rule each got instead.  Absolem's,
 # from rule_search's 324 rules on tuning staircases 0-29 in MuJoCo (results/calibration/
 # mujoco-absolem_rules.csv): it climbs 23 of them, the default's rule 9; it keeps its front
-# flippers level between nosings and its rear flippers 0.3 rad down, against tipping backward.
+# flippers level between nosings and its rear flippers 0.3 rad down.
 ROBOT_RULES: dict[RobotSpec, AscentController] = {
     get_robot("absolem"): AscentController(front_rest=0.0, rear_rest=-0.3),
 }
