@@ -20,6 +20,8 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from stairbench.benchmark import calibrate
+from stairbench.benchmark.calibrate import Episode
 from stairbench.benchmark.controller import AscentController
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.core.robots import get_robot
@@ -46,13 +48,11 @@ def away_from_default(values: dict) -> int:
 
 
 def drive(env: TraversalEnv, rule: AscentController, seed: int) -> tuple[bool, int]:
-    """Whether ``rule`` climbs generator staircase ``seed``, and in how many steps."""
-    obs, _ = env.reset(seed=seed)
-    while True:
-        obs, _, terminated, truncated, info = env.step(rule(obs, env))
-        if terminated or truncated:
-            stats = info["episode_stats"]
-            return bool(stats["success"]), int(stats["length"])
+    """Whether ``rule`` climbs generator staircase ``seed``, and in how many steps (one calibration
+    episode, as ``stairbench calibrate`` runs its tuning probes)."""
+    episode = Episode("rule", "tuning", seed, None, seed, lambda obs, env, rng: rule(obs, env))
+    stats = calibrate.run(env, episode, {})
+    return bool(stats["success"]), int(stats["length"])
 
 
 def search(robot: str, backend: str = "mujoco", progress: bool = True) -> pd.DataFrame:
