@@ -432,9 +432,10 @@ def analyze_task(
     transfer, lost = write_transfer(evaluations, where / "tables", drawn, view.transfer or TRANSFER_FIGURES)
     grid = verdict_grid(claims)
     grid.to_csv(where / "tables" / "verdicts.csv", index=False)
+    beside = {v: p for v, p in (variants or {}).items() if v in frames}  # the trees with runs of this part
     analysed = Analysed(
         task, robot, root, where, link, drawn, calibration, all_runs, all_ms, problems, main, runs, ms, df,
-        name, frames, learners, others, variants, claims, grid, tables, evaluations, general, transfer, lost,
+        name, frames, learners, others, beside, claims, grid, tables, evaluations, general, transfer, lost,
         sorted(df.backend.unique()),
     )  # fmt: skip
     products = view.extras(analysed, worker)

@@ -248,7 +248,9 @@ def test_each_robots_policies_are_evaluated_on_the_other_and_analysed_as_transfe
     assert big(on_jaguar) == pytest.approx([table_one(JAGUAR)["big"].rise])  # the test robot's staircases
     assert big(on_absolem) == pytest.approx([table_one(ABSOLEM)["big"].rise])
     report = tmp_path / "report"
-    analyze(out, report, allow_incomplete=True, figures=False)
+    (tmp_path / "sb3").mkdir()
+    analyze(out, report, allow_incomplete=True, variants={"sb3": tmp_path / "sb3"}, figures=False)
+    assert "variant trees" not in (report / "absolem/REPORT.md").read_text()  # sb3 has no Absolem runs
     transfer = pd.read_csv(report / "cross-robot/transfer.csv")
     assert set(zip(transfer.test_robot, transfer.policy_robot)) == {
         ("absolem", "absolem"), ("absolem", "jaguar"), ("jaguar", "jaguar"), ("jaguar", "absolem")
