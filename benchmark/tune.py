@@ -21,6 +21,12 @@ Written under ``out``: ``trials.csv`` (every trial: its number, state, score, in
 hyperparameters and seconds), ``study.db`` (Optuna's SQLite storage) and ``<learner>-tuned.yaml``,
 the winning configuration, each tuned value commented with the trial that chose it, loadable by
 ``stairbench run --config``.
+
+A study is resumable: run the same command again after an interruption.  The trials that completed
+or were pruned are kept and counted; one that a killed process left running is marked failed and
+run again as a new trial; the sampler's seed is offset by the trials the study holds (a new study's
+is ``sampler_seed``), so that a resumed study does not draw its first trials' values again.  One
+process tunes a study at a time.
 """
 
 from __future__ import annotations
@@ -171,9 +177,10 @@ def tune(
         storage=storage,
         direction="maximize",
         load_if_exists=True,
-        sampler=optuna.samplers.TPESampler(seed=sampler_seed),
+        sampler=optuna.samplers.TPESampler(seed=resumed_seed(storage, learner, sampler_seed)),
         pruner=optuna.pruners.MedianPruner(n_startup_trials=5),
     )
+    interrupted = fail_interrupted(study)
 
     def objective(trial) -> float:
         sampled = SPACES[learner](trial)
@@ -189,7 +196,7 @@ def tune(
         return float(np.mean(scores))
 
     started = time.perf_counter()
-    done = len([t for t in study.trials if t.state.is_finished()])
+    done = len(counted(study))
     study.optimize(objective, n_trials=max(0, trials - done), show_progress_bar=progress)
     frame = study.trials_dataframe(attrs=("number", "state", "value", "params", "intermediate_values", "duration"))
     frame.to_csv(out / "trials.csv", index=False)
@@ -203,7 +210,41 @@ def tune(
         "best": best.number,
         "score": best.value,
         "seconds": time.perf_counter() - started,
+        "interrupted": interrupted,
     }
+
+
+def counted(study) -> list:
+    """The trials the budget counts: those that completed or were pruned (not one cut short)."""
+    from optuna.trial import TrialState
+
+    return [t for t in study.trials if t.state in (TrialState.COMPLETE, TrialState.PRUNED)]
+
+
+def resumed_seed(storage: str, learner: str, sampler_seed: int) -> int:
+    """The sampler's seed for this process: ``sampler_seed`` in a new study; in one resumed after an
+    interruption, offset by the trials it already holds.  TPE draws its first trials from a random
+    sampler, which a resumed study would otherwise seed again from the start, repeating the
+    hyperparameters its first trials already tried."""
+    import optuna
+
+    try:
+        held = len(optuna.load_study(study_name=f"{learner}-tuning", storage=storage).trials)
+    except KeyError:  # no such study yet
+        held = 0
+    return sampler_seed + held
+
+
+def fail_interrupted(study) -> list[int]:
+    """Mark the trials a killed process left running as failed (one process tunes a study at a
+    time), so that ``trials.csv`` says so and the budget counts trials that ran to their end;
+    returns their numbers."""
+    from optuna.trial import TrialState
+
+    stale = [t.number for t in study.trials if t.state == TrialState.RUNNING]
+    for number in stale:
+        study.tell(number, state=TrialState.FAIL)
+    return stale
 
 
 def tuned_yaml(

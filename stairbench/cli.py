@@ -239,6 +239,8 @@ def cmd_tune(args) -> int:
         staircases=args.staircases,
         progress=True,
     )
+    if done["interrupted"]:
+        console.print(f"trials {done['interrupted']}, left running by an interrupted study, marked failed")
     console.print(
         f"best trial {done['best']}, mean R(tau) {done['score']:.3f} on the tuning staircases, "
         f"{done['seconds']:.0f} s; trials in {done['trials'].resolve()}, the study in "

@@ -82,6 +82,27 @@ def test_tuning_never_touches_table_one_or_the_held_out_staircases(tmp_path, mon
     assert not {(round(s.rise, 12), round(s.angle, 12)) for s in seen} & reported
 
 
+def test_a_resumed_study_runs_again_what_was_cut_short_and_draws_new_values(tmp_path):
+    """A study killed mid-trial, then run again: the finished trial is kept, the one left running is
+    marked failed and not counted, and the new trial does not repeat the first one's values (TPE's
+    first trials are random draws, which a sampler seeded again from the start would repeat)."""
+    import optuna
+    from optuna.trial import TrialState
+
+    from stairbench.benchmark import tune as tuning
+
+    out = tmp_path / "td3"
+    kwargs = dict(steps=300, out=out, seeds=1, staircases=2, progress=False)
+    tuning.tune("td3", trials=1, **kwargs)
+    storage = f"sqlite:///{(out / 'study.db').resolve()}"
+    optuna.load_study(study_name="td3-tuning", storage=storage).ask()  # a trial whose process was killed
+    done = tuning.tune("td3", trials=2, **kwargs)
+    trials = optuna.load_study(study_name="td3-tuning", storage=storage).trials
+    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.FAIL, TrialState.COMPLETE]
+    assert done["interrupted"] == [1]
+    assert trials[2].params != trials[0].params
+
+
 def test_tune_refuses_a_learner_it_has_no_space_for(tmp_path):
     from stairbench.benchmark.tune import tune
 
