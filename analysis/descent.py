@@ -42,11 +42,13 @@ from stairbench.analysis.pipeline import (
     was_drawn,
 )
 from stairbench.analysis.verdicts import LEGEND
+from stairbench.backends.base import IMU_PERIOD
 from stairbench.benchmark.stats import mean_ci, stratified_diff_ci
 from stairbench.benchmark.tasks import calibration_stem
 from stairbench.core.robots import DEFAULT_ROBOT_NAME
 
 TASK = "descent"
+IMU_SAMPLES = f"the IMU's {1 / IMU_PERIOD:.0f} Hz samples"  # what every peak is read from
 START_EPISODES = 20
 UNINFORMATIVE_AT = 0.95
 SAME_RETURN_MARGIN = 0.05  # ascent's margin for "the same return"
@@ -90,7 +92,7 @@ FOLLOW_UP = Claim(
     "The follow-up's claim: against the default reward, pitch-rate lowers the peak pitch rate on "
     "Table I without losing R(tau).",
     "follow-up, IEEE RAM 2021",
-    "peak pitch rate over substeps; R(tau), Eq. 4",
+    f"peak pitch rate, {IMU_SAMPLES}; R(tau), Eq. 4",
     c_pitch_rate_lowers_peak,
 )
 
@@ -309,7 +311,7 @@ def write_descent_figures(df: pd.DataFrame, out_dir: Path) -> None:
             metric,
             REWARD_LINES,
             ylabel,
-            f"Descent: each episode's {ylabel}, over every substep; EMA 0.95 / 0.8, band = min-max over seeds",
+            f"Descent: each episode's {ylabel}, {IMU_SAMPLES}; EMA 0.95 / 0.8, band = min-max over seeds",
         )
         for ext in ("png", "pdf"):
             fig.savefig(out_dir / f"{name}.{ext}", dpi=120)
