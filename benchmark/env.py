@@ -3,14 +3,14 @@
 ======================  ====================================================================
 argument                meaning
 ======================  ====================================================================
-task                    a registered task (:mod:`stairbench.benchmark.tasks`): "ascent" (the
-                        paper's, the default) or "descent" (the follow-up's)
+task                    a registered task's name (:mod:`stairbench.benchmark.tasks`: the paper's
+                        ascent, the default, and the follow-up's descent)
 backend                 registered physics backend name ("mujoco", "pybullet", "dart", ...)
 reward                  registered reward name ("default", "nesm", "sp", ...)
 noise                   registered noise level ("none", "low", "medium", "high", ...)
 stair                   a fixed StairSpec (evaluation); None samples the paper's generator
 robot                   a registered robot's name (:mod:`stairbench.core.robots`: "default", our
-                        Absolem-class robot, or "jaguar") or a RobotSpec
+                        Absolem-class robot, "absolem" or "jaguar") or a RobotSpec
 control_period          seconds of physics per action; 0.3 s
 max_steps               truncation horizon; the paper's 100 control steps
 render_mode             None or "rgb_array" (backends that implement ``render``)
