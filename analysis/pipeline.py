@@ -12,13 +12,16 @@ one gets :data:`GENERIC`: the paper's figures and claims, and a short section.
 Each robot's runs of a task are analysed apart, as a part of their own: a robot is not pooled with
 another.  The main part (ascent, the default robot) writes ``<out>/``; every other part writes
 ``<out>/<task>/<robot>/`` (each name left out where it is the default), with its own REPORT.md
-there and a short section in the main one.  Nothing here steps an engine.
+there.  In the main one, a task of several robots gets one section for all of them (what their
+claims share, where they differ, and cross-robot transfer); a task of one other robot, a short
+section of its own.  Nothing here steps an engine.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import importlib
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,7 +36,7 @@ from stairbench.analysis.generalisation import generalisation
 from stairbench.analysis.tables import write_tables
 from stairbench.analysis.transfer import FIGURES as TRANSFER_FIGURES
 from stairbench.analysis.transfer import cell, write_transfer
-from stairbench.analysis.verdicts import LEGEND, verdict_grid
+from stairbench.analysis.verdicts import LEGEND, summary_lines, verdict_grid
 from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.learners import DEFAULT_LEARNER
 from stairbench.benchmark.store import load_evaluations, load_robot_evaluations, scan_tree
@@ -329,27 +332,26 @@ def part_name(a: Analysed) -> str:
 
 
 def short_section(a: Analysed) -> list[str]:
-    """A part's section of the main REPORT.md where its analysis gives none: its runs, its verdict
-    grid, and a link to its own report."""
+    """A part's section of the main REPORT.md where its analysis gives none: its runs, what its claims
+    show at each engine's most runs, its verdict grid folded, and a link to its own report."""
     return [
         f"## {part_name(a)}",
         "",
         *problems_lines(a.problems),
-        f"{len(a.ms)} completed runs of `{a.name}`; the paper's claims asked of them.",
+        f"{len(a.ms)} completed runs of `{a.name}`; the paper's claims asked of them, at each engine's most "
+        f"runs (its tables, figures and transfer: [{a.link}/REPORT.md]({a.link}/REPORT.md)):",
         "",
-        LEGEND + ".",
+        *summary_lines(a.claims[a.claims.configuration == a.name]),
         "",
-        md(a.grid, index=False),
-        "",
-        f"Its tables, figures and transfer: [{a.link}/REPORT.md]({a.link}/REPORT.md).",
-        "",
+        *details("The verdict grid", [LEGEND + ".", "", md(a.grid, index=False)]),
     ]
 
 
 def generic_report(a: Analysed, _products) -> TaskReport:
     """A task without an analysis of its own: its runs, and the paper's claims asked of it."""
-    section = short_section(a)
-    return TaskReport([f"# stairbench report: {part_name(a)}", "", *section[2:-2]], section)
+    runs = f"{len(a.ms)} completed runs of `{a.name}`; the paper's claims asked of them."
+    lines = [f"# stairbench report: {part_name(a)}", "", *problems_lines(a.problems), runs, "", LEGEND + "."]
+    return TaskReport([*lines, "", md(a.grid, index=False), ""], short_section(a))
 
 
 GENERIC = TaskAnalysis(figures=write_figures, claims=claims_at_every_level, report=generic_report)
@@ -462,6 +464,29 @@ def every_robot_grid(claims: dict[str, pd.DataFrame]) -> pd.DataFrame:
     return verdict_grid(pd.concat(main, ignore_index=True))
 
 
+def robot_agreement_lines(claims: dict[str, pd.DataFrame]) -> list[str]:
+    """Which claims give the same verdicts on every robot that measures them (each robot's main
+    configuration, each engine at its most runs), and which differ, with each robot's verdicts."""
+    verdicts: dict[str, dict[str, str]] = {}
+    for robot, c in claims.items():
+        own = c[c.configuration == c.configuration.iloc[0]]
+        most = own[(own.seeds == own.groupby("backend").seeds.transform("max")) & own.evaluable]
+        for key, g in most.groupby("claim", sort=False):
+            verdicts.setdefault(key, {})[robot] = "/".join(sorted(set(g.verdict)))
+    compared = {key: by_robot for key, by_robot in verdicts.items() if len(by_robot) > 1}
+    same = [key for key, by_robot in compared.items() if len(set(by_robot.values())) == 1]
+    differ = [
+        f"{key} ({', '.join(f'{r} {v}' for r, v in by_robot.items())})"
+        for key, by_robot in compared.items()
+        if key not in same
+    ]
+    return [
+        textwrap.fill(f"- {kind} ({len(keys)}): {', '.join(keys) or 'none'}", 190, subsequent_indent="  ",
+                      break_on_hyphens=False)
+        for kind, keys in (("the same on every robot", same), ("differs by robot", differ))
+    ]  # fmt: skip
+
+
 def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str, pd.DataFrame]) -> list[str]:
     """A task's section of the main REPORT.md for a tree of several robots: the paper's claims
     asked of each robot side by side, and cross-robot transfer (:mod:`stairbench.analysis.robots`),
@@ -473,7 +498,16 @@ def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str
         if runs:
             rows += [cross_robot.own_rows(load_evaluations(root, runs), robot),
                      cross_robot.other_rows(load_robot_evaluations(runs), robot)]  # fmt: skip
-    lines = [f"## {task}: every robot", "", LEGEND + ".", "", md(every_robot_grid(claims), index=False), ""]
+    links = ", ".join(f"[{r}]({part_prefix(task, r)}REPORT.md)" for r in claims if r != DEFAULT_ROBOT_NAME)
+    lines = [
+        f"## {task}: every robot",
+        "",
+        f"The paper's claims asked of each robot, at each engine's most runs; each robot's own report: {links}.",
+        "",
+        *robot_agreement_lines(claims),
+        "",
+        *details("The verdict grid of every robot", [LEGEND + ".", "", md(every_robot_grid(claims), index=False)]),
+    ]
     rows = [r for r in rows if not r.empty]
     everything = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame({"robot": [], "test_robot": []})
     if not (everything.test_robot != everything.robot).any():
@@ -492,11 +526,13 @@ def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str
         "Each robot's final PPO policies on the other robot's Table I and held-out grid, in the engine each "
         "was trained in; a policy keeps its training robot's observation and action bounds.  Steps to climb: "
         "the mean episode length over the staircases a run climbed; the unit is the run, intervals 95 % "
-        f"bootstraps over runs.  The follow-up's steps are beside ours (our default robot stands for Absolem).  "
-        f"Files: [{link}/]({link}/).",
+        "bootstraps over runs.  The follow-up's steps are beside those of the presets built from its "
+        f"authors' models, `absolem` and `jaguar`.  Files: [{link}/]({link}/).",
         "",
-        cross_robot.markdown(table[table.condition == cross_robot.CONDITION]),
-        "",
+        *details(
+            "Success, R(tau) and steps to climb of each robot's policies on each robot",
+            [cross_robot.markdown(table[table.condition == cross_robot.CONDITION])],
+        ),
         md(verdict_grid(decided), index=False) if not decided.empty else "No robot has both sides measured.",
         "",
     ]
@@ -531,6 +567,12 @@ def analyze(
     parts = parts_in(tree) or [MAIN_PART]  # a tree of no completed run: inventory says what it holds
     lines: list[str] = [] if parts[0] == MAIN_PART else ["# stairbench report", ""]
     claims: dict[str, dict[str, pd.DataFrame]] = {}
+    robot_sections: dict[str, list[str]] = {}  # another robot's, which its task's every-robot section replaces
+
+    def insert(section: list[str]) -> None:
+        at = lines.index(MAIN_SECTION_BEFORE) if MAIN_SECTION_BEFORE in lines else len(lines)
+        lines[at:at] = section
+
     for task, robot in parts:
         report = analyze_task(
             root, out, task, tree, allow_incomplete, variants, figures, calibration, robot, variant_trees
@@ -540,12 +582,13 @@ def analyze(
             lines = report.lines
             continue
         (out / part_prefix(task, robot) / "REPORT.md").write_text("\n".join(report.lines) + "\n")
-        at = lines.index(MAIN_SECTION_BEFORE) if MAIN_SECTION_BEFORE in lines else len(lines)
-        lines[at:at] = report.section
+        if robot == DEFAULT_ROBOT_NAME:
+            insert(report.section)
+        else:
+            robot_sections.setdefault(task, []).extend(report.section)
     for task, by_robot in claims.items():
-        if len(by_robot) > 1:
-            at = lines.index(MAIN_SECTION_BEFORE) if MAIN_SECTION_BEFORE in lines else len(lines)
-            lines[at:at] = cross_robot_section(root, out, tree, task, by_robot)
+        many = len(by_robot) > 1
+        insert(cross_robot_section(root, out, tree, task, by_robot) if many else robot_sections.get(task, []))
     path = out / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
     return Written(path, out / part_prefix(*parts[0]))

@@ -7,6 +7,7 @@ Built from ``claims.csv``'s rows alone, so that REPORT.md, the terminal and the 
 from __future__ import annotations
 
 import math
+import textwrap
 
 import pandas as pd
 
@@ -254,3 +255,43 @@ def under_every_learner(table: pd.DataFrame) -> list[str]:
         "by learner or engine, or are undecided.",
         "",
     ]
+
+
+DEPENDS = "depends on the engine"
+
+
+def section_of(claims: pd.DataFrame) -> dict[str, list[str]]:
+    """Claim keys by what they show at each engine's most runs, for the short summary; a claim whose
+    verdict depends on the engine says which engines give which."""
+    most = claims[claims.seeds == claims.groupby("backend").seeds.transform("max")]
+    out: dict[str, list[str]] = {}
+    for key, g in most.groupby("claim", sort=False):
+        measured = g[g.evaluable]
+        verdicts = sorted(set(measured.verdict))
+        if len(verdicts) > 1:
+            where = "; ".join(f"{v} in {', '.join(sorted(measured[measured.verdict == v].backend))}" for v in verdicts)
+            out.setdefault(DEPENDS, []).append(f"{key}: {where}")
+        else:
+            out.setdefault(verdicts[0] if verdicts else "not measured", []).append(key)
+    return out
+
+
+def summary_lines(claims: pd.DataFrame) -> list[str]:
+    """The short summary: one item per verdict, its claim keys wrapped whole; each claim that
+    depends on the engine on a line of its own, saying where it gives what."""
+    lines = []
+    for kind, keys in section_of(claims).items():
+        if kind == DEPENDS:
+            lines += [f"- {kind} ({len(keys)}):"] + [f"  - {key}" for key in keys]
+        else:
+            lines.append(
+                "\n".join(
+                    textwrap.wrap(
+                        f"- {kind} ({len(keys)}): {', '.join(keys)}",
+                        190,
+                        subsequent_indent="  ",
+                        break_on_hyphens=False,
+                    )
+                )
+            )
+    return lines

@@ -11,9 +11,8 @@ from stairbench.analysis.descent import (
     UNINFORMATIVE_AT,
     c_pitch_rate_lowers_peak,
     mark_uninformative,
-    section_of,
-    summary_lines,
 )
+from stairbench.analysis.verdicts import section_of, summary_lines
 from stairbench.benchmark.evaluation import COLUMNS as EVALUATION_COLUMNS
 from stairbench.benchmark.training import COLUMNS
 

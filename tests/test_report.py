@@ -118,10 +118,12 @@ def check_report(report: Path, descent: bool = False) -> None:
     shown = set(re.findall(r"!\[[^\]]*\]\(figures/([^)]+)\)", text))
     assert {p.name for p in (report.parent / "figures").glob("*.png")} <= shown
     ascent, _, after = text.partition("\n## Descent")
-    descent, _, rest = after.partition("\n## ")  # what follows it (the wall time) is neither task's
+    descent, _, rest = after.partition("\n## ")  # what follows it: the robots' sections, the wall time
+    robots, _, wall = rest.rpartition("\n## Wall time per run")
     assert len(reading_part(ascent)) <= 250
     assert len(reading_part(descent)) <= 40  # its own report, descent/REPORT.md, has the rest
-    assert len(reading_part(rest)) <= 20
+    assert len(reading_part(robots)) <= 30  # each robot's own report has the rest
+    assert len(reading_part(wall)) <= 20
 
 
 def test_the_smoke_report_reads_in_one_screen(smoke):
@@ -223,8 +225,9 @@ def test_a_task_without_an_analysis_of_its_own_is_analysed_as_every_task_is(tmp_
 
 def test_each_robots_runs_are_analysed_apart_and_the_default_robots_files_do_not_change(tmp_path):
     """A robot is never pooled with another: the Jaguar's runs beside the default robot's are a part
-    of their own, under ``jaguar/``, with a section of the main report; the default robot's files
-    are byte for byte those of its runs analysed alone."""
+    of their own, under ``jaguar/``, set beside the default's in the main report's every-robot
+    section; the default robot's files are byte for byte those of its runs analysed alone.  The
+    Jaguar's runs alone get a short section of their own, their grid folded."""
     from synthetic import build_tree
 
     from stairbench.analysis.pipeline import analyze
@@ -243,7 +246,14 @@ def test_each_robots_runs_are_analysed_apart_and_the_default_robots_files_do_not
     assert {round(r, 9) for r in general.rise} == jaguar_rises  # its own held-out grid, not the default's
     assert len(pd.read_csv(own / "claims.csv")) and (own / "REPORT.md").exists()
     main = (tmp_path / "both-report" / "REPORT.md").read_text()
-    assert "\n## ascent, robot jaguar\n" in main and "[jaguar/REPORT.md](jaguar/REPORT.md)" in main
+    assert "\n## ascent: every robot\n" in main and "[jaguar](jaguar/REPORT.md)" in main
+    assert "\n## ascent, robot jaguar\n" not in main and "- differs by robot (" in main
+    assert "<summary>The verdict grid of every robot</summary>" in main and "mujoco jaguar ppo2 n=2" in main
+    jaguar = build_tree(tmp_path / "jaguar", ["mujoco"], seeds=2, robot="jaguar")
+    analyze(jaguar, tmp_path / "jaguar-report", figures=False)
+    alone = (tmp_path / "jaguar-report" / "REPORT.md").read_text()
+    assert "\n## ascent, robot jaguar\n" in alone and "[jaguar/REPORT.md](jaguar/REPORT.md)" in alone
+    assert "\n- " in alone.split("<details>", 1)[0] and "<summary>The verdict grid</summary>" in alone
 
 
 def test_a_tree_of_descent_alone_is_analysed_and_shown_from_its_own_folder(tmp_path):
