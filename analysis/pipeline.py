@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +35,7 @@ from stairbench.analysis.generalisation import generalisation
 from stairbench.analysis.tables import write_tables
 from stairbench.analysis.transfer import FIGURES as TRANSFER_FIGURES
 from stairbench.analysis.transfer import cell, write_transfer
-from stairbench.analysis.verdicts import LEGEND, summary_lines, verdict_grid
+from stairbench.analysis.verdicts import LEGEND, listed, summary_lines, verdict_grid
 from stairbench.benchmark.conditions import grid
 from stairbench.benchmark.learners import DEFAULT_LEARNER
 from stairbench.benchmark.store import load_evaluations, load_robot_evaluations, scan_tree
@@ -480,11 +479,7 @@ def robot_agreement_lines(claims: dict[str, pd.DataFrame]) -> list[str]:
         for key, by_robot in compared.items()
         if key not in same
     ]
-    return [
-        textwrap.fill(f"- {kind} ({len(keys)}): {', '.join(keys) or 'none'}", 190, subsequent_indent="  ",
-                      break_on_hyphens=False)
-        for kind, keys in (("the same on every robot", same), ("differs by robot", differ))
-    ]  # fmt: skip
+    return [listed("the same on every robot", same), listed("differs by robot", differ)]
 
 
 def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str, pd.DataFrame]) -> list[str]:

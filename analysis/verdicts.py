@@ -276,6 +276,13 @@ def section_of(claims: pd.DataFrame) -> dict[str, list[str]]:
     return out
 
 
+def listed(kind: str, keys: list[str]) -> str:
+    """A summary item, ``- kind (n): key, key, ...``, wrapped at 190 characters between keys."""
+    return textwrap.fill(
+        f"- {kind} ({len(keys)}): {', '.join(keys) or 'none'}", 190, subsequent_indent="  ", break_on_hyphens=False
+    )
+
+
 def summary_lines(claims: pd.DataFrame) -> list[str]:
     """The short summary: one item per verdict, its claim keys wrapped whole; each claim that
     depends on the engine on a line of its own, saying where it gives what."""
@@ -284,14 +291,5 @@ def summary_lines(claims: pd.DataFrame) -> list[str]:
         if kind == DEPENDS:
             lines += [f"- {kind} ({len(keys)}):"] + [f"  - {key}" for key in keys]
         else:
-            lines.append(
-                "\n".join(
-                    textwrap.wrap(
-                        f"- {kind} ({len(keys)}): {', '.join(keys)}",
-                        190,
-                        subsequent_indent="  ",
-                        break_on_hyphens=False,
-                    )
-                )
-            )
+            lines.append(listed(kind, keys))
     return lines
