@@ -37,7 +37,7 @@ from stairbench.analysis.transfer import FIGURES as TRANSFER_FIGURES
 from stairbench.analysis.transfer import cell, write_transfer
 from stairbench.analysis.verdicts import LEGEND, listed, summary_lines, verdict_grid
 from stairbench.benchmark.conditions import grid
-from stairbench.benchmark.learners import DEFAULT_LEARNER
+from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.store import load_evaluations, load_robot_evaluations, scan_tree
 from stairbench.benchmark.tasks import DEFAULT_TASK, TASKS, get_task
 from stairbench.core.robots import DEFAULT_ROBOT_NAME, ROBOTS
@@ -71,19 +71,30 @@ def part_prefix(task: str, robot: str) -> str:
     return get_task(task).path_prefix + ("" if robot == DEFAULT_ROBOT_NAME else f"{robot}/")
 
 
+def owes_the_paper_grid(learner: str, robot: str, own: list[dict]) -> bool:
+    """Whether runs owe the task's whole ``paper`` grid: PPO's on the default robot under a
+    configuration PPO registers (``ppo2``, ``sb3``; a manifest older than ``config_name`` is one of
+    them).  Under a configuration from a file, a tuned one for example, PPO owes what every other
+    learner owes."""
+    if learner != DEFAULT_LEARNER or robot != DEFAULT_ROBOT_NAME:
+        return False
+    registered = get_learner(learner).configs
+    return all(m.get("config_name") is None or m["config_name"] in registered for m in own)
+
+
 def expected_runs(manifests: list[dict]) -> list:
-    """The grid a tree's runs belong to: for PPO on the default robot, the task's ``paper``
-    conditions in every engine found; for another learner or robot, the paper's three rewards
-    without noise and the task's own (``Task.rewards``) and any other condition it has; each task,
-    robot, engine and learner with as many seeds as its highest seed found (DART's PPO baselines
-    have 3 seeds, MuJoCo's 30)."""
+    """The grid a tree's runs belong to: for runs that owe it (:func:`owes_the_paper_grid`), the
+    task's ``paper`` conditions in every engine found; for another learner, robot or configuration,
+    the paper's three rewards without noise and the task's own (``Task.rewards``) and any other
+    condition it has; each task, robot, engine and learner with as many seeds as its highest seed
+    found (DART's PPO baselines have 3 seeds, MuJoCo's 30)."""
     specs = []
     for task, robot, learner in sorted({(task_of(m), robot_of(m), learner_of(m)) for m in manifests}):
         own = [m for m in manifests if (task_of(m), robot_of(m), learner_of(m)) == (task, robot, learner)]
         rewards = [*REWARDS, *get_task(task).rewards]
         conditions = (
             ["paper"]
-            if learner == DEFAULT_LEARNER and robot == DEFAULT_ROBOT_NAME
+            if owes_the_paper_grid(learner, robot, own)
             else list(
                 dict.fromkeys([*rewards, *sorted(f"{m['config']['reward']}-{m['config']['noise']}" for m in own)])
             )

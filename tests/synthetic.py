@@ -128,11 +128,12 @@ def build_tree(
     grid_side: int = 2,
     steps: int = 1024,
     robot: str = "default",
+    config_file: Path | None = None,
 ) -> Path:
     """A tree of synthetic runs: ``conditions`` (default: the task's paper grid) x ``backends`` x
     ``seeds``, each evaluated on Table I and a ``grid_side`` x ``grid_side`` held-out grid in every
-    engine of ``backends``."""
-    config = load_config(learner=learner).with_evaluation(grid=grid_side, backends=list(backends))
+    engine of ``backends``; under ``learner``'s default configuration, or ``config_file``'s."""
+    config = load_config(config_file, learner=learner).with_evaluation(grid=grid_side, backends=list(backends))
     for spec in grid(backends, conditions or ["paper"], seeds, steps, learner, task, robot):
         write_result(root, synthetic_result(spec, config, list(backends)))
     return root

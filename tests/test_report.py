@@ -181,6 +181,24 @@ def test_a_missing_run_of_another_learner_is_named(with_sac, tmp_path):
         analyze(runs, tmp_path / "out")
 
 
+def test_a_tuned_ppo_owes_the_three_rewards_and_a_registered_one_the_paper_grid(tmp_path):
+    """PPO's tuned configuration is trained on the paper's three rewards without noise, as the other
+    learners are: such a tree is complete; the same three conditions under ``ppo2`` lack the noise
+    conditions of the paper's grid."""
+    from synthetic import build_tree
+
+    from stairbench.analysis.pipeline import IncompleteResults, analyze
+
+    rewards = ["default", "nesm", "sp"]
+    tuned = Path(__file__).parents[1] / "results" / "tuning" / "ppo" / "ppo-tuned.yaml"
+    runs = build_tree(tmp_path / "tuned", ["mujoco"], rewards, seeds=2, config_file=tuned)
+    analyze(runs, tmp_path / "tuned-report", figures=False)
+    assert set(pd.read_csv(tmp_path / "tuned-report" / "claims.csv").configuration) == {"ppo-tuned"}
+    paper = build_tree(tmp_path / "ppo2", ["mujoco"], rewards, seeds=2)
+    with pytest.raises(IncompleteResults, match=r"missing: .*mujoco/default-high/seed0"):
+        analyze(paper, tmp_path / "ppo2-report", figures=False)
+
+
 def test_a_task_without_an_analysis_of_its_own_is_analysed_as_every_task_is(tmp_path):
     """One analyze serves every task: a registered task that names no analysis module gets the
     same steps (claims, tables, verdicts, generalisation) under its own folder, its own
