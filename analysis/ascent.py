@@ -434,15 +434,18 @@ def headline_section(r: Report) -> list[str]:
             f"**{'holds' if n >= 2 else 'does not hold'}**"
             + (f"; {int((g['final test return'] >= 0.9).sum())} of all {len(g)} seeds" if len(g) > len(first) else "")
         )
+    lines.append("")
     if by_learner is not None:
         others = by_learner["headline"][by_learner["headline"].configuration != name]
+        each: list[str] = []
         for config, g in others.groupby("configuration", sort=False):
-            lines.append(f"- learner `{config}`:")
-            lines += [
+            each.append(f"- `{config}`:")
+            each += [
                 f"  - {r[0]}, seeds 0-2: {r[2]} reach 0.9 -> **{r[3]}** (all seeds: {r[4]}, mean {r[5]})"
                 for r in g.itertuples(index=False)
             ]
-    lines += ["", *details("Per seed", [md(head, index=False)])]
+        lines += details("The headline under every other learner and configuration", each)
+    lines += details("Per seed", [md(head, index=False)])
     return lines
 
 
@@ -690,17 +693,10 @@ def extras(a: Analysed, worker: FigureWorker | None) -> Products:
             a.drawn / "fig5a_configurations.png",
         )
     aggregate, improvement = write_aggregates(a.df, a.where / "tables", a.drawn)
-    compared = {c: f for c, f in a.frames.items() if c == a.name or c in a.others}
+    compared = {c: f for c, f in a.frames.items() if c == a.name or c in a.others or c in a.variant_evaluations}
+    evaluations = {**configuration_evaluations(a.root, a.all_runs, a.all_ms, compared), **a.variant_evaluations}
     by_learner = (
-        compare_learners(
-            compared,
-            a.learners,
-            a.where / "tables",
-            a.drawn,
-            configuration_evaluations(a.root, a.all_runs, a.all_ms, compared),
-        )
-        if a.others
-        else None
+        compare_learners(compared, a.learners, a.where / "tables", a.drawn, evaluations) if len(compared) > 1 else None
     )
     check = projection_check(a.claims)
     if len(check):

@@ -214,7 +214,8 @@ def configuration_label(config: str, learner: str) -> str:
         return "the paper's PPO (ppo2)"
     if config.endswith("-tuned"):
         return "tuned (stairbench tune)"
-    if learner in LEARNERS and config == LEARNERS[learner].default_config:
+    registered = LEARNERS[learner].configs if learner in LEARNERS else {}
+    if config in registered or config.removeprefix(f"{learner}-") in registered:  # sac, or ppo-sb3 for sb3
         return "the library's defaults"
     return config
 

@@ -296,6 +296,7 @@ class Analysed:
     transfer: pd.DataFrame
     lost: pd.DataFrame
     backends: list[str]
+    variant_evaluations: dict[str, pd.DataFrame] = dataclasses.field(default_factory=dict)  # by variant tree
 
 
 @dataclass(frozen=True)
@@ -381,11 +382,12 @@ def configurations(
     variants: dict[str, Path] | None,
     allow_incomplete: bool,
     variant_trees: dict | None = None,
-) -> tuple[dict[str, pd.DataFrame], dict[str, str]]:
+) -> tuple[dict[str, pd.DataFrame], dict[str, str], dict[str, pd.DataFrame]]:
     """Every configuration's rows of a (task, robot) part and its learner: the main one first, then
-    each variant tree's that has runs of the part, then each other learner's; ``variant_trees``:
-    each variant's :func:`scanned` tree, when the caller has them already."""
-    frames, learners = {name: df}, {name: main}
+    each variant tree's that has runs of the part, then each other learner's; and each variant
+    tree's final policies' evaluation rows.  ``variant_trees``: each variant's :func:`scanned`
+    tree, when the caller has them already."""
+    frames, learners, evaluations = {name: df}, {name: main}, {}
     for variant, path in (variants or {}).items():
         if variant in frames:
             raise ValueError(
@@ -394,13 +396,14 @@ def configurations(
         tree = (variant_trees or {}).get(variant) or scanned(path)
         if part not in parts_in(tree):
             continue
-        rows = load_tree(path, allow_incomplete, part[0], tree, part[1])[3]
+        runs, _, _, rows = load_tree(path, allow_incomplete, part[0], tree, part[1])
         frames[variant], learners[variant] = rows.drop(columns="learner"), str(rows.learner.iloc[0])
+        evaluations[variant] = load_evaluations(path, runs)
     for config, (learner, frame) in others.items():
         if config in frames:
             raise ValueError(f"configuration {config!r} of learner {learner!r} has the name of a variant tree")
         frames[config], learners[config] = frame, learner
-    return frames, learners
+    return frames, learners, evaluations
 
 
 def analyze_task(
@@ -430,7 +433,9 @@ def analyze_task(
         worker.draw(view.figures, df, drawn)
         use_theme()
     name = configuration_of(ms)
-    frames, learners = configurations((task, robot), name, main, df, others, variants, allow_incomplete, variant_trees)
+    frames, learners, beside_evaluations = configurations(
+        (task, robot), name, main, df, others, variants, allow_incomplete, variant_trees
+    )
     claims = pd.concat(
         [view.claims(frame, config).assign(learner=learners[config]) for config, frame in frames.items()],
         ignore_index=True,
@@ -448,7 +453,7 @@ def analyze_task(
     analysed = Analysed(
         task, robot, root, where, link, drawn, calibration, all_runs, all_ms, problems, main, runs, ms, df,
         name, frames, learners, others, beside, claims, grid, tables, evaluations, general, transfer, lost,
-        sorted(df.backend.unique()),
+        sorted(df.backend.unique()), beside_evaluations,
     )  # fmt: skip
     products = view.extras(analysed, worker)
     if worker:

@@ -198,7 +198,8 @@ def test_transfer_loss_pairs_each_run_with_itself():
 
 def test_a_variant_tree_puts_its_verdicts_beside_the_main_trees(smoke, mujoco_copy, tmp_path):
     """``--variant NAME=DIR``: claims.csv and REPORT.md give every claim under both configurations,
-    in a column that names them; the overlay figure is drawn."""
+    in a column that names them; the overlay figure is drawn; the learner table sets the variant's
+    final policies, evaluated, beside the main tree's."""
     runs, _ = smoke
     mujoco = mujoco_copy
     out = tmp_path / "report"
@@ -210,6 +211,10 @@ def test_a_variant_tree_puts_its_verdicts_beside_the_main_trees(smoke, mujoco_co
     grid = text.split("## The verdicts", 1)[1].split("\n## ", 1)[0]
     assert "| mujoco ppo2 n=1 " in grid and "| mujoco again n=1 " in grid
     assert (out / "figures/fig5a_configurations.png").stat().st_size > 0
+    table = pd.read_csv(out / "tables" / "learners_table.csv")
+    again = table[table.configuration == "again"]
+    assert set(table.configuration) == {"ppo2", "again"} and len(again)
+    assert (again["held-out success, own engine"] != "–").all()
     bad = stairbench("analyze", str(runs), "--out", str(out), "--variant", str(runs), check=False)
     assert bad.returncode != 0 and "NAME=DIR" in bad.stderr + bad.stdout
 

@@ -153,7 +153,7 @@ def test_the_learners_are_a_dimension_of_the_claims_and_the_report(with_sac):
     text = (report / "REPORT.md").read_text()
     assert "**Across learners** (ppo, sac;" in text and "under every learner, " in text
     assert "figures/fig5_learners.png" in text.split("## Learning and testing", 1)[1].split("\n## ", 1)[0]
-    assert "- learner `sac`:\n  - mujoco, seeds 0-2: " in text.split("## Headline", 1)[1].split("\n## ", 1)[0]
+    assert "- `sac`:\n  - mujoco, seeds 0-2: " in text.split("## Headline", 1)[1].split("\n## ", 1)[0]
     head = pd.read_csv(report / "tables" / "learners_headline.csv")
     assert set(head.configuration) == {"ppo2", "sac"}
     poi = pd.read_csv(report / "tables" / "learners_improvement.csv")
