@@ -44,6 +44,7 @@ from stairbench.core.robots import DEFAULT_ROBOT_NAME, ROBOTS
 
 PAPER_SEEDS = 3  # the paper's protocol: three training repetitions per condition
 LEVELS = (PAPER_SEEDS, 10)  # claims are also decided on the first 3 (the paper's) and 10 seeds of a larger tree
+HEADLINE = "default-none"  # the paper's headline condition, asked at more seeds than the rest
 MAIN_SECTION_BEFORE = "## Wall time per run"  # where the main report takes each other task's section
 
 
@@ -86,8 +87,10 @@ def expected_runs(manifests: list[dict]) -> list:
     """The grid a tree's runs belong to: for runs that owe it (:func:`owes_the_paper_grid`), the
     task's ``paper`` conditions in every engine found; for another learner, robot or configuration,
     the paper's three rewards without noise and the task's own (``Task.rewards``) and any other
-    condition it has; each task, robot, engine and learner with as many seeds as its highest seed
-    found (DART's PPO baselines have 3 seeds, MuJoCo's 30)."""
+    condition it has.  Each task, robot, engine and learner owes as many seeds as its highest seed
+    found (DART's PPO baselines have 3 seeds, MuJoCo's 30), except that the headline condition
+    (``HEADLINE``) may have more than the others, which then owe as many as the most among them
+    (the headline is asked at 10 seeds in every engine, the rest at 3 in some)."""
     specs = []
     for task, robot, learner in sorted({(task_of(m), robot_of(m), learner_of(m)) for m in manifests}):
         own = [m for m in manifests if (task_of(m), robot_of(m), learner_of(m)) == (task, robot, learner)]
@@ -95,14 +98,23 @@ def expected_runs(manifests: list[dict]) -> list:
         conditions = (
             ["paper"]
             if owes_the_paper_grid(learner, robot, own)
-            else list(
-                dict.fromkeys([*rewards, *sorted(f"{m['config']['reward']}-{m['config']['noise']}" for m in own)])
-            )
+            else list(dict.fromkeys([*rewards, *sorted(condition_of(m) for m in own)]))
         )
         for backend in sorted({m["config"]["backend"] for m in own}):
-            seeds = max(m["config"]["seed"] for m in own if m["config"]["backend"] == backend) + 1
-            specs += grid([backend], conditions, seeds, own[0]["config"]["steps"], learner, task, robot)
+            found = [m for m in own if m["config"]["backend"] == backend]
+            seeds = max(m["config"]["seed"] for m in found) + 1
+            rest = [m["config"]["seed"] for m in found if condition_of(m) != HEADLINE]
+            others = max(rest) + 1 if rest else seeds
+            specs += [
+                spec
+                for spec in grid([backend], conditions, seeds, own[0]["config"]["steps"], learner, task, robot)
+                if spec.condition.name == HEADLINE or spec.seed < others
+            ]
     return specs
+
+
+def condition_of(manifest: dict) -> str:
+    return f"{manifest['config']['reward']}-{manifest['config']['noise']}"
 
 
 def in_part(line: str, root: Path, task: str, robot: str = DEFAULT_ROBOT_NAME) -> bool:

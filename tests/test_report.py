@@ -199,6 +199,23 @@ def test_a_tuned_ppo_owes_the_three_rewards_and_a_registered_one_the_paper_grid(
         analyze(paper, tmp_path / "ppo2-report", figures=False)
 
 
+def test_the_headline_may_have_more_seeds_than_the_other_conditions(tmp_path):
+    """The headline (default reward, no noise) is asked at 10 seeds in every engine and the other
+    rewards at 3 in some: such a tree is complete, and a run missing among the others is named."""
+    import shutil
+
+    from synthetic import build_tree
+
+    from stairbench.analysis.pipeline import IncompleteResults, analyze
+
+    runs = build_tree(tmp_path / "runs", ["mujoco"], ["default"], seeds=3, robot="jaguar")
+    build_tree(runs, ["mujoco"], ["nesm", "sp"], seeds=2, robot="jaguar")
+    analyze(runs, tmp_path / "report", figures=False)
+    shutil.rmtree(runs / "jaguar" / "mujoco" / "sp-none" / "seed1")
+    with pytest.raises(IncompleteResults, match=r"missing: .*jaguar/mujoco/sp-none/seed1"):
+        analyze(runs, tmp_path / "again", figures=False)
+
+
 def test_a_task_without_an_analysis_of_its_own_is_analysed_as_every_task_is(tmp_path):
     """One analyze serves every task: a registered task that names no analysis module gets the
     same steps (claims, tables, verdicts, generalisation) under its own folder, its own
