@@ -11,7 +11,8 @@ friction combining  max of the pair: both mu    product: robot 1, terrain    min
 collision           built-in, capsule-box       built-in                     ODE detector
 timestep            12 ms, implicit-fast        20 ms                        20 ms
 contact solver      Newton, 50 iterations       sequential impulse, 50       NSGS, Coulomb cone, 60
-                                                iterations, cone friction    sweeps
+                                                iterations (Absolem 200),    sweeps
+                                                cone friction
 track servo         velocity actuator kv,       VELOCITY_CONTROL, force cap  SERVO joint (velocity
                     force cap                                                constraint), force cap,
                                                                              commanded MuJoCo's kv
@@ -27,7 +28,10 @@ robot motion        3-D (free joint)            3-D (free base)              sag
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+from stairbench.core.robots import get_robot
+from stairbench.core.spec import RobotSpec
 
 
 @dataclass(frozen=True)
@@ -47,7 +51,18 @@ class PybulletParams:
     """``iterations``: at 20 the sequential-impulse solver leaves the 24-link robot slipping on the
     nosings (scripted climbs of 43/53/72 steps against MuJoCo's 35/40/48); at 40 it climbs in
     35/39/47, for about 10% more time per control step (102 against 112 steps/s, one noisy
-    measurement of the scripted climbs)."""
+    measurement of the scripted climbs).
+
+    Some robots need more (:data:`PYBULLET_ITERATIONS`).  The solver has not converged when a
+    loaded wheel stands still while its motor, commanding the belt speed (6.6-21 rad/s), pushes at
+    under half its torque cap: a real motor there would turn the wheel or slip it.  On the default
+    robot's and the Jaguar's scripted climbs (Table I and the 4 x 4 held-out grid) no wheel does so
+    at 50.  On Absolem's (36 wheels, the lightest 0.075 kg, with a tenth of the default's smallest
+    spin inertia) 41% of the loaded wheel-steps do at 50, and it climbs none of the 19 staircases,
+    held at the first riser by its standing tip wheels; at 100, 3% and 9 climbs; at 150 and 200,
+    none and 13, MuJoCo's outcomes on Table I (small and medium climbed, big tipped over
+    backward).  Absolem gets 200: the climbs had stopped changing at 150, and a learning policy
+    tries postures the rule does not."""
 
     timestep: float = 0.02
     iterations: int = 50
@@ -124,3 +139,11 @@ class DartParams:
 MUJOCO = MujocoParams()
 PYBULLET = PybulletParams()
 DART = DartParams()
+
+# The robots on which PyBullet's solver needs more than PYBULLET's iterations to converge (the
+# measure and the counts: PybulletParams); every other robot, the default among them, has 50.
+PYBULLET_ITERATIONS: dict[RobotSpec, int] = {get_robot("absolem"): 200}
+
+
+def pybullet_params(robot: RobotSpec) -> PybulletParams:
+    return replace(PYBULLET, iterations=PYBULLET_ITERATIONS.get(robot, PYBULLET.iterations))

@@ -1,5 +1,5 @@
 """The compiled engine models match RobotSpec: read back from each engine, not from our XML, for
-each built-in robot (our default and the Jaguar)."""
+each built-in robot (our default, the Jaguar and Absolem)."""
 
 import dataclasses
 import math
@@ -7,9 +7,12 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from helpers import run_episode, scripted
 
 from stairbench.backends import geometry, make_backend
+from stairbench.backends.params import PYBULLET_ITERATIONS
 from stairbench.backends.pybullet.quiet import pybullet as p
+from stairbench.benchmark.env import TraversalEnv
 from stairbench.core.robots import get_robot
 from stairbench.core.spec import DEFAULT_ROBOT, table_one
 
@@ -140,6 +143,47 @@ def test_pybullet_positive_flipper_angle_raises_both_tips(pb, robot):
 @pytest.fixture(scope="module")
 def dt(robot):
     return built("dart", robot)
+
+
+def stalled_wheel_steps(env) -> tuple[int, bool]:
+    """The robot's scripted climb: its wheel-steps (each wheel at each control step) at which a
+    loaded wheel stood still while its motor, commanding the belt speed, pushed at less than half
+    its torque cap; and whether it climbed."""
+    b, robot = env.backend, env.robot
+    stalled = 0
+
+    def policy(obs):
+        nonlocal stalled
+        contacts = [c for body in b._terrain for c in p.getContactPoints(b._robot, body, physicsClientId=b.client)]
+        loaded = {c[3] for c in contacts if c[9] > 1.0}  # link index, normal force
+        for j, w in zip(b._wheel_joint, b._wheels):
+            _, speed, _, torque = p.getJointState(b._robot, j, physicsClientId=b.client)
+            turning = abs(speed) > 0.1 * robot.track_speed / w.radius
+            stalled += j in loaded and not turning and abs(torque) < 0.5 * robot.wheel_torque_max
+        return rule(obs)
+
+    rule = scripted(env)
+    _, _, infos = run_episode(env, policy)
+    return stalled, infos[-1]["success"]
+
+
+def test_pybullets_solver_turns_every_loaded_wheel_its_motor_can_turn(robot):
+    """A loaded wheel that stands still while its motor pushes at under half its cap is a solver
+    that has not converged, not physics: with each robot's iterations no wheel does so in its
+    scripted climb of the small staircase, and the robot climbs."""
+    env = TraversalEnv(backend="pybullet", robot=robot, stair=table_one(robot)["small"])
+    assert stalled_wheel_steps(env) == (0, True)
+    env.close()
+
+
+def test_at_the_default_robots_iterations_absolems_tip_wheels_stall_at_the_first_riser(monkeypatch):
+    """Why Absolem has iterations of its own: at 50 its tip wheels stall and it never climbs."""
+    monkeypatch.delitem(PYBULLET_ITERATIONS, get_robot("absolem"))
+    env = TraversalEnv(backend="pybullet", robot="absolem", stair=table_one(get_robot("absolem"))["small"])
+    assert env.backend.params.iterations == 50
+    stalled, climbed = stalled_wheel_steps(env)
+    env.close()
+    assert stalled > 20 and not climbed
 
 
 def test_dart_flipper_joints_match_the_spec(dt, robot):

@@ -15,7 +15,7 @@ import numpy as np
 
 from stairbench.backends import geometry, look
 from stairbench.backends.base import Backend, Contacts, Motion, MotionTrace, Pose, register_backend
-from stairbench.backends.params import PYBULLET, PybulletParams
+from stairbench.backends.params import PybulletParams, pybullet_params
 from stairbench.backends.pybullet.quiet import pybullet as p
 from stairbench.core.spec import RobotSpec, StairSpec
 
@@ -27,11 +27,11 @@ ALONG_Y = p.getQuaternionFromEuler((math.pi / 2, 0.0, 0.0))
 class PybulletBackend(Backend):
     """PyBullet implementation of :class:`stairbench.backends.base.Backend`."""
 
-    def __init__(self, robot: RobotSpec, control_period: float, params: PybulletParams = PYBULLET):
+    def __init__(self, robot: RobotSpec, control_period: float, params: PybulletParams | None = None):
         super().__init__(robot, control_period)
-        self.params = params
-        self.n_substeps = self.substeps(params.timestep)
-        self._trace = MotionTrace(params.timestep)
+        self.params = params or pybullet_params(robot)
+        self.n_substeps = self.substeps(self.params.timestep)
+        self._trace = MotionTrace(self.params.timestep)
         self.client = p.connect(p.DIRECT)
         self._wheels = geometry.wheels(robot)
         self._flippers = geometry.flippers(robot)
