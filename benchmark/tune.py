@@ -24,9 +24,11 @@ the winning configuration, each tuned value commented with the trial that chose 
 
 A study is resumable: run the same command again after an interruption.  The trials that completed
 or were pruned are kept and counted; one that a killed process left running is marked failed and
-run again as a new trial; the sampler's seed is offset by the trials the study holds (a new study's
-is ``sampler_seed``), so that a resumed study does not draw its first trials' values again.  One
-process tunes a study at a time.
+queued again with its own values (``retry_of`` in ``trials.csv``), first, up to ``MAX_RETRIES``
+times, so that the slowest configurations are not the ones an interruption takes out of the study;
+the sampler's seed is offset by the trials the study holds (a new study's is ``sampler_seed``), so
+that a resumed study does not draw its first trials' values again.  One process tunes a study at a
+time.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import yaml
 
 from stairbench.benchmark.conditions import Condition, RunSpec
@@ -44,6 +47,7 @@ from stairbench.benchmark.learners.protocol import TIMESTEP_SCHEDULE, Protocol, 
 from stairbench.benchmark.runner import load_config
 
 TRAIN_SEED = 90_000  # tuning's training seeds: 90000, 90001, ...; no baseline goes near them
+MAX_RETRIES = 2  # a trial cut short runs again with its values at most this often
 SCORE_STAIRCASES = 20  # generator staircases of the tuning range a trial is scored on (seeds 0-19)
 CONDITION = Condition("default", "none")
 # the value networks' and critics' sizes rl-zoo3 searches
@@ -181,6 +185,7 @@ def tune(
         pruner=optuna.pruners.MedianPruner(n_startup_trials=5),
     )
     interrupted = fail_interrupted(study)
+    retry_cut_short(study)
 
     def objective(trial) -> float:
         sampled = SPACES[learner](trial)
@@ -199,6 +204,7 @@ def tune(
     done = len(counted(study))
     study.optimize(objective, n_trials=max(0, trials - done), show_progress_bar=progress)
     frame = study.trials_dataframe(attrs=("number", "state", "value", "params", "intermediate_values", "duration"))
+    frame["retry_of"] = pd.array([t.user_attrs.get("retry_of") for t in study.trials], dtype="Int64")
     frame.to_csv(out / "trials.csv", index=False)
     best = study.best_trial
     path = out / f"{learner}-tuned.yaml"
@@ -245,6 +251,23 @@ def fail_interrupted(study) -> list[int]:
     for number in stale:
         study.tell(number, state=TrialState.FAIL)
     return stale
+
+
+def retry_cut_short(study) -> None:
+    """Queue each failed trial (every failure is one cut short: an error in a trial stops the
+    study) to run again with its own values, unless it is queued already or is the last of
+    ``MAX_RETRIES`` retries."""
+    from optuna.trial import TrialState
+
+    retry_of = {t.number: t.user_attrs.get("retry_of") for t in study.trials}
+    queued = set(retry_of.values())
+
+    def retries(number: int) -> int:
+        return 0 if retry_of[number] is None else 1 + retries(retry_of[number])
+
+    for t in study.trials:
+        if t.state == TrialState.FAIL and t.number not in queued and retries(t.number) < MAX_RETRIES:
+            study.enqueue_trial(t.params, user_attrs={"retry_of": t.number})
 
 
 def tuned_yaml(

@@ -1,5 +1,6 @@
 """`stairbench tune`: one budget for every learner, and nothing tuned on what is reported."""
 
+import pandas as pd
 import pytest
 import yaml
 from helpers import stairbench
@@ -82,10 +83,12 @@ def test_tuning_never_touches_table_one_or_the_held_out_staircases(tmp_path, mon
     assert not {(round(s.rise, 12), round(s.angle, 12)) for s in seen} & reported
 
 
-def test_a_resumed_study_runs_again_what_was_cut_short_and_draws_new_values(tmp_path):
+def test_a_resumed_study_runs_what_was_cut_short_again_with_its_values_then_draws_new_ones(tmp_path):
     """A study killed mid-trial, then run again: the finished trial is kept, the one left running is
-    marked failed and not counted, and the new trial does not repeat the first one's values (TPE's
-    first trials are random draws, which a sampler seeded again from the start would repeat)."""
+    marked failed, not counted, and run again first with the values it had drawn (so that an
+    interruption does not take the slowest configurations out of the study); the next new trial
+    repeats no earlier values (TPE's first trials are random draws, which a sampler seeded again
+    from the start would repeat)."""
     import optuna
     from optuna.trial import TrialState
 
@@ -95,12 +98,37 @@ def test_a_resumed_study_runs_again_what_was_cut_short_and_draws_new_values(tmp_
     kwargs = dict(steps=300, out=out, seeds=1, staircases=2, progress=False)
     tuning.tune("td3", trials=1, **kwargs)
     storage = f"sqlite:///{(out / 'study.db').resolve()}"
-    optuna.load_study(study_name="td3-tuning", storage=storage).ask()  # a trial whose process was killed
-    done = tuning.tune("td3", trials=2, **kwargs)
+    cut = optuna.load_study(study_name="td3-tuning", storage=storage).ask()
+    tuning.SPACES["td3"](cut)  # what a trial has drawn before its process is killed in training
+    done = tuning.tune("td3", trials=3, **kwargs)
     trials = optuna.load_study(study_name="td3-tuning", storage=storage).trials
-    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.FAIL, TrialState.COMPLETE]
+    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.FAIL, *[TrialState.COMPLETE] * 2]
     assert done["interrupted"] == [1]
-    assert trials[2].params != trials[0].params
+    assert trials[2].params == trials[1].params and trials[2].user_attrs["retry_of"] == 1
+    assert trials[3].params not in (trials[0].params, trials[1].params)
+    assert list(pd.read_csv(out / "trials.csv")["retry_of"].fillna(-1)) == [-1, -1, 1, -1]
+
+
+def test_a_trial_cut_short_again_and_again_is_retried_at_most_max_retries_times():
+    import optuna
+    from optuna.trial import TrialState
+
+    from stairbench.benchmark import tune as tuning
+
+    study = optuna.create_study(direction="maximize")
+    first = study.ask()
+    tuning.SPACES["td3"](first)
+    study.tell(first, state=TrialState.FAIL)
+    for _ in range(tuning.MAX_RETRIES):
+        tuning.retry_cut_short(study)
+        tuning.retry_cut_short(study)  # a second pass queues nothing more
+        retry = study.ask()
+        tuning.SPACES["td3"](retry)  # an enqueued trial's values are fixed as it draws them
+        assert retry.params == first.params
+        study.tell(retry, state=TrialState.FAIL)
+    tuning.retry_cut_short(study)
+    assert len(study.trials) == 1 + tuning.MAX_RETRIES
+    assert [t.user_attrs.get("retry_of") for t in study.trials] == [None, *range(tuning.MAX_RETRIES)]
 
 
 def test_tune_refuses_a_learner_it_has_no_space_for(tmp_path):
