@@ -7,6 +7,8 @@ scripted   the scripted controller's climb of the medium staircase, recorded onc
 random     PPO's initial policy (actions ~ N(0, 1), clipped) on 8 generator staircases, resets
            included: flippers striking the stairs, the expensive case early training is made of
 descent    the scripted descent of the medium staircase (env only), beside ascent's scripted rate
+robot      each robot's scripted climb of its own medium staircase (env only): what a robot's wheel
+           count and PyBullet's solver iterations for it cost
 learner    PPO's initial policy as SB3 steps the env: inside ``Monitor`` and ``DummyVecEnv``, which
            deep-copies every step's ``info``, auto-resetting on generator staircases (env only)
 =========  ==========================================================================================
@@ -31,7 +33,8 @@ from stairbench.backends.pybullet.quiet import pybullet as p
 from stairbench.benchmark.controller import DescentController
 from stairbench.benchmark.env import TraversalEnv
 from stairbench.benchmark.learners.sb3 import ppo_explore
-from stairbench.core.spec import TABLE_I, Layout, sample_staircase
+from stairbench.core.robots import get_robot
+from stairbench.core.spec import TABLE_I, Layout, sample_staircase, table_one
 
 ROUNDS = 600
 WARMUP = 50
@@ -186,6 +189,18 @@ def test_descent_env_control_steps(benchmark, record_rate, backend):
     recording = Recording([(TABLE_I["medium"], 0, [controller(o, env) for o in observations[:-1]])])
     benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1, warmup_rounds=WARMUP)
     record_rate(backend, "descent", "env", benchmark)
+
+
+@pytest.mark.parametrize("robot", ["default", "jaguar", "absolem"])
+@pytest.mark.parametrize("backend", ALL_BACKENDS)
+def test_each_robots_env_control_steps(benchmark, record_rate, backend, robot):
+    stair = table_one(get_robot(robot))["medium"]
+    env = TraversalEnv(backend=backend, robot=robot, stair=stair)
+    controller = scripted(env)
+    observations, _, _ = run_episode(env, controller)
+    recording = Recording([(stair, 0, [controller(o) for o in observations[:-1]])])
+    benchmark.pedantic(cycling(recording, env_reset(env), env.step), rounds=ROUNDS, iterations=1, warmup_rounds=WARMUP)
+    record_rate(backend, robot, "env", benchmark)
 
 
 @pytest.mark.parametrize("backend", ALL_BACKENDS)
