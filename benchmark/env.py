@@ -94,6 +94,10 @@ def spaces(robot: RobotSpec, task: str = DEFAULT_TASK) -> tuple[gym.spaces.Box, 
     )
 
 
+class NonFiniteAction(ValueError):
+    """An action with a NaN or an infinity: the policy that gave it has diverged."""
+
+
 class TraversalEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}  # noqa: RUF012  (Gymnasium's own attribute)
     layout: Layout  # the episode's distances, set by reset()
@@ -152,7 +156,7 @@ class TraversalEnv(gym.Env):
             raise ValueError(f"action must have shape (2,) = (psi_front, psi_rear), got shape {a.shape}")
         front, rear = float(a[0]), float(a[1])
         if not (math.isfinite(front) and math.isfinite(rear)):
-            raise ValueError(f"action must be finite, got {a.tolist()}")
+            raise NonFiniteAction(f"action must be finite, got {a.tolist()}")
         return front, rear
 
     # ---- gymnasium API ------------------------------------------------------------------------

@@ -17,6 +17,9 @@ PPO's value network only; and the values of ``learning_starts`` that exceed the 
 are left out (and SAC's ``log_std_init``, which only gSDE reads).  TD3's action noise (normal or
 Ornstein-Uhlenbeck, or none) is among them.
 
+A trial whose learner diverges (its policy gives a non-finite action) is pruned, as rl-zoo3's
+objective prunes hyperparameters that generate NaNs; ``diverged`` in ``trials.csv`` says where.
+
 Written under ``out``: ``trials.csv`` (every trial: its number, state, score, intermediate scores,
 hyperparameters and seconds), ``study.db`` (Optuna's SQLite storage) and ``<learner>-tuned.yaml``,
 the winning configuration, each tuned value commented with the trial that chose it, loadable by
@@ -42,6 +45,7 @@ import pandas as pd
 import yaml
 
 from stairbench.benchmark.conditions import Condition, RunSpec
+from stairbench.benchmark.env import NonFiniteAction
 from stairbench.benchmark.learners import check_config, get_learner
 from stairbench.benchmark.learners.protocol import TIMESTEP_SCHEDULE, Protocol, make_env, run_test_episode
 from stairbench.benchmark.runner import load_config
@@ -193,8 +197,12 @@ def tune(
         trial.set_user_attr("sampled", sampled)
         scores = []
         for k in range(seeds):
-            policy, spec = train_trial(learner, config, backend, TRAIN_SEED + k, steps)
-            scores.append(score(policy, spec, config, staircases))
+            try:
+                policy, spec = train_trial(learner, config, backend, TRAIN_SEED + k, steps)
+                scores.append(score(policy, spec, config, staircases))
+            except NonFiniteAction as diverged:  # as rl-zoo3 prunes hyperparameters that give NaNs
+                trial.set_user_attr("diverged", f"training seed {TRAIN_SEED + k}: {diverged}")
+                raise optuna.TrialPruned() from diverged
             trial.report(float(np.mean(scores)), k)
             if trial.should_prune():
                 raise optuna.TrialPruned()
@@ -205,6 +213,7 @@ def tune(
     study.optimize(objective, n_trials=max(0, trials - done), show_progress_bar=progress)
     frame = study.trials_dataframe(attrs=("number", "state", "value", "params", "intermediate_values", "duration"))
     frame["retry_of"] = pd.array([t.user_attrs.get("retry_of") for t in study.trials], dtype="Int64")
+    frame["diverged"] = [t.user_attrs.get("diverged", "") for t in study.trials]
     frame.to_csv(out / "trials.csv", index=False)
     best = study.best_trial
     path = out / f"{learner}-tuned.yaml"
@@ -254,9 +263,9 @@ def fail_interrupted(study) -> list[int]:
 
 
 def retry_cut_short(study) -> None:
-    """Queue each failed trial (every failure is one cut short: an error in a trial stops the
-    study) to run again with its own values, unless it is queued already or is the last of
-    ``MAX_RETRIES`` retries."""
+    """Queue each failed trial to run again with its own values, unless it is queued already or is
+    the last of ``MAX_RETRIES`` retries.  A failure is a trial cut short, or an error in it, which
+    stops the study; a retry of a diverging trial is pruned."""
     from optuna.trial import TrialState
 
     retry_of = {t.number: t.user_attrs.get("retry_of") for t in study.trials}

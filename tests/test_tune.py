@@ -109,6 +109,33 @@ def test_a_resumed_study_runs_what_was_cut_short_again_with_its_values_then_draw
     assert list(pd.read_csv(out / "trials.csv")["retry_of"].fillna(-1)) == [-1, -1, 1, -1]
 
 
+def test_a_trial_whose_learner_diverges_is_pruned_and_the_study_goes_on(tmp_path, monkeypatch):
+    """As rl-zoo3 prunes hyperparameters that give NaNs: a policy's non-finite action ends its
+    trial as pruned, saying where, instead of stopping the study."""
+    import optuna
+    from optuna.trial import TrialState
+
+    from stairbench.benchmark import tune as tuning
+    from stairbench.benchmark.env import NonFiniteAction
+
+    train = tuning.train_trial
+    calls = []
+
+    def diverging_first(*args):
+        calls.append(args)
+        if len(calls) == 1:
+            raise NonFiniteAction("action must be finite, got [nan, nan]")
+        return train(*args)
+
+    monkeypatch.setattr(tuning, "train_trial", diverging_first)
+    out = tmp_path / "td3"
+    tuning.tune("td3", trials=2, steps=300, out=out, seeds=1, staircases=2, progress=False)
+    trials = optuna.load_study(study_name="td3-tuning", storage=f"sqlite:///{(out / 'study.db').resolve()}").trials
+    assert [t.state for t in trials] == [TrialState.PRUNED, TrialState.COMPLETE]
+    assert trials[0].user_attrs["diverged"] == "training seed 90000: action must be finite, got [nan, nan]"
+    assert pd.read_csv(out / "trials.csv").diverged.fillna("").str.startswith("training seed").tolist() == [True, False]
+
+
 def test_a_trial_cut_short_again_and_again_is_retried_at_most_max_retries_times():
     import optuna
     from optuna.trial import TrialState
