@@ -121,6 +121,13 @@ def test_a_learner_is_in_the_runs_path_config_and_hash():
 
 # the stored trees, with the configuration of the runs whose manifests predate ``config_name``
 STORED = {"results/baselines": "ppo2", "results/variants/ppo-sb3": "sb3"}
+# a tuned tree's runs name their configuration "<learner>-tuned", the study's YAML beside its trials
+TUNED = ROOT / "results/tuning"
+
+
+def stored_config(config_name: str, learner: str):
+    tuned = TUNED / learner / f"{config_name}.yaml"
+    return load_config(tuned if config_name == f"{learner}-tuned" else config_name, learner)
 
 
 def test_a_run_filling_in_its_configuration_leaves_the_registered_one_as_it_was():
@@ -134,7 +141,8 @@ def test_a_run_filling_in_its_configuration_leaves_the_registered_one_as_it_was(
 
 def stored_runs() -> list[tuple[Path, dict, str]]:
     runs = []
-    for tree, config_name in STORED.items():
+    trees = {**STORED, **{str(t.relative_to(ROOT)): None for t in sorted(ROOT.glob("results/variants/*-tuned"))}}
+    for tree, config_name in trees.items():
         scanned = scan_tree(ROOT / tree)
         runs += [
             (scanned.runs[r], scanned.manifests[r], scanned.manifests[r].get("config_name", config_name))
@@ -145,12 +153,13 @@ def stored_runs() -> list[tuple[Path, dict, str]]:
 
 def test_every_stored_run_keeps_the_config_hash_it_was_made_with():
     """Each stored run's hash is what today's code computes from its spec and its named
-    configuration: PPO's runs did not move when learners became a choice, nor did the others."""
+    configuration: PPO's runs did not move when learners became a choice, nor did the others,
+    and a tuned tree's runs recompute from their study's YAML."""
     runs = stored_runs()
-    assert len(runs) >= 396
+    assert len(runs) >= 435
     for run_dir, manifest, config_name in runs:
         run, _ = load_run(run_dir)
-        config = load_config(config_name, run.learner)
+        config = stored_config(config_name, run.learner)
         assert config_hash(config.payload(run)) == manifest["config_hash"], run_dir
 
 
