@@ -23,7 +23,9 @@ objective prunes hyperparameters that generate NaNs; ``diverged`` in ``trials.cs
 Written under ``out``: ``trials.csv`` (every trial: its number, state, score, intermediate scores,
 hyperparameters and seconds), ``study.db`` (Optuna's SQLite storage) and ``<learner>-tuned.yaml``,
 the winning configuration, each tuned value commented with the trial that chose it, loadable by
-``stairbench run --config``.
+``stairbench run --config``.  ``stairbench tune --learner L --reference`` trains and scores the
+learner's default configuration as a trial is, on the same seeds and staircases, outside the study,
+and writes ``reference.json``: the unselected score the winner's is set beside.
 
 A study is resumable: run the same command again after an interruption.  The trials that completed
 or were pruned are kept and counted; one that a killed process left running is marked failed and
@@ -37,6 +39,7 @@ time.
 from __future__ import annotations
 
 import copy
+import json
 import time
 from pathlib import Path
 
@@ -156,6 +159,24 @@ def train_trial(learner: str, config: dict, backend: str, seed: int, steps: int)
         protocol.close()
 
 
+def trial_score(learner: str, config: dict, backend: str, seed: int, steps: int, staircases: int) -> float:
+    """One training run of ``config`` on training seed ``seed``, scored as a trial is."""
+    policy, spec = train_trial(learner, config, backend, seed, steps)
+    return score(policy, spec, config, staircases)
+
+
+def check_learner(learner: str) -> None:
+    if learner not in SPACES:
+        raise ValueError(f"stairbench tune has search spaces for {', '.join(SPACES)}, not {learner!r}")
+
+
+def check_budget(trials: int, steps: int, seeds: int, staircases: int) -> None:
+    if not (isinstance(trials, int) and trials >= 1 and isinstance(steps, int) and steps >= 1 and seeds >= 1):
+        raise ValueError(f"tune needs trials >= 1, steps >= 1 and seeds >= 1, got {trials}, {steps}, {seeds}")
+    if not 1 <= staircases <= 100:
+        raise ValueError(f"a trial is scored on 1 to 100 tuning staircases (seeds 0-99), got {staircases}")
+
+
 def tune(
     learner: str,
     trials: int,
@@ -170,12 +191,8 @@ def tune(
     """Run the study (see the module docstring); return where it wrote its files and the best trial."""
     import optuna
 
-    if learner not in SPACES:
-        raise ValueError(f"stairbench tune has search spaces for {', '.join(SPACES)}, not {learner!r}")
-    if not (isinstance(trials, int) and trials >= 1 and isinstance(steps, int) and steps >= 1 and seeds >= 1):
-        raise ValueError(f"tune needs trials >= 1, steps >= 1 and seeds >= 1, got {trials}, {steps}, {seeds}")
-    if not 1 <= staircases <= 100:
-        raise ValueError(f"a trial is scored on 1 to 100 tuning staircases (seeds 0-99), got {staircases}")
+    check_learner(learner)
+    check_budget(trials, steps, seeds, staircases)
     base = load_config(learner=learner).mapping()
     out.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -198,8 +215,7 @@ def tune(
         scores = []
         for k in range(seeds):
             try:
-                policy, spec = train_trial(learner, config, backend, TRAIN_SEED + k, steps)
-                scores.append(score(policy, spec, config, staircases))
+                scores.append(trial_score(learner, config, backend, TRAIN_SEED + k, steps, staircases))
             except NonFiniteAction as diverged:  # as rl-zoo3 prunes hyperparameters that give NaNs
                 trial.set_user_attr("diverged", f"training seed {TRAIN_SEED + k}: {diverged}")
                 raise optuna.TrialPruned() from diverged
@@ -227,6 +243,39 @@ def tune(
         "seconds": time.perf_counter() - started,
         "interrupted": interrupted,
     }
+
+
+def reference(
+    learner: str,
+    steps: int,
+    out: Path,
+    backend: str = "mujoco",
+    seeds: int = 2,
+    staircases: int = SCORE_STAIRCASES,
+) -> dict:
+    """The learner's default configuration, trained and scored exactly as a trial is, outside the
+    study: the score the study's winner is set beside.  A winner is the best of many trials, each
+    judged on few seeds, so its own score is biased upward; the reference is not selected.
+    Writes ``reference.json`` under ``out``; the study is neither read nor changed."""
+    check_learner(learner)
+    check_budget(1, steps, seeds, staircases)
+    config = load_config(learner=learner)
+    started = time.perf_counter()
+    scores = [trial_score(learner, config.mapping(), backend, TRAIN_SEED + k, steps, staircases) for k in range(seeds)]
+    record = {
+        "learner": learner,
+        "config_name": config.name,
+        "backend": backend,
+        "steps": steps,
+        "training_seeds": [TRAIN_SEED + k for k in range(seeds)],
+        "staircases": f"tuning staircases 0-{staircases - 1}",
+        "scores": scores,
+        "score": float(np.mean(scores)),
+        "seconds": time.perf_counter() - started,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "reference.json").write_text(json.dumps(record, indent=2) + "\n")
+    return record | {"path": out / "reference.json"}
 
 
 def counted(study) -> list:

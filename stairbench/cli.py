@@ -225,9 +225,18 @@ def cmd_calibrate(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from stairbench.benchmark.tune import tune
+    from stairbench.benchmark.tune import reference, tune
 
     out = Path(args.out or f"results/tuning/{args.learner}")
+    if args.reference:
+        ref = reference(args.learner, args.steps, out, args.backend, args.seeds, args.staircases)
+        console.print(
+            f"{ref['config_name']}, {args.learner}'s default configuration, scored as a trial: mean R(tau) "
+            f"{ref['score']:.3f} on the tuning staircases ({', '.join(f'{s:.3f}' for s in ref['scores'])}), "
+            f"{ref['seconds']:.0f} s; in {ref['path'].resolve()}",
+            soft_wrap=True,
+        )
+        return 0
     done = tune(
         args.learner,
         args.trials,
@@ -517,6 +526,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="tuning-range generator staircases a trial is scored on (seeds 0 to N-1, N <= 100)",
     )
     tun.add_argument("--out", default=None, help="default: results/tuning/<learner>")
+    tun.add_argument(
+        "--reference",
+        action="store_true",
+        help="instead of the study: score the learner's default configuration as a trial (reference.json)",
+    )
     tun.set_defaults(func=cmd_tune)
 
     ev = sub.add_parser(

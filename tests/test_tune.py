@@ -180,3 +180,31 @@ def test_a_tuned_ppo_is_tested_at_the_protocols_time_steps_whatever_its_rollout(
     tuned = load_config(path)
     assert tuned.test.as_dict() == {"first_timestep": 128, "every_timesteps": 1024}
     assert tuned.sections["ppo"]["n_steps"] == 1024 and "# trial 3" in path.read_text()
+
+
+def test_the_reference_scores_the_default_configuration_as_a_trial_and_leaves_the_study(tmp_path, monkeypatch):
+    """`tune --reference` trains the learner's default configuration, unchanged, on the trials' seeds,
+    scores it on the trials' staircases, and neither creates nor reads a study."""
+    import json
+
+    from stairbench.benchmark import tune as tuning
+    from stairbench.benchmark.runner import load_config
+
+    trained = []
+    train_trial = tuning.train_trial
+
+    def recording_train_trial(learner, config, backend, seed, steps):
+        trained.append((config, seed, steps))
+        return train_trial(learner, config, backend, seed, steps)
+
+    monkeypatch.setattr(tuning, "train_trial", recording_train_trial)
+    out = tmp_path / "ppo"
+    record = tuning.reference("ppo", steps=256, out=out, seeds=2, staircases=2)
+    assert [(seed, steps) for _, seed, steps in trained] == [(90_000, 256), (90_001, 256)]
+    assert all(config == load_config(learner="ppo").mapping() for config, _, _ in trained)
+    stored = json.loads((out / "reference.json").read_text())
+    assert stored["config_name"] == "ppo2" and stored["scores"] == record["scores"] and len(stored["scores"]) == 2
+    assert stored["score"] == pytest.approx(sum(stored["scores"]) / 2) and 0 <= stored["score"] <= 1
+    assert not (out / "study.db").exists()
+    with pytest.raises(ValueError, match="not 'cem'"):
+        tuning.reference("cem", steps=256, out=out)
