@@ -577,6 +577,7 @@ def analyze(
     variants: dict[str, Path] | None = None,
     figures: bool = True,
     calibration: Path = Path("results/calibration"),
+    tuning: Path | None = None,
 ) -> Written:
     """Every task's tables, figures, claims and REPORT.md from the files of ``root`` and of each
     variant tree (another PPO configuration's runs, named); steps no engine.  A task's tables and
@@ -584,7 +585,11 @@ def analyze(
     under their configuration's name.  Without ``figures`` (nine tenths of an analysis' time)
     every table, claim and REPORT.md is written the same, without its images.  ``calibration``:
     the folder of ``stairbench calibrate``'s files that a task's report reads (descent's fixed
-    postures), wherever the report is written.  Returns where it wrote (:class:`Written`)."""
+    postures), wherever the report is written; ``tuning``: ``stairbench tune``'s folder, whose
+    studies REPORT.md sums up (:mod:`stairbench.analysis.studies`).  Returns where it wrote
+    (:class:`Written`)."""
+    from stairbench.analysis.studies import studies_section
+
     tree = scanned(root)
     variant_trees = {variant: scanned(path) for variant, path in (variants or {}).items()}  # once, for every part
     parts = parts_in(tree) or [MAIN_PART]  # a tree of no completed run: inventory says what it holds
@@ -612,6 +617,7 @@ def analyze(
     for task, by_robot in claims.items():
         many = len(by_robot) > 1
         insert(cross_robot_section(root, out, tree, task, by_robot) if many else robot_sections.get(task, []))
+    insert(studies_section(tuning))
     path = out / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
     return Written(path, out / part_prefix(*parts[0]))

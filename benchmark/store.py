@@ -136,26 +136,57 @@ def _kind(mode: int) -> str:
     return "special file"
 
 
+class NotARegularFile(OSError):
+    """A file to be read is a symbolic link, a directory, a device, a FIFO or a socket."""
+
+
+def open_regular(path: Path) -> tuple[int, int]:
+    """A read-only descriptor of ``path`` and its size, if it is a regular file reached without
+    following a symbolic link; otherwise :class:`NotARegularFile` (or ``FileNotFoundError``)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise NotARegularFile("is a symbolic link") from None
+        raise
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode):
+        os.close(fd)
+        raise NotARegularFile(f"is a {_kind(info.st_mode)}, not a regular file")
+    return fd, info.st_size
+
+
+def read_bounded(path: Path, limit: int) -> bytes:
+    """A regular file outside a run (a study's trials, say), read whole if it has at most ``limit``
+    bytes; ``ValueError`` naming it otherwise."""
+    try:
+        fd, size = open_regular(path)
+    except NotARegularFile as err:
+        raise ValueError(f"{path} {err}; only regular files are read") from None
+    with os.fdopen(fd, "rb") as f:
+        data = f.read(limit + 1)
+    if size > limit or len(data) > limit:
+        raise ValueError(f"{path} has more than the {limit} bytes such a file may have; not read")
+    return data
+
+
 def open_run_file(run_dir: Path, name: str) -> tuple[int, int]:
     """A read-only descriptor of a run's file and its size, after checking that ``name`` is a file a
     run can have and that it is a regular file in ``run_dir`` itself."""
     if name not in MAX_BYTES:
         raise DamagedRun(f"{run_dir}: {name!r} is not a file a run has (valid names: {', '.join(sorted(MAX_BYTES))})")
     try:
-        fd = os.open(run_dir / name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+        return open_regular(run_dir / name)
     except FileNotFoundError:
         raise DamagedRun(f"{run_dir}: {name} is missing") from None
-    except OSError as err:
-        if err.errno == errno.ELOOP:
+    except NotARegularFile as err:
+        if str(err) == "is a symbolic link":
             raise DamagedRun(
                 f"{run_dir}: {name} is a symbolic link; a run's files are regular files in its directory"
             ) from None
+        raise DamagedRun(f"{run_dir}: {name} {err}") from None
+    except OSError as err:
         raise DamagedRun(f"{run_dir}: {name} cannot be opened ({err.strerror})") from None
-    info = os.fstat(fd)
-    if not stat.S_ISREG(info.st_mode):
-        os.close(fd)
-        raise DamagedRun(f"{run_dir}: {name} is a {_kind(info.st_mode)}, not a regular file")
-    return fd, info.st_size
 
 
 def read_run_file(run_dir: Path, name: str, record: dict | None = None) -> bytes:

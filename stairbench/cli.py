@@ -290,6 +290,7 @@ def cmd_analyze(args) -> int:
         variants,
         figures=not args.no_figures,
         calibration=Path(args.calibration),
+        tuning=Path(args.tuning),
     )
     where = written.first.resolve()  # the main part's folder, or the first part's in a tree without it
     print_grid(pd.read_csv(where / "claims.csv"))
@@ -579,6 +580,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--calibration",
         default="results/calibration",
         help="the folder of 'stairbench calibrate' files a task's report reads (default: the stored ones)",
+    )
+    ana.add_argument(
+        "--tuning",
+        default="results/tuning",
+        help="the folder of 'stairbench tune' studies REPORT.md sums up, if it exists (default: the stored ones)",
     )
     ana.set_defaults(func=cmd_analyze)
 

@@ -192,8 +192,11 @@ def test_a_tuned_ppo_owes_the_three_rewards_and_a_registered_one_the_paper_grid(
     rewards = ["default", "nesm", "sp"]
     tuned = Path(__file__).parents[1] / "results" / "tuning" / "ppo" / "ppo-tuned.yaml"
     runs = build_tree(tmp_path / "tuned", ["mujoco"], rewards, seeds=2, config_file=tuned)
-    analyze(runs, tmp_path / "tuned-report", figures=False)
+    analyze(runs, tmp_path / "tuned-report", figures=False, tuning=tuned.parents[1])
     assert set(pd.read_csv(tmp_path / "tuned-report" / "claims.csv").configuration) == {"ppo-tuned"}
+    report = (tmp_path / "tuned-report" / "REPORT.md").read_text()  # the stored study, summed up
+    assert "## Tuning: the studies behind the tuned configurations" in report
+    assert "| ppo       |               20 |" in report and "| trial 3  |" in report
     paper = build_tree(tmp_path / "ppo2", ["mujoco"], rewards, seeds=2)
     with pytest.raises(IncompleteResults, match=r"missing: .*mujoco/default-high/seed0"):
         analyze(paper, tmp_path / "ppo2-report", figures=False)
