@@ -32,6 +32,8 @@ from stairbench.analysis import robots as cross_robot
 from stairbench.analysis.claims import CHASSIS_I, REWARDS, evaluate_claims
 from stairbench.analysis.figures import FigureWorker, use_theme, write_figures
 from stairbench.analysis.generalisation import generalisation
+from stairbench.analysis.studies import INTRO as STUDIES_INTRO
+from stairbench.analysis.studies import studies
 from stairbench.analysis.tables import write_tables
 from stairbench.analysis.transfer import FIGURES as TRANSFER_FIGURES
 from stairbench.analysis.transfer import cell, write_transfer
@@ -570,6 +572,23 @@ class Written:
     first: Path
 
 
+def studies_section(tuning: Path | None) -> list[str]:
+    """REPORT.md's section on the tuning studies (:mod:`stairbench.analysis.studies`), or nothing."""
+    table = studies(tuning) if tuning is not None and tuning.is_dir() else pd.DataFrame()
+    if table.empty:
+        return []
+    return [
+        "## Tuning: the studies behind the tuned configurations",
+        "",
+        *STUDIES_INTRO,
+        "",
+        *details(
+            f"The studies of {', '.join(table.learner)}: trials, winners, and the defaults under the same objective",
+            [md(table, index=False)],
+        ),
+    ]
+
+
 def analyze(
     root: Path,
     out: Path,
@@ -588,7 +607,6 @@ def analyze(
     postures), wherever the report is written; ``tuning``: ``stairbench tune``'s folder, whose
     studies REPORT.md sums up (:mod:`stairbench.analysis.studies`).  Returns where it wrote
     (:class:`Written`)."""
-    from stairbench.analysis.studies import studies_section
 
     tree = scanned(root)
     variant_trees = {variant: scanned(path) for variant, path in (variants or {}).items()}  # once, for every part

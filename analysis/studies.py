@@ -24,13 +24,19 @@ from pathlib import Path
 
 import pandas as pd
 
-from stairbench.analysis.pipeline import details, md
 from stairbench.benchmark.store import read_bounded
 from stairbench.benchmark.tune import SPACES
 
 TRIALS_BYTES = 1 << 20  # a 20-trial study's trials.csv is 4 kB
 REFERENCE_BYTES = 64 << 10
 COUNTED = ("COMPLETE", "PRUNED")
+INTRO = [
+    "Each learner's study under one declared budget (`docs/tuning-declaration.md`): a trial's score is its",
+    "final deterministic policy's mean R(tau) on tuning staircases 0-19, over 2 training seeds (the seeds",
+    "90000 and 90001, the unit of replication; each seed's score beside the mean). The winner's score is the",
+    "largest of the trials', so it overstates its configuration; the defaults, scored the same way and not",
+    "selected, are what it is set beside. The tuned baselines in the learner table are the comparison.",
+]
 
 
 def seed_scores(trial: pd.Series) -> list[float]:
@@ -82,24 +88,3 @@ def studies(tuning: Path) -> pd.DataFrame:
     """One row per learner whose study ``tuning`` holds, in ``stairbench tune``'s order."""
     rows = [row for learner in SPACES if (row := study_row(tuning / learner, learner)) is not None]
     return pd.DataFrame(rows)
-
-
-def studies_section(tuning: Path | None) -> list[str]:
-    """REPORT.md's section on the studies, or nothing when there are none."""
-    table = studies(tuning) if tuning is not None and tuning.is_dir() else pd.DataFrame()
-    if table.empty:
-        return []
-    return [
-        "## Tuning: the studies behind the tuned configurations",
-        "",
-        "Each learner's study under one declared budget (`docs/tuning-declaration.md`): a trial's score is its",
-        "final deterministic policy's mean R(tau) on tuning staircases 0-19, over 2 training seeds (the seeds",
-        "90000 and 90001, the unit of replication; each seed's score beside the mean). The winner's score is the",
-        "largest of the trials', so it overstates its configuration; the defaults, scored the same way and not",
-        "selected, are what it is set beside. The tuned baselines in the learner table are the comparison.",
-        "",
-        *details(
-            f"The studies of {', '.join(table.learner)}: trials, winners, and the defaults under the same objective",
-            [md(table, index=False)],
-        ),
-    ]

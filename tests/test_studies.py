@@ -7,7 +7,8 @@ import os
 import pandas as pd
 import pytest
 
-from stairbench.analysis.studies import TRIALS_BYTES, studies, studies_section
+from stairbench.analysis.pipeline import studies_section
+from stairbench.analysis.studies import TRIALS_BYTES, studies
 
 TRIALS = """number,state,value,intermediate_values_0,intermediate_values_1,duration,retry_of,diverged
 0,COMPLETE,0.80,0.70,0.80,0 days 00:30:00,,
