@@ -607,7 +607,6 @@ def analyze(
     postures), wherever the report is written; ``tuning``: ``stairbench tune``'s folder, whose
     studies REPORT.md sums up (:mod:`stairbench.analysis.studies`).  Returns where it wrote
     (:class:`Written`)."""
-
     tree = scanned(root)
     variant_trees = {variant: scanned(path) for variant, path in (variants or {}).items()}  # once, for every part
     parts = parts_in(tree) or [MAIN_PART]  # a tree of no completed run: inventory says what it holds

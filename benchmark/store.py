@@ -137,7 +137,11 @@ def _kind(mode: int) -> str:
 
 
 class NotARegularFile(OSError):
-    """A file to be read is a symbolic link, a directory, a device, a FIFO or a socket."""
+    """A file to be read is a symbolic link, a directory, a device, a FIFO or a socket: its ``kind``."""
+
+    def __init__(self, kind: str):
+        super().__init__(f"is a {kind}, not a regular file")
+        self.kind = kind
 
 
 def open_regular(path: Path) -> tuple[int, int]:
@@ -147,12 +151,12 @@ def open_regular(path: Path) -> tuple[int, int]:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
     except OSError as err:
         if err.errno == errno.ELOOP:
-            raise NotARegularFile("is a symbolic link") from None
+            raise NotARegularFile("symbolic link") from None
         raise
     info = os.fstat(fd)
     if not stat.S_ISREG(info.st_mode):
         os.close(fd)
-        raise NotARegularFile(f"is a {_kind(info.st_mode)}, not a regular file")
+        raise NotARegularFile(_kind(info.st_mode))
     return fd, info.st_size
 
 
@@ -162,7 +166,7 @@ def read_bounded(path: Path, limit: int) -> bytes:
     try:
         fd, size = open_regular(path)
     except NotARegularFile as err:
-        raise ValueError(f"{path} {err}; only regular files are read") from None
+        raise ValueError(f"{path} is a {err.kind}; only regular files are read") from None
     with os.fdopen(fd, "rb") as f:
         data = f.read(limit + 1)
     if size > limit or len(data) > limit:
@@ -180,7 +184,7 @@ def open_run_file(run_dir: Path, name: str) -> tuple[int, int]:
     except FileNotFoundError:
         raise DamagedRun(f"{run_dir}: {name} is missing") from None
     except NotARegularFile as err:
-        if str(err) == "is a symbolic link":
+        if err.kind == "symbolic link":
             raise DamagedRun(
                 f"{run_dir}: {name} is a symbolic link; a run's files are regular files in its directory"
             ) from None
