@@ -21,11 +21,13 @@ A trial whose learner diverges (its policy gives a non-finite action) is pruned,
 objective prunes hyperparameters that generate NaNs; ``diverged`` in ``trials.csv`` says where.
 
 Written under ``out``: ``trials.csv`` (every trial: its number, state, score, intermediate scores,
-hyperparameters and seconds), ``study.db`` (Optuna's SQLite storage) and ``<learner>-tuned.yaml``,
+hyperparameters and seconds), ``study.db`` (Optuna's SQLite storage), ``<learner>-tuned.yaml``,
 the winning configuration, each tuned value commented with the trial that chose it, loadable by
-``stairbench run --config``.  ``stairbench tune --learner L --reference`` trains and scores the
-learner's default configuration as a trial is, on the same seeds and staircases, outside the study,
-and writes ``reference.json``: the unselected score the winner's is set beside.
+``stairbench run --config``, and ``provenance.json``, a record of each sitting as it starts (its
+first trial, the commit, the packages, the machine, the command).  ``stairbench tune --learner L
+--reference`` trains and scores the learner's default configuration as a trial is, on the same
+seeds and staircases, outside the study, and writes ``reference.json`` with its configuration and
+provenance: the unselected score the winner's is set beside.
 
 A study is resumable: run the same command again after an interruption.  The trials that completed
 or were pruned are kept and counted; one that a killed process left running is marked failed and
@@ -40,6 +42,7 @@ from __future__ import annotations
 
 import copy
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -52,7 +55,11 @@ from stairbench.benchmark.env import NonFiniteAction
 from stairbench.benchmark.learners import check_config, get_learner
 from stairbench.benchmark.learners.protocol import TIMESTEP_SCHEDULE, Protocol, make_env, run_test_episode
 from stairbench.benchmark.runner import load_config
+from stairbench.benchmark.store import atomic_write, read_bounded
+from stairbench.core.provenance import git_state, platform_record, versions
 
+PROVENANCE = "provenance.json"  # one record per sitting of a study: the code, packages and machine
+PROVENANCE_BYTES = 4 << 20
 TRAIN_SEED = 90_000  # tuning's training seeds: 90000, 90001, ...; no baseline goes near them
 MAX_RETRIES = 2  # a trial cut short runs again with its values at most this often
 SCORE_STAIRCASES = 20  # generator staircases of the tuning range a trial is scored on (seeds 0-19)
@@ -165,6 +172,35 @@ def trial_score(learner: str, config: dict, backend: str, seed: int, steps: int,
     return score(policy, spec, config, staircases)
 
 
+def provenance() -> dict:
+    """What made a study's sitting or a reference: the commit, the packages, the machine, the command."""
+    from importlib.metadata import version
+
+    packages = {**versions(), "optuna": version("optuna")}  # the sampler's draws depend on its version
+    return {**git_state(), "versions": packages, "platform": platform_record(), "command": sys.argv}
+
+
+def session_record(study, counted_before: int) -> dict:
+    """A sitting of a study, written as it starts (a sitting may be killed): its first trial's number,
+    so that each trial's code is that of the last sitting that started at or before it."""
+    from optuna.trial import TrialState
+
+    waiting = [t.number for t in study.trials if t.state == TrialState.WAITING]  # the retries, queued
+    return {
+        "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "first_trial": min(waiting, default=len(study.trials)),
+        "counted_before": counted_before,
+        **provenance(),
+    }
+
+
+def record_session(out: Path, record: dict) -> None:
+    """Add a sitting's record to the study's ``provenance.json``, one per sitting."""
+    path = out / PROVENANCE
+    sessions = json.loads(read_bounded(path, PROVENANCE_BYTES))["sessions"] if path.exists() else []
+    atomic_write(path, (json.dumps({"sessions": [*sessions, record]}, indent=2) + "\n").encode())
+
+
 def check_learner(learner: str) -> None:
     if learner not in SPACES:
         raise ValueError(f"stairbench tune has search spaces for {', '.join(SPACES)}, not {learner!r}")
@@ -226,6 +262,7 @@ def tune(
 
     started = time.perf_counter()
     done = len(counted(study))
+    record_session(out, session_record(study, done))
     study.optimize(objective, n_trials=max(0, trials - done), show_progress_bar=progress)
     frame = study.trials_dataframe(attrs=("number", "state", "value", "params", "intermediate_values", "duration"))
     frame["retry_of"] = pd.array([t.user_attrs.get("retry_of") for t in study.trials], dtype="Int64")
@@ -272,6 +309,8 @@ def reference(
         "scores": scores,
         "score": float(np.mean(scores)),
         "seconds": time.perf_counter() - started,
+        "config": config.mapping(),
+        **provenance(),
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / "reference.json").write_text(json.dumps(record, indent=2) + "\n")

@@ -1,5 +1,7 @@
 """`stairbench tune`: one budget for every learner, and nothing tuned on what is reported."""
 
+import json
+
 import pandas as pd
 import pytest
 import yaml
@@ -107,6 +109,10 @@ def test_a_resumed_study_runs_what_was_cut_short_again_with_its_values_then_draw
     assert trials[2].params == trials[1].params and trials[2].user_attrs["retry_of"] == 1
     assert trials[3].params not in (trials[0].params, trials[1].params)
     assert list(pd.read_csv(out / "trials.csv")["retry_of"].fillna(-1)) == [-1, -1, 1, -1]
+    # each sitting is on record from its first trial, the retry it queued first: its code is known
+    sittings = json.loads((out / "provenance.json").read_text())["sessions"]
+    assert [s["first_trial"] for s in sittings] == [0, 2] and [s["counted_before"] for s in sittings] == [0, 1]
+    assert all(len(s["git_commit"]) == 40 and s["versions"]["optuna"] for s in sittings)
 
 
 def test_a_trial_whose_learner_diverges_is_pruned_and_the_study_goes_on(tmp_path, monkeypatch):
@@ -205,6 +211,7 @@ def test_the_reference_scores_the_default_configuration_as_a_trial_and_leaves_th
     stored = json.loads((out / "reference.json").read_text())
     assert stored["config_name"] == "ppo2" and stored["scores"] == record["scores"] and len(stored["scores"]) == 2
     assert stored["score"] == pytest.approx(sum(stored["scores"]) / 2) and 0 <= stored["score"] <= 1
+    assert stored["config"] == load_config(learner="ppo").mapping() and len(stored["git_commit"]) == 40
     assert not (out / "study.db").exists()
     with pytest.raises(ValueError, match="not 'cem'"):
         tuning.reference("cem", steps=256, out=out)
