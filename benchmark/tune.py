@@ -313,7 +313,7 @@ def reference(
         **provenance(),
     }
     out.mkdir(parents=True, exist_ok=True)
-    (out / "reference.json").write_text(json.dumps(record, indent=2) + "\n")
+    atomic_write(out / "reference.json", (json.dumps(record, indent=2) + "\n").encode())
     return record | {"path": out / "reference.json"}
 
 
