@@ -57,6 +57,8 @@ def cmd_play(args) -> int:
         raise SystemExit(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
     if args.backend not in backends.BACKENDS:
         raise SystemExit(f"unknown backend {args.backend!r}; valid: {sorted(backends.BACKENDS)}")
+    if args.film and Path(args.film).suffix.lower() not in FILMS:
+        raise SystemExit(f"--film writes {' or '.join(FILMS)}, not {args.film!r}")
     robot = get_robot(args.robot)
     env = TraversalEnv(
         backend=args.backend,
@@ -65,9 +67,11 @@ def cmd_play(args) -> int:
         stair=table_one(robot)[args.stair],
         task=args.task,
         robot=robot,
+        render_mode="rgb_array" if args.film else None,
     )
     controller = env.task.scripted(env.robot)
     obs, info = env.reset(seed=args.seed)
+    frames = [env.render()] if args.film else []
     table = Table(title=f"scripted controller, {args.task}, robot {args.robot}, {args.backend}, {args.stair} staircase")
     motion = ["peak pitch rate"] if env.reads_motion else []
     for col in ("step", "p_x", "p_y", "psi_front", "psi_rear", "progress", "I [m]", "P/P_max", *motion, "reward"):
@@ -78,6 +82,8 @@ def cmd_play(args) -> int:
         psi = env.action_to_angles(action)
         obs, reward, terminated, truncated, info = env.step(action)
         done = terminated or truncated
+        if args.film:
+            frames.append(env.render())
         table.add_row(
             str(env._t),
             f"{obs[0]:.3f}",
@@ -102,8 +108,26 @@ def cmd_play(args) -> int:
         f"outcome: [bold]{outcome}[/bold]  return {stats['return']:.3f}  steps {stats['length']}  "
         f"mean I {stats['instability']:.4f} m  mean P/P_max {stats['projection']:.3f}{peak}"
     )
+    if args.film:
+        write_film(Path(args.film), frames, env.backend.control_period)
     env.close()
     return 0 if stats["success"] else 1
+
+
+FILMS = (".gif", ".png")
+
+
+def write_film(path: Path, frames: list, period: float) -> None:
+    """An episode's frames as a GIF (one frame per control period), or as a PNG of its middle frame
+    (on a climb, the robot on the stairs)."""
+    import imageio.v2 as imageio
+
+    still = path.suffix.lower() == ".png"
+    if still:
+        imageio.imwrite(path, frames[len(frames) // 2])
+    else:
+        imageio.mimsave(path, frames, duration=period, loop=0)
+    console.print(f"{len(frames)} frames: {'the middle one' if still else 'all'} in {path.resolve()}", soft_wrap=True)
 
 
 def cmd_list(args) -> int:
@@ -361,8 +385,6 @@ def cmd_compare(args) -> int:
 
 
 def cmd_render(args) -> int:
-    import imageio.v2 as imageio
-
     from stairbench.benchmark.learners.protocol import make_env, run_test_episode
 
     if args.stair not in TABLE_I:
@@ -374,11 +396,8 @@ def cmd_render(args) -> int:
     frames = []
     stats = run_test_episode(model, env, seed=0, on_state=lambda: frames.append(env.render()))
     env.close()
-    imageio.mimsave(args.out, frames, duration=cfg["env"]["control_period"], loop=0)
-    console.print(
-        f"{len(frames)} frames, return {stats['return']:.3f}, success {stats['success']}: "
-        f"GIF written to {Path(args.out).resolve()}"
-    )
+    console.print(f"return {stats['return']:.3f}, success {stats['success']}")
+    write_film(Path(args.out), frames, cfg["env"]["control_period"])
     return 0
 
 
@@ -458,6 +477,9 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--seed", type=int, default=0)
     play.add_argument(
         "--task", default=DEFAULT_TASK, help="a registered task: ascent (default), descent, or a plugin's"
+    )
+    play.add_argument(
+        "--film", default=None, help="also film the episode: a .gif of every step, or a .png of the middle one"
     )
     add_robot_argument(play)
     play.set_defaults(func=cmd_play)

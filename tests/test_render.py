@@ -25,7 +25,7 @@ def test_render_films_a_stored_policy_climbing(tmp_path, backend):
     run = BASELINES / backend / "default-none" / "seed0"
     out = stairbench("render", str(run), "--stair", CLIMBS[backend], "--out", str(gif))
     text = " ".join(out.stdout.split())
-    assert "success True" in text and "GIF written" in text
+    assert "success True" in text and f"frames: all in {gif.resolve()}" in text
     frames = imageio.mimread(gif)
     assert len(frames) > 10
     assert frames[0].shape[:2] == (480, 640)
@@ -66,3 +66,25 @@ def test_every_engine_films_each_robot_from_the_same_camera(robot):
         env.close()
         assert frame.shape[:2] == (480, 640)
         assert 0.97 * flat <= hull_columns(frame) <= 1.03 * nearest, backend
+
+
+def test_play_films_the_scripted_climb_as_a_gif_or_its_middle_frame(tmp_path):
+    """`play --film`: every step as a GIF, or the middle frame as a PNG, the robot on the stairs
+    (the hull higher in the frame than at the foot of the staircase)."""
+    import imageio.v2 as imageio
+
+    gif, png = tmp_path / "climb.gif", tmp_path / "climb.png"
+    for path in (gif, png):
+        out = stairbench("play", "--robot", "jaguar", "--stair", "small", "--film", str(path))
+        assert "outcome: success" in " ".join(out.stdout.split())
+    frames = imageio.mimread(gif)
+    middle = frames[len(frames) // 2][..., :3].astype(int)  # a GIF's palette moves colours a little
+    assert np.abs(imageio.imread(png)[..., :3].astype(int) - middle).mean() < 2
+
+    def hull_top(frame: np.ndarray) -> int:
+        rgb = frame[..., :3].astype(int)
+        return int(np.argmax(((rgb[..., 2] > rgb[..., 0] + 60) & (rgb[..., 2] > rgb[..., 1] + 20)).any(axis=1)))
+
+    assert hull_top(frames[len(frames) // 2]) < hull_top(frames[0])
+    refused = stairbench("play", "--film", str(tmp_path / "climb.mp4"), check=False)
+    assert refused.returncode != 0 and "--film writes .gif or .png, not" in refused.stderr
