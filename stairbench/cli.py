@@ -57,8 +57,8 @@ def cmd_play(args) -> int:
         raise SystemExit(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
     if args.backend not in backends.BACKENDS:
         raise SystemExit(f"unknown backend {args.backend!r}; valid: {sorted(backends.BACKENDS)}")
-    if args.film and Path(args.film).suffix.lower() not in FILMS:
-        raise SystemExit(f"--film writes {' or '.join(FILMS)}, not {args.film!r}")
+    if args.film:
+        check_film(args.film, "--film")
     robot = get_robot(args.robot)
     env = TraversalEnv(
         backend=args.backend,
@@ -115,6 +115,12 @@ def cmd_play(args) -> int:
 
 
 FILMS = (".gif", ".png")
+
+
+def check_film(path: str, option: str) -> None:
+    """Refuse, before any episode runs, a film that :func:`write_film` cannot write."""
+    if Path(path).suffix.lower() not in FILMS:
+        raise SystemExit(f"{option} writes {' or '.join(FILMS)}, not {path!r}")
 
 
 def write_film(path: Path, frames: list, period: float) -> None:
@@ -389,6 +395,7 @@ def cmd_render(args) -> int:
 
     if args.stair not in TABLE_I:
         raise ValueError(f"unknown stair {args.stair!r}; valid: {sorted(TABLE_I)}")
+    check_film(args.out, "--out")
     verify_run(Path(args.run_dir))  # a run directory is its path's run, its files its manifest's
     spec, cfg = load_run(args.run_dir)
     model = load_policy(args.run_dir)

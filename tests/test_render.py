@@ -88,3 +88,10 @@ def test_play_films_the_scripted_climb_as_a_gif_or_its_middle_frame(tmp_path):
     assert hull_top(frames[len(frames) // 2]) < hull_top(frames[0])
     refused = stairbench("play", "--film", str(tmp_path / "climb.mp4"), check=False)
     assert refused.returncode != 0 and "--film writes .gif or .png, not" in refused.stderr
+
+
+def test_render_refuses_a_film_it_cannot_write_before_replaying(tmp_path):
+    run = BASELINES / "mujoco" / "default-none" / "seed0"
+    refused = stairbench("render", str(run), "--out", str(tmp_path / "climb.mp4"), check=False)
+    assert refused.returncode != 0 and "--out writes .gif or .png, not" in refused.stderr
+    assert not (tmp_path / "climb.mp4").exists()
