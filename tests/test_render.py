@@ -32,11 +32,15 @@ def test_render_films_a_stored_policy_climbing(tmp_path, backend):
     assert np.std(frames[0]) > 5 and not np.array_equal(frames[0], frames[-1])
 
 
-def hull_columns(frame: np.ndarray) -> int:
-    """The hull's width in pixels: the span of the columns where its blue (look.RGBA["chassis"]) shows."""
+def hull_pixels(frame: np.ndarray) -> np.ndarray:
+    """Where the hull's blue (look.RGBA["chassis"]) shows."""
     rgb = frame[..., :3].astype(int)
-    blue = (rgb[..., 2] > rgb[..., 0] + 60) & (rgb[..., 2] > rgb[..., 1] + 20)
-    columns = np.where(blue.any(axis=0))[0]
+    return (rgb[..., 2] > rgb[..., 0] + 60) & (rgb[..., 2] > rgb[..., 1] + 20)
+
+
+def hull_columns(frame: np.ndarray) -> int:
+    """The hull's width in pixels: the span of the columns where it shows."""
+    columns = np.where(hull_pixels(frame).any(axis=0))[0]
     return int(columns.max() - columns.min())
 
 
@@ -82,8 +86,7 @@ def test_play_films_the_scripted_climb_as_a_gif_or_its_middle_frame(tmp_path):
     assert np.abs(imageio.imread(png)[..., :3].astype(int) - middle).mean() < 2
 
     def hull_top(frame: np.ndarray) -> int:
-        rgb = frame[..., :3].astype(int)
-        return int(np.argmax(((rgb[..., 2] > rgb[..., 0] + 60) & (rgb[..., 2] > rgb[..., 1] + 20)).any(axis=1)))
+        return int(np.argmax(hull_pixels(frame).any(axis=1)))
 
     assert hull_top(frames[len(frames) // 2]) < hull_top(frames[0])
     refused = stairbench("play", "--film", str(tmp_path / "climb.mp4"), check=False)
