@@ -342,14 +342,10 @@ def intro_section(r: Report) -> list[str]:
         lines.append(
             "and of other learners " + ", ".join(f"{n} of `{learner}`" for learner, n in other_learners.items()) + ","
         )
+    lines.append(f"made at commit {', '.join(commits)}.")
+    if variants:  # one per line: a list of trees grows past any line budget
+        lines += ["Beside them, the variant trees:", ""] + [f"- `{v}` ({p})" for v, p in variants.items()] + [""]
     lines += [
-        f"made at commit {', '.join(commits)}"
-        + (
-            "; beside them the variant trees " + ", ".join(f"`{v}` ({p})" for v, p in variants.items())
-            if variants
-            else ""
-        )
-        + ".",
         "The run (seed) is the unit: every interval is a 95% bootstrap over runs, stratified by condition.",
         "",
     ]

@@ -59,7 +59,8 @@ def study_row(folder: Path, learner: str) -> dict | None:
             f"{folder / 'trials.csv'} is not a study's trials (stairbench tune writes number, state, value, duration)"
         )
     complete = trials[trials.state == "COMPLETE"]
-    diverged = trials.diverged.fillna("").astype(bool).sum() if "diverged" in trials else 0
+    # an empty column reads back as floats (all NaN), a filled one as strings
+    diverged = int(trials.diverged.dropna().astype(str).str.strip().ne("").sum()) if "diverged" in trials else 0
     row = {
         "learner": learner,
         "trials counted": int(trials.state.isin(COUNTED).sum()),
