@@ -20,7 +20,7 @@ TASKS ?= ascent
 # (the paper's three rewards without noise) and evaluates each robot's default-reward policies on the others
 ROBOTS ?= default
 # other PPO configurations' trees, analysed beside the runs (the claims under SB3's defaults too)
-VARIANTS ?= ppo-sb3=results/variants/ppo-sb3 ppo-tuned=results/variants/ppo-tuned td3-tuned=results/variants/td3-tuned
+VARIANTS ?= ppo-sb3=results/variants/ppo-sb3 ppo-tuned=results/variants/ppo-tuned td3-tuned=results/variants/td3-tuned sac-tuned=results/variants/sac-tuned
 
 .PHONY: venv lint typecheck test test-all bench reproduce smoke clean
 
