@@ -65,8 +65,12 @@ def test_loading_the_learners_imports_no_deep_learning_library():
 @pytest.mark.parametrize("learner", ["ppo", "sac", "td3", "cem"])
 def test_the_test_rounds_fall_on_the_same_time_steps_for_every_learner(learner):
     """The ppo2 schedule's time steps, 128 and then every 1,024, and a round after the last step
-    (PPO's last update ends its last 128-step rollout, at 1,280)."""
-    out = train(spec(learner, 1_200), load_config(learner=learner).mapping())
+    (PPO's last update ends its last 128-step rollout, at 1,280).  SAC and TD3 take a gradient step
+    every 8 environment steps, not every one: the schedule cannot depend on how often they learn."""
+    config = load_config(learner=learner).mapping()
+    if learner in ("sac", "td3"):
+        config[learner].update(train_freq=8, gradient_steps=1)
+    out = train(spec(learner, 1_200), config)
     rows = [r for r in out["rows"] if r[4] == "test" and r[9] == "return"]
     rounds = sorted({(r[6], r[8]) for r in rows})
     assert [t for _, t in rounds] == [128, 1152, 1280 if learner == "ppo" else 1200]
