@@ -43,6 +43,7 @@ from stairbench.benchmark.learners import DEFAULT_LEARNER, get_learner
 from stairbench.benchmark.store import load_evaluations, load_robot_evaluations, scan_tree
 from stairbench.benchmark.tasks import DEFAULT_TASK, TASKS, get_task
 from stairbench.core.robots import DEFAULT_ROBOT_NAME, ROBOTS
+from stairbench.core.spec import RobotSpec
 
 PAPER_SEEDS = 3  # the paper's protocol: three training repetitions per condition
 LEVELS = (PAPER_SEEDS, 10)  # claims are also decided on the first 3 (the paper's) and 10 seeds of a larger tree
@@ -455,7 +456,8 @@ def analyze_task(
         ignore_index=True,
     ).assign(task=task)
     where.mkdir(parents=True, exist_ok=True)
-    tables = write_tables(df, where / "tables", beside_paper=view.beside_paper)
+    robot_spec = RobotSpec.from_config(all_ms[0]["config"]["robot"])  # the part's runs share one robot
+    tables = write_tables(df, where / "tables", beside_paper=view.beside_paper, robot=robot_spec)
     claims.to_csv(where / "claims.csv", index=False)
     evaluations = load_evaluations(root, runs)
     general = generalisation(evaluations, view.measures)

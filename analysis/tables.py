@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from stairbench.core.spec import DEFAULT_ROBOT, TABLE_I
+from stairbench.core.spec import DEFAULT_ROBOT, RobotSpec
+from stairbench.core.spec import table_one as staircases_of
 
 NOISE_ORDER = ["none", "low", "medium", "high"]
 NOISE_TITLE = {"none": "Without", "low": "Low", "medium": "Medium", "high": "High"}
@@ -36,10 +37,10 @@ PAPER_TABLE_III = {
 }
 
 
-def table_one() -> pd.DataFrame:
-    _lo, _hi = DEFAULT_ROBOT.rise_range
+def table_one(robot: RobotSpec = DEFAULT_ROBOT) -> pd.DataFrame:
+    """Table I as the paper defines it, relative to ``robot``'s H_critical: each robot has its own."""
     rows = []
-    for name, s in TABLE_I.items():
+    for name, s in staircases_of(robot).items():
         rows.append(
             {
                 "type": name,
@@ -154,11 +155,13 @@ def paper_table(values: dict) -> pd.DataFrame:
     return pd.DataFrame(values, index=[NOISE_TITLE[n] for n in NOISE_ORDER]).T.rename_axis("measure")
 
 
-def write_tables(df: pd.DataFrame, out_dir: Path, beside_paper: bool = True) -> dict[str, pd.DataFrame]:
-    """Tables I-III (II and III per engine, under every reading) and, ``beside_paper``, their
-    closeness to the paper's (which measured ascent only)."""
+def write_tables(
+    df: pd.DataFrame, out_dir: Path, beside_paper: bool = True, robot: RobotSpec = DEFAULT_ROBOT
+) -> dict[str, pd.DataFrame]:
+    """Tables I-III (I for the runs' ``robot``; II and III per engine, under every reading) and,
+    ``beside_paper``, their closeness to the paper's (which measured ascent only)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    tables = {"table1_staircases": table_one()}
+    tables = {"table1_staircases": table_one(robot)}
     for backend in sorted(df.backend.unique()):
         for phase, name, paper in (
             ("learn", "table2_learning", PAPER_TABLE_II),

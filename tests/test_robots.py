@@ -261,6 +261,9 @@ def test_each_robots_policies_are_evaluated_on_the_other_and_analysed_as_transfe
     assert any("follow-up: 47 vs 80 steps" in d for d in claims.detail)
     text = (report / "REPORT.md").read_text()
     assert "## ascent: every robot" in text and "mujoco jaguar ppo2" in text
+    for robot, spec in (("absolem", ABSOLEM), ("jaguar", JAGUAR)):  # each report's Table I is its robot's
+        table = pd.read_csv(report / robot / "tables/table1_staircases.csv").set_index("type")
+        assert table.loc["big", "rise [m]"] == pytest.approx(table_one(spec)["big"].rise, abs=1e-4)
 
 
 @pytest.mark.parametrize("own_steps, verdict", [(39.0, "holds"), (60.0, "contradicted"), (51.0, "uninformative")])
