@@ -539,10 +539,10 @@ def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str
     everything = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame({"robot": [], "test_robot": []})
     if not (everything.test_robot != everything.robot).any():
         return [*lines, "No policy was evaluated on another robot (`stairbench evaluate RUNS --robot NAME`).", ""]
-    runs = cross_robot.per_run(everything)
+    stairs = cross_robot.per_stair(everything)
     where = out / get_task(task).path_prefix / "cross-robot"
     where.mkdir(parents=True, exist_ok=True)
-    table, decided = cross_robot.table(runs, task), cross_robot.claims(runs, task)
+    table, decided = cross_robot.table(cross_robot.per_run(stairs), task), cross_robot.claims(stairs, task)
     table.to_csv(where / "transfer.csv", index=False)
     decided.to_csv(where / "claims.csv", index=False)
     link = f"{get_task(task).path_prefix}cross-robot"
@@ -552,9 +552,10 @@ def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str
         "",
         "Each robot's final PPO policies on the other robot's Table I and held-out grid, in the engine each "
         "was trained in; a policy keeps its training robot's observation and action bounds.  Steps to climb: "
-        "the mean episode length over the staircases a run climbed; the unit is the run, intervals 95 % "
-        "bootstraps over runs.  The follow-up's steps are beside those of the presets built from its "
-        f"authors' models, `absolem` and `jaguar`.  Files: [{link}/]({link}/).",
+        "the mean episode length over the staircases a run climbed; the claims read it also staircase by "
+        "staircase, on the staircases both policies climb, since a policy that climbs few climbs the easy ones; "
+        "the unit is the run, intervals 95 % bootstraps over runs.  The follow-up's steps are beside those "
+        f"of the presets built from its authors' models, `absolem` and `jaguar`.  Files: [{link}/]({link}/).",
         "",
         *details(
             "Success, R(tau) and steps to climb of each robot's policies on each robot",

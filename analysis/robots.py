@@ -15,6 +15,12 @@ success rate, its mean R(tau) (Eq. 4) and its steps to climb: the mean episode l
 staircases it climbed (a run that climbed none has no figure, and the table says how many runs
 have one).  Intervals are 95 % percentile bootstraps over runs; the claim's difference (own policy
 minus the other robot's) resamples the two groups of runs apart.
+
+A policy that climbs few staircases climbs the easy ones, which take fewer steps, so the steps to
+climb of two policies that climb different staircases compare different staircases.  The claim is
+therefore read twice: over every staircase each run climbed (the follow-up's measure), and
+staircase by staircase: on each staircase some run of each side climbed, the mean steps of the
+runs that climbed it, own minus other, averaged over those staircases (runs resampled per side).
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ import pandas as pd
 
 from stairbench.analysis.claims import claim_row, decide, settled
 from stairbench.analysis.transfer import SETS, cell
-from stairbench.benchmark.stats import mean_ci, stratified_diff_ci
+from stairbench.benchmark.stats import matched_diff_ci, mean_ci, stratified_diff_ci
 from stairbench.benchmark.tasks import DEFAULT_TASK
 
 FIGURES = {"success": "success rate", "progress": "mean R(tau)", "steps": "steps to climb"}
@@ -56,17 +62,37 @@ def other_rows(rows: pd.DataFrame, robot: str) -> pd.DataFrame:
     return rows[rows.test_backend == rows.backend].assign(robot=robot)
 
 
-def per_run(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per run, test robot and staircase set: success rate, mean R(tau), steps to climb."""
+def per_stair(rows: pd.DataFrame) -> pd.DataFrame:
+    """One row per run, test robot, staircase set and staircase: its success, R(tau) and episode
+    length, and ``climbed``, the length where it climbed."""
     wide = rows[rows.metric.isin(["success", "progress", "length"])].pivot_table(
         index=[*KEYS, "stair"], columns="metric", values="value"
     )
     wide["climbed"] = wide.length.where(wide.success > 0.5)
-    out = wide.groupby(level=KEYS).agg(success=("success", "mean"), progress=("progress", "mean"),
-                                       steps=("climbed", "mean"))  # fmt: skip
+    return wide.reset_index()
+
+
+def per_run(stairs: pd.DataFrame) -> pd.DataFrame:
+    """One row per run, test robot and staircase set: success rate, mean R(tau), steps to climb."""
+    out = stairs.groupby(KEYS).agg(success=("success", "mean"), progress=("progress", "mean"),
+                                   steps=("climbed", "mean"))  # fmt: skip
     out = out.reset_index()
     out.insert(3, "condition", out.reward + "-" + out.noise)
     return out
+
+
+def steps_of_runs(stairs: pd.DataFrame) -> np.ndarray:
+    """Each run's steps to climb over the staircases it climbed (runs that climbed none left out)."""
+    return stairs.groupby(KEYS).climbed.mean().dropna().to_numpy()
+
+
+def steps_by_staircase(stairs: pd.DataFrame, order: list[str]) -> np.ndarray:
+    """(runs x staircases) of the steps where each run climbed, NaN where it did not."""
+    return (
+        stairs.pivot_table(index=KEYS, columns="stair", values="climbed", dropna=False)
+        .reindex(columns=order)
+        .to_numpy()
+    )
 
 
 def follow_up(task: str, test: str, robot: str) -> float:
@@ -88,18 +114,24 @@ def table(runs: pd.DataFrame, task: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def claims(runs: pd.DataFrame, task: str) -> pd.DataFrame:
+def claims(stairs: pd.DataFrame, task: str) -> pd.DataFrame:
     """Per test robot, other robot, engine and set: "the robot climbs in fewer steps with its own
-    policy than with the other's", as the difference of the runs' steps to climb (own minus other),
-    which holds below 0."""
-    runs = runs[runs.condition == CONDITION]
+    policy than with the other's", as the difference of the steps to climb (own minus other), which
+    holds below 0; read over every staircase each run climbed, and staircase by staircase."""
+    stairs = stairs[stairs.reward + "-" + stairs.noise == CONDITION]
     rows = []
-    for (test, backend, group), g in runs.groupby(["test_robot", "backend", "set"]):
-        own = g[g.robot == test]
+    for (test, backend, group), g in stairs.groupby(["test_robot", "backend", "set"]):
+        own, order = g[g.robot == test], sorted(set(g.stair))
         for other in sorted(set(g.robot) - {test}):
             theirs = g[g.robot == other]
-            rows.append(decided(task, test, other, backend, group, own.steps.dropna().to_numpy(),
-                                theirs.steps.dropna().to_numpy(), min(len(own), len(theirs))))  # fmt: skip
+            runs = min(own.seed.nunique(), theirs.seed.nunique())
+            pair = (task, test, other, backend, group)
+            own_steps, their_steps = steps_of_runs(own), steps_of_runs(theirs)
+            overall = stratified_diff_ci([own_steps], [their_steps]) if min(len(own_steps), len(their_steps)) else None
+            rows.append(decided(*pair, overall, own_steps, their_steps, runs, by_staircase=False))
+            matched = matched_diff_ci(steps_by_staircase(own, order), steps_by_staircase(theirs, order))
+            rows.append(decided(*pair, matched if np.isfinite(matched[0]) else None, own_steps, their_steps, runs,
+                                by_staircase=True))  # fmt: skip
     return pd.DataFrame(rows)
 
 
@@ -113,30 +145,34 @@ class TransferClaim:
     where: str = "follow-up (IEEE RAM 2021), cross-robot transfer"
 
 
-def decided(task: str, test: str, other: str, backend: str, group: str, own, theirs, runs: int) -> dict:
-    """One claim's row, in ``claims.csv``'s columns: ``own`` and ``theirs`` are the steps to climb
-    of the runs that climbed, of ``runs`` per side."""
+def decided(task: str, test: str, other: str, backend: str, group: str, interval, own, theirs, runs: int,
+            by_staircase: bool) -> dict:  # fmt: skip
+    """One claim's row, in ``claims.csv``'s columns: ``interval`` is the difference's (value, low,
+    high), None where a side has no run that climbed; ``own`` and ``theirs`` the steps to climb of
+    the runs that climbed, of ``runs`` per side."""
     region = (-math.inf, 0.0)
     claim = TransferClaim(
-        key=f"own-policy-fewer-steps-{test}-vs-{other}-{group}",
+        key=f"own-policy-fewer-steps-{test}-vs-{other}-{group}" + ("-by-staircase" if by_staircase else ""),
         text=f"Robot {test} climbs in fewer steps with its own policy than with robot {other}'s.",
-        reading=f"steps to climb, {SETS.get(group, group)}, own minus other",
+        reading=f"steps to climb{', staircase by staircase' if by_staircase else ''}, "
+        f"{SETS.get(group, group)}, own minus other",
     )
     paper = [follow_up(task, test, r) for r in (test, other)]
     beside = "no follow-up figure" if math.isnan(sum(paper)) else f"follow-up: {paper[0]:g} vs {paper[1]:g} steps"
     mean_own, mean_theirs = (float(np.mean(x)) if len(x) else math.nan for x in (own, theirs))
     detail = f"{mean_own:.1f} vs {mean_theirs:.1f} steps ({len(own)} and {len(theirs)} runs climbing); {beside}"
     climbing = min(len(own), len(theirs))
-    if climbing == 0:
+    if interval is None:
         value = lo = hi = math.nan
         verdict, needed, would_be = "inconclusive", "", ""
-        detail = f"not evaluable: a side has no run that climbed; {detail}"
+        detail = f"not evaluable: no staircase climbed on both sides; {detail}"
     else:
-        value, lo, hi = stratified_diff_ci([own], [theirs])
+        value, lo, hi = interval
         verdict, needed, would_be, detail = settled(
             decide(lo, hi, region), value, lo, hi, region, None, climbing, detail
         )
-    row = claim_row(backend, claim, runs, (value, lo, hi), verdict, needed, would_be, climbing > 0, region, detail)
+    row = claim_row(backend, claim, runs, (value, lo, hi), verdict, needed, would_be, interval is not None,
+                    region, detail)  # fmt: skip
     return {**row, "seeds": runs, "configuration": CONDITION, "learner": "ppo", "task": task, "robot": test}
 
 

@@ -10,6 +10,7 @@ policy's trajectory.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from scipy.stats import bootstrap, trim_mean
@@ -67,6 +68,28 @@ def stratified_diff_ci(a: list, b: list) -> tuple[float, float, float]:
         return sum(np.mean(x, axis=axis) for x in xs[:na]) / na - sum(np.mean(x, axis=axis) for x in xs[na:]) / nb
 
     return _interval(list(a) + list(b), diff)
+
+
+def matched_diff_ci(a, b) -> tuple[float, float, float]:
+    """Staircase by staircase, a's mean minus b's, averaged over the staircases both have a value
+    on: ``a`` and ``b`` are (runs x staircases) arrays, NaN where a run has none.  The runs of each
+    side are resampled apart (the run stays the unit); a resample's staircase with no value on a
+    side drops out of that resample."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+
+    def statistic(x, y):
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN staircases drop out
+            return np.nanmean(np.nanmean(x, axis=-2) - np.nanmean(y, axis=-2), axis=-1)
+
+    if len(a) == 0 or len(b) == 0 or not np.isfinite(statistic(a, b)):
+        return (float("nan"),) * 3
+    value = float(statistic(a, b))
+    rng = np.random.default_rng(0)
+    ia, ib = (rng.integers(0, len(x), size=(RESAMPLES, len(x))) for x in (a, b))
+    draws = statistic(a[ia], b[ib])
+    low, high = np.nanpercentile(draws, [50 * (1 - CONFIDENCE), 50 * (1 + CONFIDENCE)])
+    return value, float(low), float(high)
 
 
 def iqm(values, axis=-1):

@@ -13,7 +13,13 @@ from stairbench.analysis.claims import (
     slightly,
     within,
 )
-from stairbench.benchmark.stats import iqm, probability_of_improvement, stratified_diff_ci, stratified_mean_ci
+from stairbench.benchmark.stats import (
+    iqm,
+    matched_diff_ci,
+    probability_of_improvement,
+    stratified_diff_ci,
+    stratified_mean_ci,
+)
 
 COLUMNS = ["backend", "reward", "noise", "seed", "phase", "stair", "episode", "update", "timestep", "metric", "value"]
 
@@ -94,6 +100,21 @@ def test_stratified_bootstrap_resamples_within_strata():
     value, lo, hi = stratified_diff_ci(a, b)
     assert value == pytest.approx(5.5)
     assert 5.3 < lo < value < hi < 5.7
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+def test_the_matched_difference_compares_each_staircase_with_itself():
+    """Side a is faster on each staircase it shares with b; b also climbs a long staircase
+    a never climbs, which a pooled mean would count against b, and one of a's runs has no value
+    on the second staircase."""
+    nan = np.nan
+    a = np.array([[10.0, 20.0, nan], [10.5, nan, nan], [9.5, 20.5, nan]])
+    b = np.array([[12.0, 22.0, 60.0], [12.5, 22.5, 61.0], [11.5, 21.5, 59.0]])
+    value, lo, hi = matched_diff_ci(a, b)
+    assert value == pytest.approx((-2.0 - 1.75) / 2)  # staircase 1: 20.25 vs 22
+    assert lo <= value <= hi < 0
+    assert np.isnan(matched_diff_ci(a[:, 2:], b[:, 2:])).all()  # no staircase both climbed
+    assert np.isnan(matched_diff_ci(a[:0], b)).all()
 
 
 @pytest.mark.filterwarnings("error::RuntimeWarning")

@@ -256,7 +256,7 @@ def test_each_robots_policies_are_evaluated_on_the_other_and_analysed_as_transfe
         ("absolem", "absolem"), ("absolem", "jaguar"), ("jaguar", "jaguar"), ("jaguar", "absolem")
     }  # fmt: skip
     claims = pd.read_csv(report / "cross-robot/claims.csv")
-    assert len(claims) == 4 and set(claims.robot) == {"absolem", "jaguar"}
+    assert len(claims) == 8 and set(claims.robot) == {"absolem", "jaguar"}
     assert any("follow-up: 39 vs 51 steps" in d for d in claims.detail)
     assert any("follow-up: 47 vs 80 steps" in d for d in claims.detail)
     text = (report / "REPORT.md").read_text()
@@ -266,27 +266,52 @@ def test_each_robots_policies_are_evaluated_on_the_other_and_analysed_as_transfe
         assert table.loc["big", "rise [m]"] == pytest.approx(table_one(spec)["big"].rise, abs=1e-4)
 
 
+def transfer_stairs(lengths: dict[str, dict[str, float]], spread: float = 1.0):
+    """Per-staircase rows of 10 runs per policy's robot on the Jaguar's Table I, written by hand:
+    ``lengths[robot][stair]`` is the episode length where that robot's policy climbs the staircase
+    (absent: it does not climb it), with the runs spread about it."""
+    import pandas as pd
+
+    rng = np.random.default_rng(0)
+    rows = [
+        {"robot": robot, "test_robot": "jaguar", "backend": "mujoco", "reward": "default", "noise": "none",
+         "seed": seed, "set": "table1", "stair": stair, "success": float(stair in climbs), "progress": 1.0,
+         "length": climbs.get(stair, 100.0)}
+        for robot, climbs in lengths.items()
+        for seed in range(10)
+        for stair in ("small", "medium", "big")
+    ]  # fmt: skip
+    stairs = pd.DataFrame(rows)
+    stairs["length"] += spread * rng.normal(size=len(stairs))
+    stairs["climbed"] = stairs.length.where(stairs.success > 0.5)
+    return stairs
+
+
 @pytest.mark.parametrize("own_steps, verdict", [(39.0, "holds"), (60.0, "contradicted"), (51.0, "uninformative")])
 def test_the_transfer_claim_holds_when_a_robot_climbs_faster_with_its_own_policy(own_steps, verdict):
     """Per-run steps to climb, no engine: the Jaguar's own runs against Absolem's on the Jaguar
     (51 steps, as the follow-up's); the run is the unit, each side resampled apart."""
-    import pandas as pd
-
     from stairbench.analysis import robots as cross_robot
 
-    rng = np.random.default_rng(0)
+    every = ("small", "medium", "big")
     spread = 0.0 if verdict == "uninformative" else 1.0  # no spread: the same steps in every run on both sides
-    rows = [
-        {"robot": robot, "test_robot": "jaguar", "backend": "mujoco", "condition": "default-none",
-         "reward": "default", "noise": "none", "seed": seed, "set": "table1", "success": 1.0, "progress": 1.0,
-         "steps": mean + spread * rng.normal()}
-        for robot, mean in (("jaguar", own_steps), ("absolem", 51.0))
-        for seed in range(10)
-    ]  # fmt: skip
-    claims = cross_robot.claims(pd.DataFrame(rows), "ascent")
-    (row,) = claims.to_dict(orient="records")
-    assert row["claim"] == "own-policy-fewer-steps-jaguar-vs-absolem-table1" and row["runs"] == 10
-    assert row["verdict"] == verdict and "follow-up: 39 vs 51 steps" in row["detail"]
+    stairs = transfer_stairs({"jaguar": dict.fromkeys(every, own_steps), "absolem": dict.fromkeys(every, 51.0)},
+                             spread)  # fmt: skip
+    claims = cross_robot.claims(stairs, "ascent").set_index("claim")
+    row = claims.loc["own-policy-fewer-steps-jaguar-vs-absolem-table1"]
+    assert row["runs"] == 10 and row["verdict"] == verdict and "follow-up: 39 vs 51 steps" in row["detail"]
+    assert claims.loc["own-policy-fewer-steps-jaguar-vs-absolem-table1-by-staircase", "verdict"] == verdict
+
+
+def test_the_transfer_claim_is_read_again_staircase_by_staircase():
+    """A policy that climbs only the easy staircase looks faster over what it climbed; on the
+    staircase both climb, the own policy is faster."""
+    from stairbench.analysis import robots as cross_robot
+
+    stairs = transfer_stairs({"jaguar": {"small": 30.0, "medium": 40.0, "big": 50.0}, "absolem": {"small": 35.0}})
+    verdicts = cross_robot.claims(stairs, "ascent").set_index("claim").verdict
+    assert verdicts["own-policy-fewer-steps-jaguar-vs-absolem-table1"] == "contradicted"  # 40 vs 35
+    assert verdicts["own-policy-fewer-steps-jaguar-vs-absolem-table1-by-staircase"] == "holds"  # 30 vs 35
 
 
 def test_the_rule_search_keeps_the_most_climbs_then_the_shortest_then_the_nearest_to_the_default():
