@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -546,24 +547,42 @@ def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str
     table.to_csv(where / "transfer.csv", index=False)
     decided.to_csv(where / "claims.csv", index=False)
     link = f"{get_task(task).path_prefix}cross-robot"
+    intro = (
+        "Each robot's final PPO policies on the other robots' Table I and held-out grid, in their own engine, "
+        "with their training robot's bounds.  Steps to climb: the mean episode length over the staircases a run "
+        "climbed, and staircase by staircase, since a policy that climbs few climbs the easy ones.  "
+        f"Files: [{link}/]({link}/).  {transfer_verdicts(decided)}"
+    )
     return [
         *lines,
         f"### {task}: cross-robot transfer",
         "",
-        "Each robot's final PPO policies on the other robot's Table I and held-out grid, in the engine each "
-        "was trained in; a policy keeps its training robot's observation and action bounds.  Steps to climb: "
-        "the mean episode length over the staircases a run climbed; the claims read it also staircase by "
-        "staircase, on the staircases both policies climb, since a policy that climbs few climbs the easy ones; "
-        "the unit is the run, intervals 95 % bootstraps over runs.  The follow-up's steps are beside those "
-        f"of the presets built from its authors' models, `absolem` and `jaguar`.  Files: [{link}/]({link}/).",
+        *textwrap.wrap(intro, width=105, break_on_hyphens=False),
         "",
         *details(
-            "Success, R(tau) and steps to climb of each robot's policies on each robot",
-            [cross_robot.markdown(table[table.condition == cross_robot.CONDITION])],
+            "Success, R(tau) and steps to climb of each robot's policies on each robot, and the transfer claims",
+            [
+                cross_robot.markdown(table[table.condition == cross_robot.CONDITION]),
+                *(["", md(verdict_grid(decided), index=False)] if not decided.empty else []),
+            ],
         ),
-        md(verdict_grid(decided), index=False) if not decided.empty else "No robot has both sides measured.",
-        "",
     ]
+
+
+def transfer_verdicts(decided: pd.DataFrame) -> str:
+    """The transfer claims' verdicts, counted per reading."""
+    if decided.empty:
+        return "No robot has both sides measured."
+
+    def counted(rows: pd.DataFrame) -> str:
+        n = rows.verdict.value_counts()
+        return f"{n.get('holds', 0)} of {len(rows)} hold, {n.get('contradicted', 0)} contradicted"
+
+    by_staircase = decided.claim.str.endswith("-by-staircase")
+    return (
+        "Own policy in fewer steps, per direction, engine and staircase set: over what each run climbed, "
+        f"{counted(decided[~by_staircase])}; staircase by staircase, {counted(decided[by_staircase])}."
+    )
 
 
 @dataclass(frozen=True)
