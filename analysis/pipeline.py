@@ -498,7 +498,8 @@ def every_robot_grid(claims: dict[str, pd.DataFrame]) -> pd.DataFrame:
 
 def robot_agreement_lines(claims: dict[str, pd.DataFrame]) -> list[str]:
     """Which claims give the same verdicts on every robot that measures them (each robot's main
-    configuration, each engine at its most runs), and which differ, with each robot's verdicts."""
+    configuration, each engine at its most runs), and which differ; each robot's verdicts are in
+    the grid that follows, folded, so the list stays a few lines whatever the robots and engines."""
     verdicts: dict[str, dict[str, str]] = {}
     for robot, c in claims.items():
         own = c[c.configuration == c.configuration.iloc[0]]
@@ -507,11 +508,7 @@ def robot_agreement_lines(claims: dict[str, pd.DataFrame]) -> list[str]:
             verdicts.setdefault(key, {})[robot] = "/".join(sorted(set(g.verdict)))
     compared = {key: by_robot for key, by_robot in verdicts.items() if len(by_robot) > 1}
     same = [key for key, by_robot in compared.items() if len(set(by_robot.values())) == 1]
-    differ = [
-        f"{key} ({', '.join(f'{r} {v}' for r, v in by_robot.items())})"
-        for key, by_robot in compared.items()
-        if key not in same
-    ]
+    differ = [key for key in compared if key not in same]
     return [listed("the same on every robot", same), listed("differs by robot", differ)]
 
 
