@@ -95,6 +95,10 @@ def steps_by_staircase(stairs: pd.DataFrame, order: list[str]) -> np.ndarray:
     )
 
 
+def mean_of(values: np.ndarray) -> float:
+    return float(np.mean(values)) if len(values) else math.nan
+
+
 def follow_up(task: str, test: str, robot: str) -> float:
     """The follow-up's steps to climb for the pair, where it measured them (ascent only)."""
     return FOLLOW_UP_STEPS.get((test, robot), math.nan) if task == DEFAULT_TASK else math.nan
@@ -127,11 +131,16 @@ def claims(stairs: pd.DataFrame, task: str) -> pd.DataFrame:
             runs = min(own.seed.nunique(), theirs.seed.nunique())
             pair = (task, test, other, backend, group)
             own_steps, their_steps = steps_of_runs(own), steps_of_runs(theirs)
-            overall = stratified_diff_ci([own_steps], [their_steps]) if min(len(own_steps), len(their_steps)) else None
-            rows.append(decided(*pair, overall, own_steps, their_steps, runs, by_staircase=False))
-            matched = matched_diff_ci(steps_by_staircase(own, order), steps_by_staircase(theirs, order))
-            rows.append(decided(*pair, matched if np.isfinite(matched[0]) else None, own_steps, their_steps, runs,
-                                by_staircase=True))  # fmt: skip
+            climbing = min(len(own_steps), len(their_steps))
+            runs_climbing = f"{len(own_steps)} and {len(their_steps)} runs climbing"
+            overall = stratified_diff_ci([own_steps], [their_steps]) if climbing else None
+            means = f"{mean_of(own_steps):.1f} vs {mean_of(their_steps):.1f} steps ({runs_climbing})"
+            rows.append(decided(*pair, overall, means, runs, climbing, by_staircase=False))
+            a, b = steps_by_staircase(own, order), steps_by_staircase(theirs, order)
+            shared = int((np.isfinite(a).any(axis=0) & np.isfinite(b).any(axis=0)).sum())
+            matched = matched_diff_ci(a, b) if shared else None
+            on = f"on the {shared} of {len(order)} staircases both sides climbed ({runs_climbing})"
+            rows.append(decided(*pair, matched, on, runs, climbing, by_staircase=True))
     return pd.DataFrame(rows)
 
 
@@ -145,11 +154,11 @@ class TransferClaim:
     where: str = "follow-up (IEEE RAM 2021), cross-robot transfer"
 
 
-def decided(task: str, test: str, other: str, backend: str, group: str, interval, own, theirs, runs: int,
-            by_staircase: bool) -> dict:  # fmt: skip
+def decided(task: str, test: str, other: str, backend: str, group: str, interval, measured: str, runs: int,
+            climbing: int, by_staircase: bool) -> dict:  # fmt: skip
     """One claim's row, in ``claims.csv``'s columns: ``interval`` is the difference's (value, low,
-    high), None where a side has no run that climbed; ``own`` and ``theirs`` the steps to climb of
-    the runs that climbed, of ``runs`` per side."""
+    high), None where no staircase was climbed on both sides; ``measured`` says what it is over,
+    of ``runs`` per side, ``climbing`` of which climbed on each."""
     region = (-math.inf, 0.0)
     claim = TransferClaim(
         key=f"own-policy-fewer-steps-{test}-vs-{other}-{group}" + ("-by-staircase" if by_staircase else ""),
@@ -159,9 +168,7 @@ def decided(task: str, test: str, other: str, backend: str, group: str, interval
     )
     paper = [follow_up(task, test, r) for r in (test, other)]
     beside = "no follow-up figure" if math.isnan(sum(paper)) else f"follow-up: {paper[0]:g} vs {paper[1]:g} steps"
-    mean_own, mean_theirs = (float(np.mean(x)) if len(x) else math.nan for x in (own, theirs))
-    detail = f"{mean_own:.1f} vs {mean_theirs:.1f} steps ({len(own)} and {len(theirs)} runs climbing); {beside}"
-    climbing = min(len(own), len(theirs))
+    detail = f"{measured}; {beside}"
     if interval is None:
         value = lo = hi = math.nan
         verdict, needed, would_be = "inconclusive", "", ""
