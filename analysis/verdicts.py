@@ -28,6 +28,10 @@ def columns(claims: pd.DataFrame) -> list[tuple[str, str, int]]:
     (main) configuration, the largest for the others; engines in a fixed order, more runs first."""
     main = claims.configuration.iloc[0]
     levels = claims[["configuration", "backend", "seeds"]].drop_duplicates()
+    # A claim no run could decide (0 runs, as a robot not yet trained in an engine) is shown as not
+    # measured in its engine's column, not in a column of its own.
+    counted = levels.groupby(["configuration", "backend"]).seeds.transform("max") > 0
+    levels = levels[(levels.seeds > 0) | ~counted]
     keep = []
     for (config, backend), g in levels.groupby(["configuration", "backend"], sort=False):
         seeds = sorted(g.seeds, reverse=True)

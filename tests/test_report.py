@@ -90,6 +90,23 @@ def test_the_grid_cells_are_the_verdicts_of_claims_csv(tmp_path):
             assert cell.split()[0] == SYMBOLS[verdict]
 
 
+def test_a_claim_no_run_could_decide_has_no_column_of_its_own():
+    """A transfer claim about a robot with no runs in an engine counts 0 runs; it reads as not
+    measured in that engine's column, beside the claims that were decided there."""
+    row = dict(text="claim", reading="reading", configuration="default-none", holds_from=0.0, holds_to=1.0)
+    claims = pd.DataFrame(
+        [
+            {**row, "claim": "a", "backend": "pybullet", "seeds": 10, "evaluable": True, "verdict": "holds"},
+            {**row, "claim": "b", "backend": "pybullet", "seeds": 0, "evaluable": False, "verdict": "inconclusive"},
+            {**row, "claim": "a", "backend": "dart", "seeds": 0, "evaluable": False, "verdict": "inconclusive"},
+        ],
+    ).assign(value=0.5, ci_low=0.2, ci_high=0.8, runs_needed="")
+    assert columns(claims) == [("default-none", "pybullet", 10), ("default-none", "dart", 0)]
+    grid = verdict_grid(claims).set_index("claim")
+    cells = grid.loc["claim (reading)", "pybullet default-none n=10"].tolist()
+    assert cells == [SYMBOLS["holds"], SYMBOLS["not measured"]]
+
+
 def reading_part(text: str) -> list[str]:
     """REPORT.md's lines outside folded <details> blocks."""
     out, folded = [], False
