@@ -567,13 +567,14 @@ def cross_robot_section(root: Path, out: Path, tree, task: str, claims: dict[str
 
 
 def transfer_verdicts(decided: pd.DataFrame) -> str:
-    """The transfer claims' verdicts, counted per reading."""
-    if decided.empty:
+    """The transfer claims' verdicts, counted per reading over the claims some runs measured (a
+    robot with no runs in an engine leaves its claims there unmeasured, not inconclusive)."""
+    if decided.empty or not decided.evaluable.any():
         return "No robot has both sides measured."
 
     def counted(rows: pd.DataFrame) -> str:
-        n = rows.verdict.value_counts()
-        return f"{n.get('holds', 0)} of {len(rows)} hold, {n.get('contradicted', 0)} contradicted"
+        n = rows[rows.evaluable].verdict.value_counts()
+        return f"{n.get('holds', 0)} of {n.sum()} measured hold, {n.get('contradicted', 0)} contradicted"
 
     by_staircase = decided.claim.str.endswith("-by-staircase")
     return (

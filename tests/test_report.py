@@ -107,6 +107,21 @@ def test_a_claim_no_run_could_decide_has_no_column_of_its_own():
     assert cells == [SYMBOLS["holds"], SYMBOLS["not measured"]]
 
 
+def test_the_transfer_verdicts_are_counted_over_the_claims_some_runs_measured():
+    from stairbench.analysis.pipeline import transfer_verdicts
+
+    claims = pd.DataFrame(
+        {
+            "claim": ["a", "b", "c", "a-by-staircase", "b-by-staircase", "c-by-staircase"],
+            "evaluable": [True, True, False, True, True, False],
+            "verdict": ["holds", "contradicted", "inconclusive", "inconclusive", "holds", "inconclusive"],
+        }
+    )
+    text = transfer_verdicts(claims)
+    assert "1 of 2 measured hold, 1 contradicted; staircase by staircase, 1 of 2 measured hold, 0" in text
+    assert transfer_verdicts(claims.assign(evaluable=False)) == "No robot has both sides measured."
+
+
 def reading_part(text: str) -> list[str]:
     """REPORT.md's lines outside folded <details> blocks."""
     out, folded = [], False
