@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from stairbench.analysis.claims import claim_row, decide, settled
+from stairbench.analysis.tables import mean_of_finite
 from stairbench.analysis.transfer import SETS, cell
 from stairbench.benchmark.stats import matched_diff_ci, mean_ci, stratified_diff_ci
 from stairbench.benchmark.tasks import DEFAULT_TASK
@@ -95,10 +96,6 @@ def steps_by_staircase(stairs: pd.DataFrame, order: list[str]) -> np.ndarray:
     )
 
 
-def mean_of(values: np.ndarray) -> float:
-    return float(np.mean(values)) if len(values) else math.nan
-
-
 def follow_up(task: str, test: str, robot: str) -> float:
     """The follow-up's steps to climb for the pair, where it measured them (ascent only)."""
     return FOLLOW_UP_STEPS.get((test, robot), math.nan) if task == DEFAULT_TASK else math.nan
@@ -134,7 +131,7 @@ def claims(stairs: pd.DataFrame, task: str) -> pd.DataFrame:
             climbing = min(len(own_steps), len(their_steps))
             runs_climbing = f"{len(own_steps)} and {len(their_steps)} runs climbing"
             overall = stratified_diff_ci([own_steps], [their_steps]) if climbing else None
-            means = f"{mean_of(own_steps):.1f} vs {mean_of(their_steps):.1f} steps ({runs_climbing})"
+            means = f"{mean_of_finite(own_steps):.1f} vs {mean_of_finite(their_steps):.1f} steps ({runs_climbing})"
             rows.append(decided(*pair, overall, means, runs, climbing, by_staircase=False))
             a, b = steps_by_staircase(own, order), steps_by_staircase(theirs, order)
             shared = int((np.isfinite(a).any(axis=0) & np.isfinite(b).any(axis=0)).sum())
